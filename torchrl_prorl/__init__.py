@@ -1,0 +1,16 @@
+"""torchrl_prorl: Proximal Reliability Optimization as TorchRL components."""
+from torchrl_prorl.tasks import CartPole, Pendulum, Task, make_task
+from torchrl_prorl.uncertainty import Fixed, Kind, Parameter, TruncatedNormal, Uncertainty, Uniform
+
+__all__ = [
+    "CartPole",
+    "Fixed",
+    "Kind",
+    "Parameter",
+    "Pendulum",
+    "Task",
+    "TruncatedNormal",
+    "Uncertainty",
+    "Uniform",
+    "make_task",
+]

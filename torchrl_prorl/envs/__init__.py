@@ -1,0 +1,5 @@
+"""EnvBase classes: the exact probabilistic env, the surrogate, the gymnasium bridge."""
+from torchrl_prorl.envs.base import VARIATIONS, TaskEnv
+from torchrl_prorl.envs.probabilistic import ProbabilisticEnv
+
+__all__ = ["TaskEnv", "ProbabilisticEnv", "VARIATIONS"]

@@ -1,0 +1,275 @@
+"""The stateless, batched env shared by the exact probabilistic env and the surrogate."""
+from __future__ import annotations
+
+from abc import abstractmethod
+from typing import Sequence
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from torchrl_prorl.tasks import Task
+from torchrl_prorl.uncertainty import Kind, Uncertainty
+
+__all__ = ["TaskEnv", "VARIATIONS"]
+
+VARIATIONS = ("static", "drift", "abrupt")
+
+
+class TaskEnv(EnvBase):
+    """A stateless env over a :class:`~torchrl_prorl.tasks.Task` and its uncertainty Φ.
+
+    The tensordict carries the true ``"state"``, the noisy ``"observation"`` the policy sees,
+    the episode's physical/environmental parameters under ``"params"`` and the step index
+    ``"t"``. Subclasses define :meth:`_transition`, the next state from a state, an applied
+    control and parameters: the exact physics or a learned model.
+
+    With ``num_realizations=K`` every step also draws K fresh parameter sets and control noises
+    from Φ and writes the K next states, observations, rewards and terminations from the same
+    state and action under ``("next", "realizations", ...)``, of shape ``[*batch, K, ...]``.
+    At reset those entries hold K copies of the initial state (zero reward, not terminated).
+
+    Args:
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        batch_size: the env batch, ``()`` or ``(B,)``.
+        num_realizations: K, or ``None`` for no realizations.
+        hold_realizations: keep the K realization parameter sets for the whole episode instead
+            of drawing fresh ones each step (Eq. 6 draws fresh ones).
+        variation: ``"static"`` (φ fixed per episode), ``"drift"`` (a random walk of
+            ``drift_std`` σ per step, clipped to each parameter's interval) or ``"abrupt"``
+            (φ redrawn from Φ once, at step ``change_step``).
+        drift_std: random-walk step in units of each parameter's std.
+        change_step: the step of the abrupt change.
+        dtype: floating dtype of states and parameters.
+        device: torch device.
+        seed: seed of the env's generator.
+    """
+
+    batch_locked = True
+    _supports_set_state = True
+
+    def __init__(
+        self,
+        task: Task,
+        uncertainty: Uncertainty | None = None,
+        *,
+        batch_size: Sequence[int] = (),
+        num_realizations: int | None = None,
+        hold_realizations: bool = False,
+        variation: str = "static",
+        drift_std: float = 0.05,
+        change_step: int = 100,
+        dtype: torch.dtype = torch.float32,
+        device=None,
+        seed: int | None = None,
+    ) -> None:
+        uncertainty = uncertainty if uncertainty is not None else task.default_uncertainty()
+        task.check_uncertainty(uncertainty)
+        if num_realizations is not None and (
+            not isinstance(num_realizations, int) or num_realizations < 1
+        ):
+            raise ValueError(f"num_realizations (K) must be an int >= 1, got {num_realizations!r}")
+        if variation not in VARIATIONS:
+            raise ValueError(f"variation must be one of {VARIATIONS}, got {variation!r}")
+        if drift_std < 0:
+            raise ValueError(f"drift_std must be >= 0, got {drift_std}")
+        if change_step < 0:
+            raise ValueError(f"change_step must be >= 0, got {change_step}")
+        if dtype not in (torch.float32, torch.float64):
+            raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
+        batch_size = torch.Size(batch_size)
+        if len(batch_size) > 1:
+            raise ValueError(f"batch_size must be () or (B,), got {tuple(batch_size)}")
+        super().__init__(device=device, batch_size=batch_size)
+        self.task = task
+        self.uncertainty = uncertainty
+        self.num_realizations = num_realizations
+        self.hold_realizations = hold_realizations
+        self.variation = variation
+        self.drift_std = float(drift_std)
+        self.change_step = int(change_step)
+        self.dtype = dtype
+        self._dynamics_phi = Uncertainty(uncertainty[n] for n in task.physics_parameters)
+        self._control_phi = Uncertainty([uncertainty[task.control_noise]])
+        self._observation_phi = uncertainty.select(Kind.OBSERVATION)
+        dists = [p.distribution for p in self._dynamics_phi.parameters.values()]
+        self._phi_std = torch.tensor([d.std for d in dists], dtype=dtype, device=self.device)
+        self._phi_low = torch.tensor([d.low for d in dists], dtype=dtype, device=self.device)
+        self._phi_high = torch.tensor([d.high for d in dists], dtype=dtype, device=self.device)
+        self._make_specs()
+        if seed is None:
+            seed = int(torch.empty((), dtype=torch.int64).random_().item())
+        self.set_seed(seed)
+
+    # -- specs ------------------------------------------------------------------------------
+
+    def _make_specs(self) -> None:
+        B, dev, dt = self.batch_size, self.device, self.dtype
+
+        def params_spec(shape):
+            return Composite(
+                {n: Unbounded(shape=shape, dtype=dt, device=dev) for n in self.task.physics_parameters},
+                shape=shape,
+                device=dev,
+            )
+
+        params = params_spec(B)
+        state = Composite(
+            state=Unbounded(shape=(*B, self.task.state_dim), dtype=dt, device=dev),
+            params=params,
+            t=Unbounded(shape=(*B, 1), dtype=torch.int64, device=dev),
+            shape=B,
+            device=dev,
+        )
+        observation = state.clone()
+        observation["observation"] = Unbounded(
+            shape=(*B, self.task.observation_dim), dtype=dt, device=dev
+        )
+        if self.num_realizations is not None:
+            K = (*B, self.num_realizations)
+            observation["realizations"] = Composite(
+                state=Unbounded(shape=(*K, self.task.state_dim), dtype=dt, device=dev),
+                observation=Unbounded(shape=(*K, self.task.observation_dim), dtype=dt, device=dev),
+                reward=Unbounded(shape=(*K, 1), dtype=dt, device=dev),
+                terminated=Categorical(2, shape=(*K, 1), dtype=torch.bool, device=dev),
+                shape=K,
+                device=dev,
+            )
+            if self.hold_realizations:
+                state["realization_params"] = params_spec(K)
+                observation["realization_params"] = params_spec(K)
+        self.observation_spec = observation
+        self.state_spec = state
+        self.action_spec = self.task.action_spec(B).to(dev)
+        self.reward_spec = Unbounded(shape=(*B, 1), dtype=dt, device=dev)
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(*B, 1), dtype=torch.bool, device=dev),
+            terminated=Categorical(2, shape=(*B, 1), dtype=torch.bool, device=dev),
+            shape=B,
+            device=dev,
+        )
+
+    # -- randomness -------------------------------------------------------------------------
+
+    def _set_seed(self, seed: int | None) -> None:
+        self.rng = torch.Generator(device=self.device)
+        self.rng.manual_seed(int(seed) if seed is not None else 0)
+
+    def _sample(self, phi: Uncertainty, shape: Sequence[int]) -> TensorDict:
+        return phi.sample(shape, generator=self.rng, dtype=self.dtype, device=self.device)
+
+    def _observe(self, state: torch.Tensor) -> torch.Tensor:
+        return self.task.observe(state, self._sample(self._observation_phi, state.shape[:-1]))
+
+    # -- dynamics ---------------------------------------------------------------------------
+
+    @abstractmethod
+    def _transition(
+        self, state: torch.Tensor, control: torch.Tensor, params: TensorDictBase
+    ) -> torch.Tensor:
+        """The next state ``[*batch, state_dim]`` (batch may include a realization dim)."""
+
+    def _vary(self, params: TensorDictBase, t: torch.Tensor) -> TensorDictBase:
+        """φ for the coming step under the env's time variation."""
+        if self.variation == "static":
+            return params
+        values = torch.stack([params[n] for n in self.task.physics_parameters], -1)
+        if self.variation == "drift":
+            step = torch.randn(values.shape, generator=self.rng, dtype=self.dtype, device=self.device)
+            values = torch.minimum(
+                torch.maximum(values + self.drift_std * self._phi_std * step, self._phi_low),
+                self._phi_high,
+            )
+        else:
+            fresh = self._sample(self._dynamics_phi, values.shape[:-1])
+            fresh = torch.stack([fresh[n] for n in self.task.physics_parameters], -1)
+            values = torch.where(t == self.change_step, fresh, values)
+        return TensorDict(
+            dict(zip(self.task.physics_parameters, values.unbind(-1))), batch_size=params.batch_size
+        )
+
+    def _realizations(
+        self,
+        state: torch.Tensor,
+        action: torch.Tensor,
+        params: TensorDictBase | None,
+        observation_noise: TensorDictBase | None,
+    ) -> TensorDict:
+        K = self.num_realizations
+        shape = (*state.shape[:-1], K)
+        if params is None:
+            params = self._sample(self._dynamics_phi, shape)
+        noise = self._sample(self._control_phi, shape)[self.task.control_noise]
+        control = self.task.control(action.unsqueeze(-2).expand(*shape, action.shape[-1]), noise)
+        states = self._transition(state.unsqueeze(-2).expand(*shape, state.shape[-1]), control, params)
+        noise_k = None if observation_noise is None else observation_noise.unsqueeze(-1)
+        return TensorDict(
+            state=states,
+            observation=self.task.observe(states, noise_k),
+            reward=self.task.reward(states, control),
+            terminated=self.task.terminated(states),
+            batch_size=shape,
+        )
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        state, action = tensordict["state"], tensordict["action"]
+        self.task.check_state(state)
+        t = tensordict["t"]
+        params = self._vary(tensordict["params"], t)
+        noise = self._sample(self._control_phi, state.shape[:-1])[self.task.control_noise]
+        control = self.task.control(action, noise)
+        next_state = self._transition(state, control, params)
+        observation_noise = self._sample(self._observation_phi, state.shape[:-1])
+        terminated = self.task.terminated(next_state)
+        out = TensorDict(
+            state=next_state,
+            observation=self.task.observe(next_state, observation_noise),
+            params=params,
+            t=t + 1,
+            reward=self.task.reward(next_state, control),
+            done=terminated.clone(),
+            terminated=terminated,
+            batch_size=tensordict.batch_size,
+            device=self.device,
+        )
+        if self.num_realizations is not None:
+            held = tensordict.get("realization_params", None) if self.hold_realizations else None
+            out["realizations"] = self._realizations(state, action, held, observation_noise)
+            if held is not None:
+                out["realization_params"] = held
+        return out
+
+    def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
+        B = self.batch_size
+        given = tensordict if tensordict is not None else TensorDict(batch_size=B)
+        if "params" in given.keys():
+            params = given["params"].select(*self.task.physics_parameters).to(self.dtype).clone()
+        else:
+            params = self._sample(self._dynamics_phi, B)
+        if kwargs.get("set_state") and "state" in given.keys():
+            state = given["state"].to(self.dtype).clone()
+            self.task.check_state(state)
+        else:
+            state = self.task.initial_state(B, generator=self.rng, dtype=self.dtype, device=self.device)
+        out = TensorDict(
+            state=state,
+            observation=self._observe(state),
+            params=params,
+            t=torch.zeros(*B, 1, dtype=torch.int64, device=self.device),
+            batch_size=B,
+            device=self.device,
+        )
+        out.update(self.done_spec.zero())
+        if self.num_realizations is not None:
+            shape = (*B, self.num_realizations)
+            rz = self.observation_spec["realizations"].zero()
+            rz["state"] = state.unsqueeze(-2).expand(*shape, state.shape[-1]).clone()
+            rz["observation"] = self.task.observe_clean(rz["state"])
+            out["realizations"] = rz
+            if self.hold_realizations:
+                out["realization_params"] = self._sample(self._dynamics_phi, shape)
+        return out

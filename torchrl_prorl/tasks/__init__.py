@@ -1,0 +1,16 @@
+"""Tasks: the analytic side of each problem and its exact batched physics."""
+from torchrl_prorl.tasks.base import Task, angle_normalize
+from torchrl_prorl.tasks.cartpole import CartPole
+from torchrl_prorl.tasks.pendulum import Pendulum
+
+TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
+
+
+def make_task(name: str, **kwargs) -> Task:
+    """The task registered under ``name`` ("cartpole" or "pendulum")."""
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; known tasks: {sorted(TASKS)}")
+    return TASKS[name](**kwargs)
+
+
+__all__ = ["Task", "CartPole", "Pendulum", "TASKS", "make_task", "angle_normalize"]

@@ -1,0 +1,179 @@
+"""The analytic side of a PRO-RL problem, shared by the exact env, the surrogate and the LHS."""
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import Mapping, Sequence
+
+import torch
+from torchrl.data import OneHot, TensorSpec
+
+from torchrl_prorl.uncertainty import Kind, Uncertainty
+
+__all__ = ["Task", "angle_normalize"]
+
+Params = Mapping[str, torch.Tensor]
+
+
+def angle_normalize(x: torch.Tensor) -> torch.Tensor:
+    """Wraps an angle to [-π, π), as gymnasium's Pendulum does for its cost."""
+    return torch.remainder(x + math.pi, 2 * math.pi) - math.pi
+
+
+class Task(ABC):
+    """A problem as the paper poses it: state, observation, reward, termination, p0, control.
+
+    Subclasses fill in the class attributes and the physics. Everything is batched over any
+    leading shape: a state is ``[*batch, state_dim]``, a control ``[*batch, 1]``, and each
+    parameter in ``params`` a tensor broadcastable to ``[*batch]``.
+
+    Attributes:
+        name: short name ("cartpole").
+        gym_id: the gymnasium id whose physics :meth:`step` reproduces.
+        state_names: names of the state coordinates, in order.
+        angle_dims: state coordinates that are angles living on the circle.
+        observation_dim: size of :meth:`observe`'s output.
+        physics_parameters: the Φ parameters :meth:`step` reads (physical and environmental).
+        observation_noise: per state coordinate, the Φ parameter of its measurement noise
+            (``None`` where the coordinate is observed exactly).
+        control_noise: the Φ parameter added to the applied control.
+        state_low, state_high: the box of states the Latin hypercube covers.
+        threshold: the paper's ``r_threshold``.
+        horizon: episode length.
+        discrete: whether actions are one-hot choices (else a continuous box).
+    """
+
+    name: str
+    gym_id: str
+    state_names: tuple[str, ...]
+    angle_dims: tuple[int, ...] = ()
+    observation_dim: int
+    physics_parameters: tuple[str, ...]
+    observation_noise: tuple[str | None, ...]
+    control_noise: str
+    state_low: tuple[float, ...]
+    state_high: tuple[float, ...]
+    threshold: float
+    horizon: int = 200
+    discrete: bool
+
+    @property
+    def state_dim(self) -> int:
+        return len(self.state_names)
+
+    @abstractmethod
+    def default_uncertainty(self) -> Uncertainty:
+        """The paper's Φ for this task."""
+
+    @abstractmethod
+    def action_spec(self, shape: Sequence[int] = ()) -> TensorSpec:
+        """The action spec in the format of ``torchrl.envs.GymEnv`` for :attr:`gym_id`."""
+
+    @abstractmethod
+    def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        """The control ``[*batch, 1]`` an action applies, with control noise ``[*batch]`` added."""
+
+    @abstractmethod
+    def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
+        """The exact next state under the applied ``control`` and parameters ``params``."""
+
+    @abstractmethod
+    def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        """The paper's reward ``[*batch, 1]`` of ``state`` reached under ``control``."""
+
+    @abstractmethod
+    def terminated(self, state: torch.Tensor) -> torch.Tensor:
+        """Whether ``state`` is a failure state, ``[*batch, 1]`` bool."""
+
+    @abstractmethod
+    def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
+        """The observation of a (noise-free, or already noised) state."""
+
+    @abstractmethod
+    def initial_state(
+        self,
+        shape: Sequence[int],
+        generator: torch.Generator | None = None,
+        dtype: torch.dtype = torch.float32,
+        device=None,
+    ) -> torch.Tensor:
+        """Draws states from p0."""
+
+    # -- shared behaviour -------------------------------------------------------------------
+
+    def observe(self, state: torch.Tensor, noise: Params | None = None) -> torch.Tensor:
+        """The observation of ``state`` after the measurement model's noise ``noise``."""
+        if noise is not None:
+            offsets = [
+                noise[n].to(state.dtype) if n is not None else torch.zeros_like(state[..., i])
+                for i, n in enumerate(self.observation_noise)
+            ]
+            state = state + torch.stack(torch.broadcast_tensors(*offsets), -1)
+        return self.observe_clean(state)
+
+    def wrap(self, state: torch.Tensor) -> torch.Tensor:
+        """Maps the angle coordinates of ``state`` to [-π, π)."""
+        if not self.angle_dims:
+            return state
+        state = state.clone()
+        dims = list(self.angle_dims)
+        state[..., dims] = angle_normalize(state[..., dims])
+        return state
+
+    def state_box(self, dtype: torch.dtype = torch.float32) -> tuple[torch.Tensor, torch.Tensor]:
+        return (
+            torch.tensor(self.state_low, dtype=dtype),
+            torch.tensor(self.state_high, dtype=dtype),
+        )
+
+    def check_state(self, state: torch.Tensor, what: str = "state") -> None:
+        if not isinstance(state, torch.Tensor) or not state.is_floating_point():
+            raise TypeError(f"{what} must be a floating-point tensor, got {_describe(state)}")
+        if state.shape[-1:] != (self.state_dim,):
+            raise ValueError(
+                f"{what} of {self.name} must have shape [*batch, {self.state_dim}] "
+                f"({', '.join(self.state_names)}), got {tuple(state.shape)}"
+            )
+
+    def check_action(self, action: torch.Tensor) -> None:
+        """Raises a clear error for an action of the wrong type or trailing shape."""
+        spec = self.action_spec()
+        if not isinstance(action, torch.Tensor):
+            raise TypeError(f"action of {self.name} must be a tensor, got {_describe(action)}")
+        if isinstance(spec, OneHot):
+            if action.shape[-1:] != (spec.space.n,) or action.is_complex():
+                raise ValueError(
+                    f"action of {self.name} must be one-hot of shape [*batch, {spec.space.n}], "
+                    f"got {_describe(action)}"
+                )
+        elif not action.is_floating_point() or action.shape[-1:] != spec.shape[-1:]:
+            raise ValueError(
+                f"action of {self.name} must be a float tensor of shape "
+                f"[*batch, {spec.shape[-1]}], got {_describe(action)}"
+            )
+
+    def check_uncertainty(self, uncertainty: Uncertainty) -> None:
+        """Raises unless Φ holds every parameter this task's physics and noise models read."""
+        needed = [*self.physics_parameters, self.control_noise]
+        needed += [n for n in self.observation_noise if n is not None]
+        missing = [n for n in needed if n not in uncertainty]
+        if missing:
+            raise ValueError(
+                f"uncertainty for {self.name} lacks parameters {missing}; it must define {needed}"
+            )
+        for n in self.physics_parameters:
+            if uncertainty[n].kind not in (Kind.PHYSICAL, Kind.ENVIRONMENTAL):
+                raise ValueError(
+                    f"parameter {n!r} drives the physics of {self.name} and must be physical "
+                    f"or environmental, got {uncertainty[n].kind.value}"
+                )
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+def _describe(x: object) -> str:
+    if isinstance(x, torch.Tensor):
+        return f"a {x.dtype} tensor of shape {tuple(x.shape)}"
+    return type(x).__name__
+

@@ -1,0 +1,141 @@
+"""CartPole as the paper poses it, with gymnasium's ``CartPole-v1`` physics in batched torch."""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import torch
+from torchrl.data import OneHot, TensorSpec
+
+from torchrl_prorl.tasks.base import Params, Task
+from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, noise
+
+__all__ = ["CartPole"]
+
+_THETA_LIMIT = 12 * 2 * math.pi / 360  # gymnasium's theta_threshold_radians
+_X_LIMIT = 2.4
+
+
+class CartPole(Task):
+    """The cart-pole balancing task (discrete, two actions: push left, push right).
+
+    State ``(x, x_dot, theta, theta_dot)``; the observation is the state plus measurement noise.
+    The reward is the paper's: 1 when the state reached survives, 0 for a failure state
+    (``|x| > 2.4`` m or ``|theta| > 12°``); the threshold is 1, so a step's reliability is the
+    probability that the next state survives. p0 draws every coordinate from U(-0.05, 0.05).
+
+    The LHS box is the survival region in position and angle, ``|x_dot| <= 3`` m/s and
+    ``|theta_dot| <= 3.5`` rad/s in velocity. A 200-step episode that survives stays well inside
+    those velocities: from p0, ten consecutive full pushes (the most a controller keeping the pole
+    up can apply) reach ``|x_dot| ≈ 2`` and ``|theta_dot| ≈ 3``, and random policies fail at
+    ``|theta_dot| < 3.3`` in gymnasium's own physics.
+
+    Args:
+        force_mag: the magnitude of a push, N.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> task = CartPole()
+        >>> phi = task.default_uncertainty().nominal((3,))
+        >>> s = torch.zeros(3, 4)
+        >>> u = task.control(torch.tensor([[1, 0], [0, 1], [0, 1]]), torch.zeros(3))
+        >>> task.step(s, u, phi)[:, 1]  # x_dot after one push
+        tensor([-0.1951,  0.1951,  0.1951])
+    """
+
+    name = "cartpole"
+    gym_id = "CartPole-v1"
+    state_names = ("x", "x_dot", "theta", "theta_dot")
+    observation_dim = 4
+    physics_parameters = ("masscart", "masspole", "pole_length", "gravity")
+    observation_noise = ("noise_x", "noise_x_dot", "noise_theta", "noise_theta_dot")
+    control_noise = "noise_force"
+    state_low = (-_X_LIMIT, -3.0, -_THETA_LIMIT, -3.5)
+    state_high = (_X_LIMIT, 3.0, _THETA_LIMIT, 3.5)
+    threshold = 1.0
+    discrete = True
+    tau = 0.02
+
+    def __init__(self, force_mag: float = 10.0) -> None:
+        if not force_mag > 0:
+            raise ValueError(f"force_mag must be > 0, got {force_mag}")
+        self.force_mag = float(force_mag)
+        self.control_low = (-self.force_mag,)
+        self.control_high = (self.force_mag,)
+
+    def default_uncertainty(self) -> Uncertainty:
+        """The paper's Φ for CartPole.
+
+        - ``masscart`` ~ N(1.0, 0.333²) kg, ``masspole`` ~ N(0.1, 0.0333²) kg and
+          ``pole_length`` ~ N(1.0, 0.333²) m (the full pole; gymnasium's ``length`` is half of
+          it), each truncated to [0.1, 1.9] × its mean (≈ ±2.7σ, symmetric so the mean stays
+          nominal; a pole or cart of zero mass is not physical);
+        - ``gravity`` ~ N(9.8, 0.03²) m/s² truncated to 9.8 ± 0.15 (±5σ);
+        - control noise ``noise_force`` ~ N(0, 0.1²) N on the applied force;
+        - observation noise N(0, 0.01²) on each state coordinate.
+        """
+        physical = [("masscart", 1.0), ("masspole", 0.1), ("pole_length", 1.0)]
+        params = [
+            Parameter(n, TruncatedNormal(m, 0.333 * m, 0.1 * m, 1.9 * m), "physical")
+            for n, m in physical
+        ]
+        params.append(Parameter("gravity", TruncatedNormal(9.8, 0.03, 9.65, 9.95), "environmental"))
+        params.append(Parameter("noise_force", noise(0.1), "control"))
+        params += [Parameter(n, noise(0.01), "observation") for n in self.observation_noise]
+        return Uncertainty(params)
+
+    def action_spec(self, shape: Sequence[int] = ()) -> TensorSpec:
+        return OneHot(2, shape=(*shape, 2), dtype=torch.int64)
+
+    def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        self.check_action(action)
+        direction = action.argmax(-1, keepdim=True).to(noise.dtype) * 2 - 1
+        return direction * self.force_mag + noise.unsqueeze(-1)
+
+    def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
+        # gymnasium classic_control/cartpole.py (Barto, Sutton & Anderson 1983), Euler integration
+        x, x_dot, theta, theta_dot = state.unbind(-1)
+        dt = state.dtype
+        masscart = params["masscart"].to(dt)
+        masspole = params["masspole"].to(dt)
+        length = params["pole_length"].to(dt) / 2
+        gravity = params["gravity"].to(dt)
+        force = control[..., 0].to(dt)
+        total_mass = masspole + masscart
+        polemass_length = masspole * length
+        costheta, sintheta = torch.cos(theta), torch.sin(theta)
+        temp = (force + polemass_length * theta_dot**2 * sintheta) / total_mass
+        thetaacc = (gravity * sintheta - costheta * temp) / (
+            length * (4.0 / 3.0 - masspole * costheta**2 / total_mass)
+        )
+        xacc = temp - polemass_length * thetaacc * costheta / total_mass
+        return torch.stack(
+            torch.broadcast_tensors(
+                x + self.tau * x_dot,
+                x_dot + self.tau * xacc,
+                theta + self.tau * theta_dot,
+                theta_dot + self.tau * thetaacc,
+            ),
+            -1,
+        )
+
+    def terminated(self, state: torch.Tensor) -> torch.Tensor:
+        x, theta = state[..., 0], state[..., 2]
+        return ((x.abs() > _X_LIMIT) | (theta.abs() > _THETA_LIMIT)).unsqueeze(-1)
+
+    def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        return (~self.terminated(state)).to(state.dtype)
+
+    def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
+        return state
+
+    def initial_state(
+        self,
+        shape: Sequence[int],
+        generator: torch.Generator | None = None,
+        dtype: torch.dtype = torch.float32,
+        device=None,
+    ) -> torch.Tensor:
+        u = torch.rand(*shape, 4, generator=generator, dtype=dtype, device=device)
+        return u * 0.1 - 0.05

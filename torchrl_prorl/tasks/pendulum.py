@@ -1,0 +1,123 @@
+"""Pendulum swing-up as the paper poses it, with gymnasium's ``Pendulum-v1`` physics in torch."""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import torch
+from torchrl.data import Bounded, TensorSpec
+
+from torchrl_prorl.tasks.base import Params, Task, angle_normalize
+from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, noise
+
+__all__ = ["Pendulum"]
+
+
+class Pendulum(Task):
+    """The pendulum swing-up task (continuous torque in [-2, 2]).
+
+    State ``(theta, theta_dot)`` with ``theta`` wrapped to [-π, π) (0 is upright); the
+    observation is ``(cos theta, sin theta, theta_dot)`` of the noisy measured state. The reward
+    is gymnasium's cost ``-(theta² + 0.1 theta_dot² + 0.001 u²)``, in [-16.2736, 0], applied by
+    the paper to the state *reached* (gymnasium applies it to the state left); the threshold is
+    -0.01. There is no failure state. p0 covers the whole state space, U(-π, π) × U(-8, 8).
+    The LHS box is that same whole state space, so no bound has to be guessed.
+
+    Args:
+        max_torque: the torque limit.
+        max_speed: the angular-velocity clip.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> task = Pendulum()
+        >>> phi = task.default_uncertainty().nominal((1,))
+        >>> s = torch.tensor([[0.0, 0.0]])
+        >>> task.step(s, task.control(torch.tensor([[2.0]]), torch.zeros(1)), phi)
+        tensor([[0.0075, 0.3000]])
+    """
+
+    name = "pendulum"
+    gym_id = "Pendulum-v1"
+    state_names = ("theta", "theta_dot")
+    angle_dims = (0,)
+    observation_dim = 3
+    physics_parameters = ("m", "l", "g")
+    observation_noise = ("noise_theta", "noise_theta_dot")
+    control_noise = "noise_torque"
+    threshold = -0.01
+    discrete = False
+    dt = 0.05
+
+    def __init__(self, max_torque: float = 2.0, max_speed: float = 8.0) -> None:
+        for name, value in (("max_torque", max_torque), ("max_speed", max_speed)):
+            if not value > 0:
+                raise ValueError(f"{name} must be > 0, got {value}")
+        self.max_torque = float(max_torque)
+        self.max_speed = float(max_speed)
+        self.state_low = (-math.pi, -self.max_speed)
+        self.state_high = (math.pi, self.max_speed)
+        self.control_low = (-self.max_torque,)
+        self.control_high = (self.max_torque,)
+
+    def default_uncertainty(self) -> Uncertainty:
+        """The paper's Φ for Pendulum.
+
+        - ``m`` ~ N(1, 0.333²) kg and ``l`` ~ N(1, 0.333²) m, truncated to [0.1, 1.9];
+        - ``g`` ~ N(10, 0.03²) m/s² truncated to 10 ± 0.15 (±5σ);
+        - control noise ``noise_torque`` ~ N(0, 0.1²) on the torque;
+        - observation noise N(0, 0.01²) on theta and N(0, 0.1²) on theta_dot.
+        """
+        return Uncertainty(
+            [
+                Parameter("m", TruncatedNormal(1.0, 0.333, 0.1, 1.9), "physical"),
+                Parameter("l", TruncatedNormal(1.0, 0.333, 0.1, 1.9), "physical"),
+                Parameter("g", TruncatedNormal(10.0, 0.03, 9.85, 10.15), "environmental"),
+                Parameter("noise_torque", noise(0.1), "control"),
+                Parameter("noise_theta", noise(0.01), "observation"),
+                Parameter("noise_theta_dot", noise(0.1), "observation"),
+            ]
+        )
+
+    def action_spec(self, shape: Sequence[int] = ()) -> TensorSpec:
+        return Bounded(-self.max_torque, self.max_torque, shape=(*shape, 1), dtype=torch.float32)
+
+    def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        self.check_action(action)
+        return action.to(noise.dtype).clamp(-self.max_torque, self.max_torque) + noise.unsqueeze(-1)
+
+    def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
+        # gymnasium classic_control/pendulum.py; the angle is wrapped afterwards (gymnasium never
+        # wraps it), which changes no trajectory: the dynamics read theta only through sin.
+        th, thdot = state.unbind(-1)
+        dt = state.dtype
+        g, m, l = (params[k].to(dt) for k in ("g", "m", "l"))
+        u = control[..., 0].to(dt).clamp(-self.max_torque, self.max_torque)
+        newthdot = thdot + (3 * g / (2 * l) * torch.sin(th) + 3.0 / (m * l**2) * u) * self.dt
+        newthdot = newthdot.clamp(-self.max_speed, self.max_speed)
+        newth = angle_normalize(th + newthdot * self.dt)
+        return torch.stack(torch.broadcast_tensors(newth, newthdot), -1)
+
+    def terminated(self, state: torch.Tensor) -> torch.Tensor:
+        return torch.zeros(*state.shape[:-1], 1, dtype=torch.bool, device=state.device)
+
+    def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        th, thdot = state[..., 0], state[..., 1]
+        u = control[..., 0].to(state.dtype).clamp(-self.max_torque, self.max_torque)
+        cost = angle_normalize(th) ** 2 + 0.1 * thdot**2 + 0.001 * u**2
+        return -cost.unsqueeze(-1)
+
+    def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
+        th, thdot = state[..., 0], state[..., 1]
+        return torch.stack((torch.cos(th), torch.sin(th), thdot), -1)
+
+    def initial_state(
+        self,
+        shape: Sequence[int],
+        generator: torch.Generator | None = None,
+        dtype: torch.dtype = torch.float32,
+        device=None,
+    ) -> torch.Tensor:
+        u = torch.rand(*shape, 2, generator=generator, dtype=dtype, device=device)
+        low, high = (t.to(device) for t in self.state_box(dtype))
+        return low + u * (high - low)

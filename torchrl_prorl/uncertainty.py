@@ -1,0 +1,306 @@
+"""Φ, the uncertainty model: named parameters, each a distribution with a kind.
+
+A parameter is *physical* (masses, lengths), *environmental* (gravity), *observation* noise (a
+measurement model on what the policy sees) or *control* noise (a perturbation of the applied
+control). Physical and environmental parameters are what the dynamics network learns to take as
+input; the two noise kinds are known models applied around it (DESIGN.md, "Noise that is known is
+not learned").
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+from typing import Iterable, Sequence
+
+import torch
+from tensordict import TensorDict
+
+__all__ = ["Kind", "TruncatedNormal", "Uniform", "Fixed", "Parameter", "Uncertainty"]
+
+# Keeps the inverse CDF of an untruncated normal finite at u = 0 or 1.
+_EPS = 1e-12
+
+
+class Kind(str, Enum):
+    """What a parameter of Φ describes."""
+
+    PHYSICAL = "physical"
+    ENVIRONMENTAL = "environmental"
+    OBSERVATION = "observation"
+    CONTROL = "control"
+
+
+def _check_finite(name: str, what: str, value: float, allow_inf: bool = False) -> float:
+    value = float(value)
+    if math.isnan(value) or (math.isinf(value) and not allow_inf):
+        raise ValueError(f"{what} of {name!r} must be finite, got {value}")
+    return value
+
+
+@dataclass(frozen=True)
+class TruncatedNormal:
+    """A normal distribution N(mean, std²) truncated to ``[low, high]``.
+
+    ``low``/``high`` may be infinite (an untruncated normal); ``std = 0`` is a point mass at
+    ``mean``. ``mean`` is the location of the untruncated normal: the parameter's nominal value.
+    """
+
+    mean: float
+    std: float
+    low: float = -math.inf
+    high: float = math.inf
+
+    def validate(self, name: str) -> None:
+        _check_finite(name, "mean", self.mean)
+        _check_finite(name, "std", self.std)
+        low = _check_finite(name, "low", self.low, allow_inf=True)
+        high = _check_finite(name, "high", self.high, allow_inf=True)
+        if self.std < 0:
+            raise ValueError(f"std of {name!r} must be >= 0, got {self.std}")
+        if not low < high:
+            raise ValueError(f"interval of {name!r} must satisfy low < high, got [{low}, {high}]")
+        if not low <= self.mean <= high:
+            raise ValueError(
+                f"mean of {name!r} must lie in its interval [{low}, {high}], got {self.mean}"
+            )
+
+    @property
+    def nominal(self) -> float:
+        return self.mean
+
+    def icdf(self, u: torch.Tensor) -> torch.Tensor:
+        if self.std == 0:
+            return torch.full_like(u, self.mean)
+        u64 = u.double()
+        a = torch.special.ndtr(torch.tensor((self.low - self.mean) / self.std, dtype=torch.float64))
+        b = torch.special.ndtr(torch.tensor((self.high - self.mean) / self.std, dtype=torch.float64))
+        p = (a + u64 * (b - a)).clamp(_EPS, 1 - _EPS)
+        x = self.mean + self.std * torch.special.ndtri(p)
+        return x.clamp(self.low, self.high).to(u.dtype)
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """The uniform distribution on ``[low, high]``; its nominal value is the midpoint."""
+
+    low: float
+    high: float
+
+    def validate(self, name: str) -> None:
+        _check_finite(name, "low", self.low)
+        _check_finite(name, "high", self.high)
+        if not self.low < self.high:
+            raise ValueError(
+                f"interval of {name!r} must satisfy low < high, got [{self.low}, {self.high}]"
+            )
+
+    @property
+    def nominal(self) -> float:
+        return 0.5 * (self.low + self.high)
+
+    @property
+    def std(self) -> float:
+        return (self.high - self.low) / math.sqrt(12.0)
+
+    def icdf(self, u: torch.Tensor) -> torch.Tensor:
+        return self.low + u * (self.high - self.low)
+
+
+@dataclass(frozen=True)
+class Fixed:
+    """A parameter known exactly."""
+
+    value: float
+
+    def validate(self, name: str) -> None:
+        _check_finite(name, "value", self.value)
+
+    @property
+    def nominal(self) -> float:
+        return self.value
+
+    std = 0.0
+    low = property(lambda self: self.value)
+    high = property(lambda self: self.value)
+
+    def icdf(self, u: torch.Tensor) -> torch.Tensor:
+        return torch.full_like(u, self.value)
+
+
+Distribution = TruncatedNormal | Uniform | Fixed
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One named parameter of Φ: its distribution and its kind."""
+
+    name: str
+    distribution: Distribution
+    kind: Kind
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.distribution, (TruncatedNormal, Uniform, Fixed)):
+            raise TypeError(
+                f"distribution of {self.name!r} must be TruncatedNormal, Uniform or Fixed, "
+                f"got {type(self.distribution).__name__}"
+            )
+        object.__setattr__(self, "kind", Kind(self.kind))
+        self.distribution.validate(self.name)
+
+
+class Uncertainty:
+    """Φ: a joint distribution of independent, named parameters.
+
+    Args:
+        parameters: the parameters, in the order used for unit-cube coordinates.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl import Uncertainty
+        >>> from torchrl_prorl.uncertainty import Parameter, TruncatedNormal
+        >>> phi = Uncertainty([Parameter("g", TruncatedNormal(9.8, 0.03, 9.65, 9.95), "environmental")])
+        >>> phi.sample((4,), generator=torch.Generator().manual_seed(0))["g"].shape
+        torch.Size([4])
+        >>> phi.nominal()["g"].item()
+        9.8...
+    """
+
+    def __init__(self, parameters: Iterable[Parameter]) -> None:
+        self.parameters: dict[str, Parameter] = {}
+        for p in parameters:
+            if p.name in self.parameters:
+                raise ValueError(f"parameter {p.name!r} is given twice")
+            self.parameters[p.name] = p
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.parameters)
+
+    def __len__(self) -> int:
+        return len(self.parameters)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.parameters
+
+    def __getitem__(self, name: str) -> Parameter:
+        self._check_names([name])
+        return self.parameters[name]
+
+    def _check_names(self, names: Iterable[str]) -> None:
+        for name in names:
+            if name not in self.parameters:
+                raise ValueError(f"unknown parameter {name!r}; Φ has {self.names}")
+
+    def select(self, *kinds: Kind | str) -> "Uncertainty":
+        """The sub-model holding only the parameters of the given kinds, in the same order."""
+        wanted = {Kind(k) for k in kinds}
+        return Uncertainty(p for p in self.parameters.values() if p.kind in wanted)
+
+    def replace(self, **distributions: Distribution) -> "Uncertainty":
+        """A copy with some parameters' distributions replaced (kinds kept)."""
+        self._check_names(distributions)
+        return Uncertainty(
+            Parameter(n, distributions.get(n, p.distribution), p.kind)
+            for n, p in self.parameters.items()
+        )
+
+    def fixed_at_nominal(self) -> "Uncertainty":
+        """Φ collapsed to its nominal values: the 'no uncertainty' model of a nominal baseline."""
+        return Uncertainty(
+            Parameter(n, Fixed(p.distribution.nominal), p.kind) for n, p in self.parameters.items()
+        )
+
+    def nominal(
+        self, shape: Sequence[int] = (), dtype: torch.dtype = torch.float32, device=None
+    ) -> TensorDict:
+        """The nominal value of every parameter, expanded to ``shape``."""
+        shape = torch.Size(shape)
+        return TensorDict(
+            {
+                n: torch.full(shape, p.distribution.nominal, dtype=dtype, device=device)
+                for n, p in self.parameters.items()
+            },
+            batch_size=shape,
+            device=device,
+        )
+
+    def icdf(self, u: torch.Tensor) -> TensorDict:
+        """Maps unit-cube points ``u`` of shape ``[*batch, len(self)]`` to parameter values.
+
+        Column ``i`` of ``u`` is the probability level of parameter ``self.names[i]``.
+        """
+        if u.shape[-1:] != (len(self),):
+            raise ValueError(
+                f"u must have shape [*batch, {len(self)}] (one column per parameter), "
+                f"got {tuple(u.shape)}"
+            )
+        return TensorDict(
+            {n: p.distribution.icdf(u[..., i]) for i, (n, p) in enumerate(self.parameters.items())},
+            batch_size=u.shape[:-1],
+            device=u.device,
+        )
+
+    def sample(
+        self,
+        shape: Sequence[int] = (),
+        generator: torch.Generator | None = None,
+        dtype: torch.dtype = torch.float32,
+        device=None,
+    ) -> TensorDict:
+        """Independent draws of every parameter, each a tensor of ``shape``."""
+        shape = torch.Size(shape)
+        device = device if device is not None else (generator.device if generator else None)
+        u = torch.rand(*shape, len(self), generator=generator, dtype=torch.float64, device=device)
+        td = self.icdf(u)
+        return td.to(dtype) if dtype != torch.float64 else td
+
+    def grid(
+        self,
+        x: str,
+        y: str,
+        n: int = 21,
+        n_sigma: float = 3.0,
+        dtype: torch.dtype = torch.float32,
+    ) -> tuple[torch.Tensor, torch.Tensor, TensorDict]:
+        """A grid over two parameters at nominal ± ``n_sigma`` std, the others nominal.
+
+        The span of each axis is clipped to the parameter's interval. Returns the axis values of
+        ``x`` and ``y`` and a TensorDict of shape ``[n, n]`` indexed ``[i_x, i_y]``.
+        """
+        self._check_names([x, y])
+        if x == y:
+            raise ValueError(f"grid needs two different parameters, got {x!r} twice")
+        if n < 2:
+            raise ValueError(f"n must be >= 2, got {n}")
+        axes = []
+        for name in (x, y):
+            d = self.parameters[name].distribution
+            if d.std == 0:
+                raise ValueError(f"parameter {name!r} is fixed; a grid over it is a single point")
+            lo = max(d.nominal - n_sigma * d.std, d.low)
+            hi = min(d.nominal + n_sigma * d.std, d.high)
+            axes.append(torch.linspace(lo, hi, n, dtype=dtype))
+        td = self.nominal((n, n), dtype=dtype)
+        gx, gy = torch.meshgrid(axes[0], axes[1], indexing="ij")
+        td[x] = gx.contiguous()
+        td[y] = gy.contiguous()
+        return axes[0], axes[1], td
+
+    def __repr__(self) -> str:
+        lines = [f"{type(self).__name__}("]
+        for p in self.parameters.values():
+            lines.append(f"  {p.name} [{p.kind.value}]: {p.distribution},")
+        lines.append(")")
+        return "\n".join(lines)
+
+
+def truncated_relative(mean: float, rel_std: float, lo: float = 0.1, hi: float = 1.9) -> TruncatedNormal:
+    """N(mean, (rel_std·mean)²) truncated to ``[lo·mean, hi·mean]``, symmetric about the mean."""
+    return TruncatedNormal(mean, rel_std * mean, lo * mean, hi * mean)
+
+
+def noise(std: float) -> TruncatedNormal:
+    """Zero-mean Gaussian noise; a std of 0 turns it off."""
+    return TruncatedNormal(0.0, std)
+
