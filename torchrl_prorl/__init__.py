@@ -1,4 +1,6 @@
 """torchrl_prorl: Proximal Reliability Optimization as TorchRL components."""
+from torchrl_prorl.envs import ProbabilisticEnv
+from torchrl_prorl.policy import load_policy
 from torchrl_prorl.tasks import CartPole, Pendulum, Task, make_task
 from torchrl_prorl.uncertainty import Fixed, Kind, Parameter, TruncatedNormal, Uncertainty, Uniform
 
@@ -8,9 +10,11 @@ __all__ = [
     "Kind",
     "Parameter",
     "Pendulum",
+    "ProbabilisticEnv",
     "Task",
     "TruncatedNormal",
     "Uncertainty",
     "Uniform",
+    "load_policy",
     "make_task",
 ]

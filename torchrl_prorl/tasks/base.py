@@ -38,6 +38,8 @@ class Task(ABC):
             (``None`` where the coordinate is observed exactly).
         control_noise: the Φ parameter added to the applied control.
         state_low, state_high: the box of states the Latin hypercube covers.
+        observation_scale: a typical magnitude of each observation coordinate (networks divide
+            by it).
         threshold: the paper's ``r_threshold``.
         horizon: episode length.
         discrete: whether actions are one-hot choices (else a continuous box).
@@ -53,6 +55,7 @@ class Task(ABC):
     control_noise: str
     state_low: tuple[float, ...]
     state_high: tuple[float, ...]
+    observation_scale: tuple[float, ...]
     threshold: float
     horizon: int = 200
     discrete: bool

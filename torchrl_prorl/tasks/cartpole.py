@@ -53,6 +53,7 @@ class CartPole(Task):
     control_noise = "noise_force"
     state_low = (-_X_LIMIT, -3.0, -_THETA_LIMIT, -3.5)
     state_high = (_X_LIMIT, 3.0, _THETA_LIMIT, 3.5)
+    observation_scale = state_high
     threshold = 1.0
     discrete = True
     tau = 0.02

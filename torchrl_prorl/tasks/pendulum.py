@@ -34,7 +34,7 @@ class Pendulum(Task):
         >>> phi = task.default_uncertainty().nominal((1,))
         >>> s = torch.tensor([[0.0, 0.0]])
         >>> task.step(s, task.control(torch.tensor([[2.0]]), torch.zeros(1)), phi)
-        tensor([[0.0075, 0.3000]])
+        tensor([[0.0150, 0.3000]])
     """
 
     name = "pendulum"
@@ -55,6 +55,7 @@ class Pendulum(Task):
                 raise ValueError(f"{name} must be > 0, got {value}")
         self.max_torque = float(max_torque)
         self.max_speed = float(max_speed)
+        self.observation_scale = (1.0, 1.0, self.max_speed)
         self.state_low = (-math.pi, -self.max_speed)
         self.state_high = (math.pi, self.max_speed)
         self.control_low = (-self.max_torque,)
