@@ -1,5 +1,6 @@
 """torchrl_prorl: Proximal Reliability Optimization as TorchRL components."""
-from torchrl_prorl.envs import ProbabilisticEnv
+from torchrl_prorl.data import LatinHypercubeSource, RandomRolloutSource
+from torchrl_prorl.envs import ProbabilisticEnv, UncertainPhysics, make_gym_env
 from torchrl_prorl.policy import load_policy
 from torchrl_prorl.tasks import CartPole, Pendulum, Task, make_task
 from torchrl_prorl.uncertainty import Fixed, Kind, Parameter, TruncatedNormal, Uncertainty, Uniform
@@ -8,13 +9,17 @@ __all__ = [
     "CartPole",
     "Fixed",
     "Kind",
+    "LatinHypercubeSource",
     "Parameter",
     "Pendulum",
     "ProbabilisticEnv",
+    "RandomRolloutSource",
     "Task",
     "TruncatedNormal",
     "Uncertainty",
+    "UncertainPhysics",
     "Uniform",
     "load_policy",
+    "make_gym_env",
     "make_task",
 ]

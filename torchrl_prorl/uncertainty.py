@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from enum import Enum
 from typing import Iterable, Sequence
 
 import torch
+from scipy import special
 from tensordict import TensorDict
 
 __all__ = ["Kind", "TruncatedNormal", "Uniform", "Fixed", "Parameter", "Uncertainty"]
@@ -69,13 +71,19 @@ class TruncatedNormal:
     def nominal(self) -> float:
         return self.mean
 
+    @cached_property
+    def _cdf_bounds(self) -> tuple[float, float]:
+        """Φ((low - mean) / std) and Φ((high - mean) / std) of the untruncated normal."""
+        return (
+            float(special.ndtr((self.low - self.mean) / self.std)),
+            float(special.ndtr((self.high - self.mean) / self.std)),
+        )
+
     def icdf(self, u: torch.Tensor) -> torch.Tensor:
         if self.std == 0:
             return torch.full_like(u, self.mean)
-        u64 = u.double()
-        a = torch.special.ndtr(torch.tensor((self.low - self.mean) / self.std, dtype=torch.float64))
-        b = torch.special.ndtr(torch.tensor((self.high - self.mean) / self.std, dtype=torch.float64))
-        p = (a + u64 * (b - a)).clamp(_EPS, 1 - _EPS)
+        a, b = self._cdf_bounds
+        p = (a + u.double() * (b - a)).clamp(_EPS, 1 - _EPS)
         x = self.mean + self.std * torch.special.ndtri(p)
         return x.clamp(self.low, self.high).to(u.dtype)
 

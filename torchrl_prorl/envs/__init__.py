@@ -1,5 +1,6 @@
 """EnvBase classes: the exact probabilistic env, the surrogate, the gymnasium bridge."""
 from torchrl_prorl.envs.base import VARIATIONS, TaskEnv
+from torchrl_prorl.envs.gym_bridge import UncertainPhysics, make_gym_env
 from torchrl_prorl.envs.probabilistic import ProbabilisticEnv
 
-__all__ = ["TaskEnv", "ProbabilisticEnv", "VARIATIONS"]
+__all__ = ["TaskEnv", "ProbabilisticEnv", "UncertainPhysics", "VARIATIONS", "make_gym_env"]

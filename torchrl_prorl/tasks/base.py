@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from functools import cached_property
 from typing import Mapping, Sequence
 
 import torch
@@ -41,6 +42,7 @@ class Task(ABC):
         observation_scale: a typical magnitude of each observation coordinate (networks divide
             by it).
         threshold: the paper's ``r_threshold``.
+        reward_scale: the magnitude of the task reward's range (for normalising it).
         horizon: episode length.
         discrete: whether actions are one-hot choices (else a continuous box).
     """
@@ -57,6 +59,7 @@ class Task(ABC):
     state_high: tuple[float, ...]
     observation_scale: tuple[float, ...]
     threshold: float
+    reward_scale: float
     horizon: int = 200
     discrete: bool
 
@@ -138,9 +141,13 @@ class Task(ABC):
                 f"({', '.join(self.state_names)}), got {tuple(state.shape)}"
             )
 
+    @cached_property
+    def _unbatched_action_spec(self) -> TensorSpec:
+        return self.action_spec()
+
     def check_action(self, action: torch.Tensor) -> None:
         """Raises a clear error for an action of the wrong type or trailing shape."""
-        spec = self.action_spec()
+        spec = self._unbatched_action_spec
         if not isinstance(action, torch.Tensor):
             raise TypeError(f"action of {self.name} must be a tensor, got {_describe(action)}")
         if isinstance(spec, OneHot):

@@ -55,6 +55,7 @@ class CartPole(Task):
     state_high = (_X_LIMIT, 3.0, _THETA_LIMIT, 3.5)
     observation_scale = state_high
     threshold = 1.0
+    reward_scale = 1.0
     discrete = True
     tau = 0.02
 

@@ -56,6 +56,7 @@ class Pendulum(Task):
         self.max_torque = float(max_torque)
         self.max_speed = float(max_speed)
         self.observation_scale = (1.0, 1.0, self.max_speed)
+        self.reward_scale = math.pi**2 + 0.1 * self.max_speed**2 + 0.001 * self.max_torque**2
         self.state_low = (-math.pi, -self.max_speed)
         self.state_high = (math.pi, self.max_speed)
         self.control_low = (-self.max_torque,)

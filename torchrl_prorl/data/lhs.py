@@ -1,0 +1,123 @@
+"""The Latin-hypercube transition source: a global, stratified one-step dataset (PRO-RL step 1)."""
+from __future__ import annotations
+
+import torch
+from scipy.stats import qmc
+from tensordict import TensorDict
+from tqdm.auto import tqdm
+
+from torchrl_prorl.data.storage import TransitionSource, make_transitions
+from torchrl_prorl.tasks import Task
+from torchrl_prorl.uncertainty import Uncertainty
+
+__all__ = ["LatinHypercubeSource"]
+
+
+class LatinHypercubeSource(TransitionSource):
+    """Transitions at the points of a joint Latin hypercube over (state, action, φ, control noise).
+
+    The unit cube has one column per state coordinate (scaled to the task's LHS box
+    ``state_low``/``state_high``), one per action coordinate (a discrete task's action is
+    ``floor(num_actions · u)``, a continuous one is scaled to ``control_low``/``control_high``),
+    one per physics parameter and one for the control noise (both mapped through the inverse
+    CDF of their distribution in Φ). Every one-dimensional marginal therefore puts exactly one
+    of the N points in each of N equal-probability strata. The exact physics run ONE step from
+    each point, batched in chunks. Observation noise is not part of the data: it is a known
+    measurement model, not something the dynamics network learns.
+
+    Each call of :meth:`sample` draws a fresh hypercube of its own size from the continuing
+    random stream, as :class:`scipy.stats.qmc.LatinHypercube` does.
+
+    Args:
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        seed: the seed of the sampler (see :class:`~torchrl_prorl.data.TransitionSource`).
+        scramble: place each point uniformly inside its cell; ``False`` puts it at the centre.
+        dtype: the dtype of the floating entries, ``torch.float32`` or ``torch.float64``.
+        chunk_size: the number of points the physics step at once.
+
+    Examples:
+        >>> from torchrl_prorl.data import LatinHypercubeSource
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> source = LatinHypercubeSource(CartPole(), seed=0)
+        >>> source.columns[4:]  # after the state: the action, φ, the control noise
+        ('action', 'masscart', 'masspole', 'pole_length', 'gravity', 'noise_force')
+        >>> td = source.sample(1000)
+        >>> td["action"].sum(0)  # exactly half the points push each way
+        tensor([500, 500])
+        >>> td["next", "state"].shape, td["params", "masspole"].shape
+        (torch.Size([1000, 4]), torch.Size([1000]))
+    """
+
+    kind = "latin_hypercube"
+
+    def __init__(
+        self,
+        task: Task,
+        uncertainty: Uncertainty | None = None,
+        *,
+        seed: int | None = None,
+        scramble: bool = True,
+        dtype: torch.dtype = torch.float32,
+        chunk_size: int = 2**16,
+    ) -> None:
+        super().__init__(task, uncertainty, seed=seed, dtype=dtype)
+        if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+            raise ValueError(f"chunk_size must be an int >= 1, got {chunk_size!r}")
+        self.scramble = bool(scramble)
+        self.chunk_size = chunk_size
+        self._num_actions = task.action_spec().space.n if task.discrete else None
+        self._action_dim = 1 if task.discrete else len(task.control_low)
+        action_names = ("action",) if self._action_dim == 1 else tuple(
+            f"action_{i}" for i in range(self._action_dim)
+        )
+        self._phi = Uncertainty([*self.dynamics_uncertainty.parameters.values(),
+                                 *self.control_uncertainty.parameters.values()])
+        self.columns: tuple[str, ...] = (*task.state_names, *action_names, *self._phi.names)
+        self.sampler = qmc.LatinHypercube(len(self.columns), scramble=self.scramble, rng=self.seed)
+
+    def points(self, n: int) -> torch.Tensor:
+        """A fresh Latin hypercube of ``n`` points in the unit cube, ``[n, len(columns)]`` float64.
+
+        Column ``i`` is the probability level of ``columns[i]``.
+        """
+        return torch.from_numpy(self.sampler.random(n))
+
+    def transitions(self, u: torch.Tensor, *, progress: bool = False) -> TensorDict:
+        """Maps unit-cube points ``u`` ``[n, len(columns)]`` to transitions of the exact physics.
+
+        Keyword Args:
+            progress: show a tqdm progress bar over the chunks.
+        """
+        if u.ndim != 2 or u.shape[1] != len(self.columns):
+            raise ValueError(
+                f"u must have shape [n, {len(self.columns)}] (columns {self.columns}), "
+                f"got {tuple(u.shape)}"
+            )
+        chunks = []
+        with tqdm(total=u.shape[0], desc=f"LHS {self.task.name}", unit="step",
+                  disable=not progress) as bar:
+            for chunk in u.double().split(self.chunk_size):
+                chunks.append(self._transitions(chunk))
+                bar.update(chunk.shape[0])
+        return torch.cat(chunks) if len(chunks) > 1 else chunks[0]
+
+    def _transitions(self, u: torch.Tensor) -> TensorDict:
+        d, k = self.task.state_dim, self._action_dim
+        low, high = self.task.state_box(torch.float64)
+        state = (low + u[:, :d] * (high - low)).to(self.dtype)
+        if self._num_actions is not None:
+            index = (u[:, d] * self._num_actions).long().clamp_max(self._num_actions - 1)
+            action = torch.nn.functional.one_hot(index, self._num_actions)
+        else:
+            low, high = (torch.tensor(b, dtype=torch.float64)
+                         for b in (self.task.control_low, self.task.control_high))
+            action = (low + u[:, d : d + k] * (high - low)).to(self.dtype)
+        phi = self._phi.icdf(u[:, d + k :]).to(self.dtype)
+        control = self.task.control(action, phi[self.task.control_noise])
+        return make_transitions(self.task, state, action, control, phi)
+
+    def _sample(self, n: int, progress: bool) -> TensorDict:
+        return self.transitions(self.points(n), progress=progress)

@@ -1,0 +1,100 @@
+"""Transitions of random-policy episodes: the paper's contrast to the Latin hypercube."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict
+from tqdm.auto import tqdm
+
+from torchrl_prorl.data.storage import TransitionSource, make_transitions
+from torchrl_prorl.tasks import Task
+from torchrl_prorl.uncertainty import Uncertainty
+
+__all__ = ["RandomRolloutSource"]
+
+
+class RandomRolloutSource(TransitionSource):
+    """Transitions collected by a uniformly random policy on the exact physics under Φ.
+
+    ``num_envs`` episodes run side by side from p0 (``task.initial_state``), each under its
+    own φ drawn from Φ; the policy picks each action uniformly (a random one-hot for a
+    discrete task, a uniform control in ``control_low``/``control_high`` otherwise) and fresh
+    control noise is drawn every step. An episode that terminates or reaches the task's
+    horizon restarts with a new initial state and a new φ. The transitions come out in the
+    same format as :class:`~torchrl_prorl.data.LatinHypercubeSource`'s, time-major: the
+    ``num_envs`` transitions of step 1, then those of step 2, ... Each call of :meth:`sample`
+    starts new episodes.
+
+    The data cover only what random episodes reach, which is the point of the ablation
+    "LHS vs random rollouts".
+
+    Args:
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        seed: the seed of the source's generator.
+        dtype: the dtype of the floating entries.
+        num_envs: the number of episodes run side by side.
+
+    Examples:
+        >>> from torchrl_prorl.data import RandomRolloutSource
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> td = RandomRolloutSource(CartPole(), seed=0, num_envs=16).sample(100)
+        >>> td.shape, td["action"].dtype
+        (torch.Size([100]), torch.int64)
+    """
+
+    kind = "random_rollout"
+
+    def __init__(
+        self,
+        task: Task,
+        uncertainty: Uncertainty | None = None,
+        *,
+        seed: int | None = None,
+        dtype: torch.dtype = torch.float32,
+        num_envs: int = 1024,
+    ) -> None:
+        super().__init__(task, uncertainty, seed=seed, dtype=dtype)
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        self.num_envs = num_envs
+        self.rng = torch.Generator().manual_seed(self.seed)
+
+    def _random_action(self, shape: tuple[int, ...]) -> torch.Tensor:
+        if self.task.discrete:
+            n = self.task.action_spec().space.n
+            index = torch.randint(n, shape, generator=self.rng)
+            return torch.nn.functional.one_hot(index, n)
+        low, high = (torch.tensor(b, dtype=self.dtype)
+                     for b in (self.task.control_low, self.task.control_high))
+        u = torch.rand(*shape, len(low), generator=self.rng, dtype=self.dtype)
+        return low + u * (high - low)
+
+    def _draw(self, phi: Uncertainty, shape: tuple[int, ...]) -> TensorDict:
+        return phi.sample(shape, generator=self.rng, dtype=self.dtype)
+
+    def _sample(self, n: int, progress: bool) -> TensorDict:
+        B = (self.num_envs,)
+        state = self.task.initial_state(B, generator=self.rng, dtype=self.dtype)
+        params = self._draw(self.dynamics_uncertainty, B)
+        t = torch.zeros(B, dtype=torch.int64)
+        steps, collected = [], 0
+        with tqdm(total=n, desc=f"random rollouts {self.task.name}", unit="step",
+                  disable=not progress) as bar:
+            while collected < n:
+                action = self._random_action(B)
+                noise = self._draw(self.control_uncertainty, B)[self.task.control_noise]
+                td = make_transitions(self.task, state, action, self.task.control(action, noise),
+                                      params)
+                steps.append(td)
+                collected += td.shape[0]
+                bar.update(min(td.shape[0], n - bar.n))
+                t += 1
+                restart = td["next", "terminated"].squeeze(-1) | (t >= self.task.horizon)
+                fresh_state = self.task.initial_state(B, generator=self.rng, dtype=self.dtype)
+                fresh_params = self._draw(self.dynamics_uncertainty, B)
+                state = torch.where(restart.unsqueeze(-1), fresh_state, td["next", "state"])
+                params = fresh_params.where(restart, td["params"])
+                t = torch.where(restart, 0, t)
+        return torch.cat(steps)[:n]

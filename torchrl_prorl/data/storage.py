@@ -1,0 +1,453 @@
+"""The transition dataset: its format, the base of its sources, saving and loading.
+
+A dataset is a TensorDict of N one-step transitions of a task's exact physics:
+
+- ``"state"`` ``[N, state_dim]``, ``"action"`` ``[N, *action_shape]`` (one-hot int64 for a
+  discrete task), ``"control"`` ``[N, 1]`` (the applied control, control noise included),
+  ``"params"`` (one ``[N]`` entry per physics parameter of the task);
+- ``("next", "state")`` ``[N, state_dim]``, ``("next", "reward")`` ``[N, 1]`` and
+  ``("next", "terminated")`` ``[N, 1]`` bool.
+
+On disk a dataset is a directory holding the memory-mapped TensorDict under ``data/`` and a
+``metadata.json`` (format version, N, where it came from, the layout of every entry and a
+checksum). The directory is written under a temporary name and renamed into place once
+complete, so an interrupted save never leaves a directory that loads.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import tempfile
+from abc import ABC, abstractmethod
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import LazyTensorStorage, ReplayBuffer, TensorStorage
+
+from torchrl_prorl.tasks import Task
+from torchrl_prorl.uncertainty import Uncertainty
+
+__all__ = [
+    "FORMAT_VERSION",
+    "TRANSITION_KEYS",
+    "DatasetError",
+    "TransitionSource",
+    "make_transitions",
+    "save_dataset",
+    "read_metadata",
+    "load_dataset",
+    "load_buffer",
+]
+
+logger = logging.getLogger(__name__)
+
+FORMAT_VERSION = 1
+TRANSITION_KEYS = (
+    "state",
+    "action",
+    "control",
+    "params",
+    ("next", "state"),
+    ("next", "reward"),
+    ("next", "terminated"),
+)
+_FORMAT = "torchrl_prorl.transitions"
+_METADATA = "metadata.json"
+_DATA = "data"
+# Written by this module: a caller's metadata may not set them.
+_RESERVED = ("format", "format_version", "n", "entries", "sha256")
+
+
+class DatasetError(RuntimeError):
+    """A dataset directory that is incomplete, corrupt or of another format."""
+
+
+def make_transitions(
+    task: Task,
+    state: torch.Tensor,
+    action: torch.Tensor,
+    control: torch.Tensor,
+    params: Mapping[str, torch.Tensor],
+) -> TensorDict:
+    """Runs the task's exact physics one step from each state and assembles the transitions.
+
+    Args:
+        task: the task.
+        state: the states ``[N, state_dim]``.
+        action: the actions ``[N, *action_shape]``.
+        control: the applied controls ``[N, 1]``, control noise included.
+        params: each physics parameter of the task, ``[N]``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.data import make_transitions
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> task = CartPole()
+        >>> action = torch.tensor([[0, 1], [1, 0]])
+        >>> td = make_transitions(task, torch.zeros(2, 4), action,
+        ...     task.control(action, torch.zeros(2)), task.default_uncertainty().nominal((2,)))
+        >>> td["next", "state"].shape, td["next", "terminated"].any().item()
+        (torch.Size([2, 4]), False)
+    """
+    n = state.shape[:1]
+    params = TensorDict({k: params[k] for k in task.physics_parameters}, batch_size=n)
+    next_state = task.step(state, control, params)
+    return TensorDict(
+        state=state,
+        action=action,
+        control=control,
+        params=params,
+        next=TensorDict(
+            state=next_state,
+            reward=task.reward(next_state, control),
+            terminated=task.terminated(next_state),
+            batch_size=n,
+        ),
+        batch_size=n,
+    )
+
+
+class TransitionSource(ABC):
+    """Something that draws one-step transitions of a task's exact physics under Φ.
+
+    Subclasses implement :meth:`sample`; this base checks the arguments, keeps the parts of Φ
+    the physics read (the physics parameters and the control noise; observation noise is a
+    known measurement model and is not part of the data) and turns samples into replay buffers
+    and saved datasets.
+
+    Args:
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        seed: the seed of the source's random numbers; ``None`` draws one from torch's global
+            generator (so ``torch.manual_seed`` makes it reproducible) and records it.
+        dtype: ``torch.float32`` or ``torch.float64``, the dtype of every floating entry.
+    """
+
+    #: recorded in the metadata of saved datasets.
+    kind: str
+
+    def __init__(
+        self,
+        task: Task,
+        uncertainty: Uncertainty | None = None,
+        *,
+        seed: int | None = None,
+        dtype: torch.dtype = torch.float32,
+    ) -> None:
+        if not isinstance(task, Task):
+            raise TypeError(f"task must be a torchrl_prorl Task, got {type(task).__name__}")
+        uncertainty = uncertainty if uncertainty is not None else task.default_uncertainty()
+        if not isinstance(uncertainty, Uncertainty):
+            raise TypeError(f"uncertainty must be an Uncertainty, got {type(uncertainty).__name__}")
+        task.check_uncertainty(uncertainty)
+        if dtype not in (torch.float32, torch.float64):
+            raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
+        if seed is None:
+            seed = int(torch.empty((), dtype=torch.int64).random_().item())
+        elif isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be an int >= 0 or None, got {seed!r}")
+        self.task = task
+        self.uncertainty = uncertainty
+        self.seed = int(seed)
+        self.dtype = dtype
+        self.dynamics_uncertainty = Uncertainty(uncertainty[n] for n in task.physics_parameters)
+        self.control_uncertainty = Uncertainty([uncertainty[task.control_noise]])
+        self._draws = 0
+
+    @abstractmethod
+    def _sample(self, n: int, progress: bool) -> TensorDict:
+        """``n`` transitions (``n`` already checked)."""
+
+    def sample(self, n: int, *, progress: bool = False) -> TensorDict:
+        """Draws ``n`` transitions in the dataset format of :mod:`torchrl_prorl.data.storage`.
+
+        Args:
+            n: the number of transitions, N >= 1.
+
+        Keyword Args:
+            progress: show a tqdm progress bar over the exact-physics steps.
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"n (the number of transitions) must be an int >= 1, got {n!r}")
+        td = self._sample(int(n), progress)
+        self._draws += 1
+        return td
+
+    def metadata(self) -> dict[str, Any]:
+        """Where the last sample came from: source kind, task, seed, dtype, Φ, and ``draw``.
+
+        ``draw`` counts the samples drawn before it since seeding (0: a fresh source with the
+        same seed reproduces it); ``None`` before the first sample.
+        """
+        return {
+            "source": self.kind,
+            "task": self.task.name,
+            "seed": self.seed,
+            "draw": self._draws - 1 if self._draws else None,
+            "dtype": str(self.dtype).removeprefix("torch."),
+            "uncertainty": repr(self.uncertainty),
+        }
+
+    def make_buffer(
+        self,
+        n: int,
+        path: str | os.PathLike | None = None,
+        *,
+        overwrite: bool = False,
+        progress: bool = False,
+        **buffer_kwargs,
+    ) -> ReplayBuffer:
+        """A replay buffer holding ``n`` fresh transitions.
+
+        Args:
+            n: the number of transitions.
+            path: ``None`` keeps them in memory (a :class:`~torchrl.data.LazyTensorStorage`);
+                a directory saves them there with :func:`save_dataset` and returns
+                :func:`load_buffer` of it, a buffer over the memory-mapped files.
+
+        Keyword Args:
+            overwrite: replace a dataset already saved at ``path``.
+            progress: show a progress bar.
+            **buffer_kwargs: passed to :class:`~torchrl.data.ReplayBuffer`
+                (``batch_size``, ``sampler``, ...).
+
+        Examples:
+            >>> import tempfile
+            >>> from torchrl_prorl.data import LatinHypercubeSource, load_buffer
+            >>> from torchrl_prorl.tasks import Pendulum
+            >>> source = LatinHypercubeSource(Pendulum(), seed=0)
+            >>> buffer = source.make_buffer(64, batch_size=32)
+            >>> len(buffer), buffer.sample()["next", "state"].shape
+            (64, torch.Size([32, 2]))
+            >>> with tempfile.TemporaryDirectory() as tmp:
+            ...     saved = source.make_buffer(64, f"{tmp}/pendulum_lhs")
+            ...     len(load_buffer(f"{tmp}/pendulum_lhs"))
+            64
+        """
+        td = self.sample(n, progress=progress)
+        if path is None:
+            buffer = ReplayBuffer(storage=LazyTensorStorage(td.shape[0]), **buffer_kwargs)
+            buffer.extend(td)
+            return buffer
+        save_dataset(td, path, metadata=self.metadata(), overwrite=overwrite)
+        return load_buffer(path, **buffer_kwargs)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(task={self.task!r}, seed={self.seed}, dtype={self.dtype})"
+
+
+# -- saving and loading ---------------------------------------------------------------------
+
+
+def _key_name(key: str | tuple[str, ...]) -> str:
+    return ".".join(key) if isinstance(key, tuple) else key
+
+
+def _entries(td: TensorDictBase) -> dict[str, dict[str, Any]]:
+    return {
+        _key_name(k): {"shape": list(v.shape), "dtype": str(v.dtype).removeprefix("torch.")}
+        for k, v in sorted(td.items(True, True), key=lambda kv: _key_name(kv[0]))
+    }
+
+
+def _checksum(td: TensorDictBase) -> str:
+    digest = hashlib.sha256()
+    for k, v in sorted(td.items(True, True), key=lambda kv: _key_name(kv[0])):
+        digest.update(_key_name(k).encode())
+        digest.update(v.contiguous().view(-1).view(torch.uint8).numpy().data)
+    return digest.hexdigest()
+
+
+def _check_format(td: TensorDictBase) -> None:
+    if not isinstance(td, TensorDictBase):
+        raise TypeError(f"a dataset must be a TensorDict, got {type(td).__name__}")
+    if td.batch_dims != 1:
+        raise ValueError(f"a dataset must have batch size [N], got {list(td.batch_size)}")
+    missing = [k for k in TRANSITION_KEYS if k not in td.keys(True)]
+    if missing:
+        raise ValueError(f"a dataset must hold the keys {list(TRANSITION_KEYS)}; missing {missing}")
+
+
+def _write_metadata(directory: Path, record: dict[str, Any]) -> None:
+    with open(directory / _METADATA, "w") as file:
+        json.dump(record, file, indent=2)
+        file.flush()
+        os.fsync(file.fileno())
+
+
+def _is_dataset(path: Path) -> bool:
+    return (path / _METADATA).is_file()
+
+
+def save_dataset(
+    td: TensorDictBase,
+    path: str | os.PathLike,
+    *,
+    metadata: Mapping[str, Any] | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Saves a transition dataset to the directory ``path``, atomically.
+
+    The data are memory-mapped into a temporary sibling directory, the metadata (format
+    version, N, ``metadata``, the layout of each entry, a SHA-256 of the data) are written last,
+    and the directory is then renamed to ``path``. An error or a killed process at any point
+    leaves ``path`` as it was: nothing at ``path`` loads unless the save completed.
+
+    Args:
+        td: the transitions, a TensorDict of batch size ``[N]`` with the dataset keys.
+        path: the directory to create.
+
+    Keyword Args:
+        metadata: JSON-serialisable facts to keep with the data (task, seed, ...).
+        overwrite: replace a dataset already saved at ``path``. A directory that is not empty
+            and holds no dataset is never replaced.
+
+    Returns:
+        the path of the dataset.
+
+    Raises:
+        FileExistsError: if ``path`` holds a dataset and ``overwrite`` is False, or holds
+            something else.
+        ValueError: if ``td`` lacks a dataset key or ``metadata`` sets a reserved key.
+    """
+    _check_format(td)
+    metadata = dict(metadata or {})
+    clash = [k for k in _RESERVED if k in metadata]
+    if clash:
+        raise ValueError(f"metadata may not set the reserved keys {clash}")
+    path = Path(path)
+    target = path.resolve()
+    if target.exists():
+        if not target.is_dir():
+            raise FileExistsError(f"{path} exists and is not a directory")
+        if _is_dataset(target):
+            if not overwrite:
+                raise FileExistsError(f"{path} already holds a dataset; pass overwrite=True")
+        elif any(target.iterdir()):
+            raise FileExistsError(
+                f"{path} is not empty and holds no dataset; refusing to replace it"
+            )
+    record = {
+        "format": _FORMAT,
+        "format_version": FORMAT_VERSION,
+        "n": int(td.shape[0]),
+        **metadata,
+        "entries": _entries(td),
+        "sha256": _checksum(td),
+    }
+    json.dumps(record)  # fail on unserialisable metadata before writing anything
+    target.parent.mkdir(parents=True, exist_ok=True)
+    # A sibling is on the same file system, so a rename moves it into place at once.
+    work = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+    new, old = work / "new", work / "old"
+    try:
+        new.mkdir()
+        td.memmap(new / _DATA, copy_existing=True)
+        _write_metadata(new, record)
+        if target.exists():
+            os.rename(target, old)
+            try:
+                os.rename(new, target)
+            except BaseException:
+                os.rename(old, target)
+                raise
+        else:
+            os.rename(new, target)
+    finally:
+        # Keep the old dataset if it could not be moved back.
+        if target.exists() or not old.exists():
+            shutil.rmtree(work, ignore_errors=True)
+    logger.info("saved %d transitions to %s", record["n"], path)
+    return path
+
+
+def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
+    """The metadata of the dataset saved at ``path``, checked for format and version.
+
+    Raises:
+        FileNotFoundError: if ``path`` does not exist.
+        DatasetError: if ``path`` holds no complete dataset of this format and version.
+    """
+    path = Path(path)
+    if not path.is_dir():
+        raise FileNotFoundError(f"no dataset directory at {path}")
+    if not _is_dataset(path):
+        raise DatasetError(
+            f"{path} holds no {_METADATA}: it is not a dataset, or its save did not complete"
+        )
+    try:
+        with open(path / _METADATA) as file:
+            record = json.load(file)
+    except (OSError, ValueError) as err:
+        raise DatasetError(f"{path / _METADATA} is unreadable or corrupt: {err}") from err
+    if not isinstance(record, dict) or record.get("format") != _FORMAT:
+        raise DatasetError(f"{path} is not a {_FORMAT} dataset")
+    if record.get("format_version") != FORMAT_VERSION:
+        raise DatasetError(
+            f"{path} has format version {record.get('format_version')!r}; this code reads "
+            f"version {FORMAT_VERSION}"
+        )
+    return record
+
+
+def load_dataset(path: str | os.PathLike, *, verify: bool = True) -> TensorDict:
+    """Loads the dataset saved at ``path`` as a memory-mapped TensorDict.
+
+    The files are mapped copy-on-write: writing into the result never changes the dataset.
+
+    Args:
+        path: the dataset directory written by :func:`save_dataset`.
+
+    Keyword Args:
+        verify: recompute the checksum of the data (reads every byte once).
+
+    Raises:
+        FileNotFoundError: if ``path`` does not exist.
+        DatasetError: if the dataset is incomplete, corrupt or of another format.
+
+    Examples:
+        >>> import tempfile
+        >>> from torchrl_prorl.data import LatinHypercubeSource, load_dataset, save_dataset
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> source = LatinHypercubeSource(CartPole(), seed=0)
+        >>> td = source.sample(100)
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     _ = save_dataset(td, f"{tmp}/cartpole_lhs", metadata=source.metadata())
+        ...     (load_dataset(f"{tmp}/cartpole_lhs") == td).all()
+        True
+    """
+    record = read_metadata(path)
+    path = Path(path)
+    try:
+        td = TensorDict.load_memmap(path / _DATA, mode="r")
+    except Exception as err:
+        raise DatasetError(f"the data of {path} cannot be loaded: {err}") from err
+    if td.batch_size != (record["n"],) or _entries(td) != record["entries"]:
+        raise DatasetError(
+            f"the data of {path} do not match its metadata: expected N={record['n']} and entries "
+            f"{record['entries']}, found batch size {list(td.batch_size)} and {_entries(td)}"
+        )
+    if verify and _checksum(td) != record["sha256"]:
+        raise DatasetError(f"the data of {path} are corrupt: their checksum does not match")
+    return td
+
+
+def load_buffer(path: str | os.PathLike, *, verify: bool = True, **buffer_kwargs) -> ReplayBuffer:
+    """A replay buffer over the memory-mapped dataset saved at ``path``.
+
+    Args:
+        path: the dataset directory written by :func:`save_dataset`.
+
+    Keyword Args:
+        verify: check the data's checksum (see :func:`load_dataset`).
+        **buffer_kwargs: passed to :class:`~torchrl.data.ReplayBuffer`.
+    """
+    return ReplayBuffer(storage=TensorStorage(load_dataset(path, verify=verify)), **buffer_kwargs)

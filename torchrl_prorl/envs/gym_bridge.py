@@ -1,0 +1,317 @@
+"""The bridge to gymnasium's own environments: φ drawn from Φ and applied to their attributes.
+
+Final validation runs on gymnasium itself (DESIGN.md, "The real environment is gymnasium's"):
+:class:`UncertainPhysics` wraps gymnasium's ``CartPole-v1`` / ``Pendulum-v1``, sets the episode's
+physical and environmental parameters on the unwrapped env, perturbs the applied control and
+returns the observation of the noisy measured state, with the same draws, measurement model and
+time variation as :class:`~torchrl_prorl.envs.ProbabilisticEnv`.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium.envs.classic_control import CartPoleEnv, PendulumEnv
+from tensordict import TensorDict
+from torchrl.envs import GymWrapper
+
+from torchrl_prorl.envs.probabilistic import ProbabilisticEnv
+from torchrl_prorl.tasks import Task
+from torchrl_prorl.uncertainty import Uncertainty
+
+__all__ = ["UncertainPhysics", "make_gym_env", "apply_physics", "apply_control"]
+
+
+class _CartPoleBinding:
+    env_class = CartPoleEnv
+
+    @staticmethod
+    def apply_physics(env: CartPoleEnv, task: Task, params: Mapping[str, float]) -> None:
+        env.tau = task.tau
+        env.kinematics_integrator = "euler"
+        env.masscart = params["masscart"]
+        env.masspole = params["masspole"]
+        env.length = params["pole_length"] / 2  # gymnasium's length is half the pole's
+        env.gravity = params["gravity"]
+        # gymnasium computes these once, in __init__
+        env.total_mass = env.masspole + env.masscart
+        env.polemass_length = env.masspole * env.length
+
+    @staticmethod
+    def apply_control(env: CartPoleEnv, control: float) -> int:
+        # gymnasium pushes with ±force_mag: a noisy force u is a push of magnitude |u|
+        env.force_mag = abs(control)
+        return int(control > 0)
+
+    @staticmethod
+    def action_space(task: Task) -> gym.Space:
+        return gym.spaces.Discrete(2)
+
+    @staticmethod
+    def action_tensor(action: Any) -> torch.Tensor:
+        if np.ndim(action) != 0 or action not in (0, 1):
+            raise ValueError(f"action of cartpole must be 0 (left) or 1 (right), got {action!r}")
+        return torch.nn.functional.one_hot(torch.tensor(int(action)), 2)
+
+
+class _PendulumBinding:
+    env_class = PendulumEnv
+
+    @staticmethod
+    def apply_physics(env: PendulumEnv, task: Task, params: Mapping[str, float]) -> None:
+        env.dt = task.dt
+        env.max_speed = task.max_speed
+        env.max_torque = task.max_torque
+        env.m, env.l, env.g = params["m"], params["l"], params["g"]
+
+    @staticmethod
+    def apply_control(env: PendulumEnv, control: float) -> np.ndarray:
+        # gymnasium clips the torque to ±max_torque itself, as Pendulum.step does
+        return np.array([control], dtype=np.float64)
+
+    @staticmethod
+    def action_space(task: Task) -> gym.Space:
+        # gymnasium copies max_torque into its action space once, at construction
+        return gym.spaces.Box(-task.max_torque, task.max_torque, shape=(1,), dtype=np.float32)
+
+    @staticmethod
+    def action_tensor(action: Any) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(action, dtype=np.float64)).reshape(-1)
+
+
+_BINDINGS = {"CartPole-v1": _CartPoleBinding, "Pendulum-v1": _PendulumBinding}
+
+
+def _binding_for(env: gym.Env, task: Task):
+    binding = _BINDINGS.get(task.gym_id)
+    if binding is None:
+        raise ValueError(
+            f"task {task.name!r} has gym_id {task.gym_id!r}, which has no gymnasium bridge; "
+            f"bridged ids: {sorted(_BINDINGS)}"
+        )
+    if not isinstance(env.unwrapped, binding.env_class):
+        raise ValueError(
+            f"env for task {task.name!r} must be gymnasium's {binding.env_class.__name__} "
+            f"({task.gym_id}), got {type(env.unwrapped).__name__}"
+        )
+    return binding
+
+
+def apply_physics(env: gym.Env, task: Task, params: Mapping[str, float]) -> None:
+    """Sets the physics parameters ``params`` of ``task`` on gymnasium's unwrapped ``env``.
+
+    Derived attributes are recomputed (CartPole's ``total_mass`` and ``polemass_length``; its
+    ``length`` is half of ``pole_length``) and the task's constants are set too (CartPole's
+    ``tau``; Pendulum's ``dt``, ``max_speed``, ``max_torque``), so that gymnasium's step is
+    ``task.step`` under ``params``.
+
+    Args:
+        env: gymnasium's env for ``task.gym_id`` (wrapped or not).
+        task: the task.
+        params: a value for each of ``task.physics_parameters``.
+
+    Examples:
+        >>> import gymnasium as gym
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> env = gym.make("CartPole-v1")
+        >>> params = dict(masscart=2.0, masspole=0.5, pole_length=1.2, gravity=9.8)
+        >>> apply_physics(env, CartPole(), params)
+        >>> env.unwrapped.length, env.unwrapped.total_mass
+        (0.6, 2.5)
+    """
+    _binding_for(env, task).apply_physics(
+        env.unwrapped, task, {n: float(params[n]) for n in task.physics_parameters}
+    )
+
+
+def apply_control(env: gym.Env, task: Task, control: float) -> Any:
+    """The gymnasium action that applies the (noisy) ``control`` of ``task`` to ``env``.
+
+    CartPole pushes with ``±force_mag``: ``force_mag`` is set to ``|control|`` on the unwrapped
+    env and the action is ``control > 0``. Pendulum takes the torque itself (it clips it).
+
+    Args:
+        env: gymnasium's env for ``task.gym_id``.
+        task: the task.
+        control: the applied control ``u``, e.g. ``task.control(action, noise)``.
+
+    Examples:
+        >>> import gymnasium as gym
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> env = gym.make("CartPole-v1")
+        >>> apply_control(env, CartPole(), -9.9), env.unwrapped.force_mag
+        (0, 9.9)
+    """
+    return _binding_for(env, task).apply_control(env.unwrapped, float(control))
+
+
+class UncertainPhysics(gym.Wrapper):
+    """Gymnasium's own env for a task, under physics, noise and time variation drawn from Φ.
+
+    On every :meth:`reset` φ (the task's physics parameters) is drawn from Φ and applied to the
+    unwrapped env (:func:`apply_physics`); on every :meth:`step` control noise is drawn and the
+    noisy control applied (:func:`apply_control`), and the returned observation is
+    ``task.observe`` of the true state under freshly drawn observation noise, the measurement
+    model of :class:`~torchrl_prorl.envs.ProbabilisticEnv`. The reward, termination and
+    truncation are gymnasium's own (CartPole: 1 on every step; Pendulum: the cost of the state
+    left); ``info`` carries what the paper's ``task.reward(state, control)`` needs.
+
+    ``info`` holds ``"params"`` (the φ of the step, or of the episode at reset: a dict of
+    floats), ``"state"`` (the true state, float64) and, after a step, ``"control"`` (the applied
+    control, noise included, before gymnasium's clipping).
+
+    Args:
+        env: gymnasium's env for ``task.gym_id``, e.g. ``gym.make(task.gym_id)``.
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        variation: ``"static"``, ``"drift"`` or ``"abrupt"``, as in
+            :class:`~torchrl_prorl.envs.base.TaskEnv` (whose draws this wrapper shares).
+        drift_std: random-walk step per step in units of each parameter's std.
+        change_step: the step of the abrupt change.
+        seed: seed of the φ and noise draws; ``reset(seed=...)`` reseeds them and the env.
+
+    ``reset(options=...)`` accepts, besides the env's own options, ``"params"``: a mapping
+    giving every physics parameter, which sets the episode's φ instead of drawing it, and
+    ``"state"``: the initial true state.
+
+    Examples:
+        >>> import gymnasium as gym
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> env = UncertainPhysics(gym.make("CartPole-v1"), CartPole(), seed=0)
+        >>> obs, info = env.reset(seed=0)
+        >>> sorted(info["params"])
+        ['gravity', 'masscart', 'masspole', 'pole_length']
+        >>> env.unwrapped.length == info["params"]["pole_length"] / 2
+        True
+        >>> obs, reward, terminated, truncated, info = env.step(1)
+        >>> obs.shape, obs.dtype
+        ((4,), dtype('float32'))
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        task: Task,
+        uncertainty: Uncertainty | None = None,
+        *,
+        variation: str = "static",
+        drift_std: float = 0.05,
+        change_step: int = 100,
+        seed: int | None = None,
+    ) -> None:
+        super().__init__(env)
+        self._binding = _binding_for(env, task)
+        self.task = task
+        # Φ's split, its draws and the time variation are exactly those of the torch env.
+        self._draws = ProbabilisticEnv(
+            task,
+            uncertainty,
+            variation=variation,
+            drift_std=drift_std,
+            change_step=change_step,
+            dtype=torch.float64,
+            seed=seed,
+        )
+        self.uncertainty = self._draws.uncertainty
+        self.action_space = self._binding.action_space(task)
+        # the measurement noise is Gaussian: a noisy observation can leave any finite box
+        self.observation_space = gym.spaces.Box(
+            -np.inf, np.inf, shape=env.observation_space.shape, dtype=np.float32
+        )
+        self._params: TensorDict | None = None
+        self._t = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        options = dict(options or {})
+        params, state = options.pop("params", None), options.pop("state", None)
+        if seed is not None:
+            self._draws.set_seed(seed)
+        _, info = self.env.reset(seed=seed, options=options or None)
+        if params is None:
+            self._params = self._draws._sample(self._draws._dynamics_phi, ())
+        else:
+            self._params = self._given_params(params)
+        self._t = 0
+        self._apply_params()
+        if state is not None:
+            self.unwrapped.state = self._given_state(state)
+        return self._observation(), self._info(info)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._params is None:
+            raise RuntimeError("UncertainPhysics.step was called before reset")
+        self._params = self._draws._vary(self._params, torch.tensor([self._t]))
+        self._apply_params()
+        noise = self._draws._sample(self._draws._control_phi, ())[self.task.control_noise]
+        control = float(self.task.control(self._binding.action_tensor(action), noise))
+        gym_action = self._binding.apply_control(self.unwrapped, control)
+        _, reward, terminated, truncated, info = self.env.step(gym_action)
+        self._t += 1
+        return self._observation(), reward, terminated, truncated, self._info(info, control)
+
+    def _apply_params(self) -> None:
+        self._binding.apply_physics(self.unwrapped, self.task, self._params_dict())
+
+    def _params_dict(self) -> dict[str, float]:
+        return {n: self._params[n].item() for n in self.task.physics_parameters}
+
+    def _observation(self) -> np.ndarray:
+        state = torch.as_tensor(self.unwrapped.state, dtype=torch.float64)
+        return self._draws._observe(state).numpy().astype(np.float32)
+
+    def _info(self, info: dict[str, Any], control: float | None = None) -> dict[str, Any]:
+        info = {**info, "params": self._params_dict(), "state": np.array(self.unwrapped.state)}
+        if control is not None:
+            info["control"] = control
+        return info
+
+    def _given_params(self, params: Mapping[str, Any]) -> TensorDict:
+        names = self.task.physics_parameters
+        if set(params) != set(names):
+            raise ValueError(
+                f"options['params'] must give exactly the physics parameters {list(names)} of "
+                f"{self.task.name}, got {sorted(params)}"
+            )
+        return TensorDict(
+            {n: torch.tensor(float(params[n]), dtype=torch.float64) for n in names}, batch_size=()
+        )
+
+    def _given_state(self, state: Any) -> np.ndarray:
+        state = torch.as_tensor(np.asarray(state, dtype=np.float64))
+        self.task.check_state(state, "options['state']")
+        if state.dim() != 1:
+            raise ValueError(
+                f"options['state'] must be one state of shape ({self.task.state_dim},), "
+                f"got {tuple(state.shape)}"
+            )
+        return state.numpy().copy()
+
+
+def make_gym_env(task: Task, uncertainty: Uncertainty | None = None, **kwargs) -> GymWrapper:
+    """``GymWrapper(UncertainPhysics(gym.make(task.gym_id), task, uncertainty, **kwargs))``.
+
+    Its action spec is that of ``torchrl.envs.GymEnv(task.gym_id)`` (CartPole: one-hot; Pendulum:
+    a torque in [-2, 2]), so a policy that drives one drives the other with no adapter.
+
+    Args:
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        kwargs: the keyword arguments of :class:`UncertainPhysics`.
+
+    Examples:
+        >>> from torchrl.envs.utils import check_env_specs
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> env = make_gym_env(Pendulum(), variation="drift", seed=0)
+        >>> check_env_specs(env)
+        >>> env.rollout(3)["action"].shape
+        torch.Size([3, 1])
+    """
+    return GymWrapper(UncertainPhysics(gym.make(task.gym_id), task, uncertainty, **kwargs))
