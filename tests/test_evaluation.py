@@ -1,0 +1,398 @@
+import json
+import math
+
+import pytest
+import torch
+from scipy.stats import binom
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch import nn
+
+from torchrl_prorl.evaluation import (
+    Episodes,
+    clopper_pearson_lower,
+    default_maps,
+    first_max_step,
+    plot_returns,
+    plot_reward_map,
+    plot_stabilisation,
+    reward_map,
+    run_episodes,
+    run_gym_episodes,
+    stabilise_step,
+    success,
+    summarize,
+    time_to_stabilise,
+    validate,
+)
+from torchrl_prorl.tasks import CartPole, Pendulum
+from torchrl_prorl.uncertainty import Fixed, Kind
+
+
+class CartPoleFeedback(nn.Module):
+    """Pushes right when ``gain · (x, x_dot, theta, theta_dot) > 0``; one-hot actions."""
+
+    def __init__(self, gain):
+        super().__init__()
+        self.register_buffer("gain", torch.tensor(gain))
+
+    def forward(self, obs):
+        right = obs @ self.gain.to(obs.dtype) > 0
+        return torch.stack([~right, right], -1).long()
+
+
+class PendulumSwingUp(nn.Module):
+    """Energy pumping towards the upright energy, PD within 0.4 rad of the top, saturated."""
+
+    def forward(self, obs):
+        cos, sin, speed = obs.unbind(-1)
+        a = 15.0  # 3 g / (2 l) at nominal physics
+        energy = 0.5 * speed**2 + a * cos
+        pump = (0.5 * (a - energy) * speed).clamp(-2, 2)
+        pd = (-(10 * torch.atan2(sin, cos) + 2 * speed)).clamp(-2, 2)
+        return torch.where(cos > math.cos(0.4), pd, pump).unsqueeze(-1)
+
+
+class Constant(nn.Module):
+    def __init__(self, action):
+        super().__init__()
+        self.register_buffer("action", torch.tensor(action))
+
+    def forward(self, obs):
+        return self.action.expand(*obs.shape[:-1], -1)
+
+
+def policy(module):
+    return TensorDictModule(module, ["observation"], ["action"])
+
+
+GOOD_CARTPOLE = policy(CartPoleFeedback([0.02, 0.1, 1.0, 0.3]))
+WEAK_CARTPOLE = policy(CartPoleFeedback([0.0, 0.0, 1.0, 0.0]))  # fails at varied steps
+PUSH_RIGHT = policy(Constant([0, 1]))
+SWING_UP = policy(PendulumSwingUp())
+IDLE = policy(Constant([0.0]))
+FULL_TORQUE = policy(Constant([2.0]))
+
+
+def nominal_physics(task):
+    phi = task.default_uncertainty()
+    return phi.replace(**{n: Fixed(phi[n].distribution.nominal) for n in task.physics_parameters})
+
+
+def without_noise(task):
+    phi = task.default_uncertainty()
+    noises = phi.select(Kind.OBSERVATION, Kind.CONTROL).names
+    return phi.replace(**{n: Fixed(0.0) for n in noises})
+
+
+# -- episodes and success ----------------------------------------------------------------------
+
+
+def test_cartpole_controllers_under_phi():
+    task = CartPole()
+    good = summarize(run_episodes(GOOD_CARTPOLE, task, episodes=1000), task)
+    assert good["success_rate"] >= 0.95
+    assert good["return_p5"] >= 195
+    assert good["episodes"] == 1000 and good["transitions"] <= 1000 * 200
+    bad = summarize(run_episodes(PUSH_RIGHT, task, episodes=200), task)
+    assert bad["success_rate"] == 0.0 and bad["success_lower"] == 0.0
+    assert bad["return_max"] < 195
+    assert bad["transitions"] == pytest.approx(200 * bad["length_mean"])
+
+
+def test_pendulum_controllers():
+    task = Pendulum()
+    good = run_episodes(SWING_UP, task, nominal_physics(task), episodes=200)
+    summary = summarize(good, task)
+    assert summary["success_rate"] >= 0.95
+    assert summary["stabilise_step_median"] < 100
+    assert summary["length_mean"] == 200
+    for bad in (IDLE, FULL_TORQUE):
+        assert summarize(run_episodes(bad, task, episodes=100), task)["success_rate"] == 0.0
+
+
+def test_returns_are_masked_after_termination():
+    task = CartPole()
+    result = run_episodes(PUSH_RIGHT, task, episodes=64, seed=1)
+    failed = task.terminated(result.states)[..., 0]
+    assert failed.any(-1).all()
+    first = failed.int().argmax(-1)  # the step whose reached state fails, counted from 0
+    # the k-th step (from 1) fails: length k, return k - 1 (the failure state earns 0)
+    assert torch.equal(result.lengths, first + 1)
+    assert torch.equal(result.returns, first.float())
+    steps = torch.arange(result.horizon)
+    assert torch.equal(result.alive, steps <= first[:, None])
+    assert (result.rewards[steps >= first[:, None]] == 0).all()
+    for i, k in enumerate(first.tolist()):
+        assert (result.states[i, k:] == result.states[i, k]).all()
+
+
+def test_batch_equals_one_by_one():
+    task = CartPole()
+    phi = without_noise(task)
+    batch = run_episodes(WEAK_CARTPOLE, task, phi, episodes=10, seed=3, dtype=torch.float64)
+    assert batch.returns.unique().numel() > 1
+    for i in range(10):
+        one = run_episodes(
+            WEAK_CARTPOLE,
+            task,
+            phi,
+            episodes=1,
+            seed=100 + i,
+            params=batch.params[i : i + 1],
+            initial_state=batch.initial_state[i : i + 1],
+            dtype=torch.float64,
+        )
+        assert torch.equal(one.params["masspole"], batch.params["masspole"][i : i + 1])
+        assert one.returns.item() == batch.returns[i].item()
+        torch.testing.assert_close(one.states[0], batch.states[i], rtol=0, atol=1e-9)
+
+
+def test_seed_and_params_reproduce():
+    task = CartPole()
+    a = run_episodes(WEAK_CARTPOLE, task, episodes=50, seed=7)
+    b = run_episodes(WEAK_CARTPOLE, task, episodes=50, seed=7)
+    c = run_episodes(WEAK_CARTPOLE, task, episodes=50, seed=8)
+    assert torch.equal(a.returns, b.returns) and torch.equal(a.states, b.states)
+    assert not torch.equal(a.params["masscart"], c.params["masscart"])
+    given = run_episodes(WEAK_CARTPOLE, task, episodes=50, seed=8, params=a.params)
+    assert torch.equal(given.params["masscart"], a.params["masscart"])
+
+
+def test_time_variation_reaches_the_episodes():
+    task = CartPole()
+    record = ("state", "params")
+    drift = run_episodes(GOOD_CARTPOLE, task, episodes=8, variation="drift", record=record)
+    masscart = drift.trajectory["params", "masscart"]
+    assert (masscart[:, 1:] != masscart[:, :-1]).any(-1).all()
+    abrupt = run_episodes(
+        GOOD_CARTPOLE, task, episodes=8, variation="abrupt", record=record, change_step=50
+    )
+    masscart = abrupt.trajectory["params", "masscart"]
+    changes = (masscart[:, 1:] != masscart[:, :-1]).nonzero()[:, 1]
+    assert changes.numel() > 0 and (changes == 49).all()
+
+
+def test_run_episodes_rejects_bad_arguments():
+    task = CartPole()
+    with pytest.raises(ValueError, match="variation"):
+        run_episodes(GOOD_CARTPOLE, task, episodes=2, variation="sudden")
+    with pytest.raises(ValueError, match="params lacks"):
+        params = TensorDict(masscart=torch.ones(2), batch_size=[2])
+        run_episodes(GOOD_CARTPOLE, task, episodes=2, params=params)
+    with pytest.raises(ValueError, match="batch_size"):
+        params = task.default_uncertainty().nominal((3,))
+        run_episodes(GOOD_CARTPOLE, task, episodes=2, params=params)
+    with pytest.raises(ValueError, match="'state'"):
+        run_episodes(GOOD_CARTPOLE, task, episodes=2, record=("observation",))
+    with pytest.raises(ValueError, match="'velocity'"):
+        run_episodes(GOOD_CARTPOLE, task, episodes=2, horizon=3, record=("state", "velocity"))
+    with pytest.raises(ValueError, match="episodes"):
+        run_episodes(GOOD_CARTPOLE, task, episodes=0)
+
+
+# -- Pendulum's time to stabilise ----------------------------------------------------------------
+
+
+def test_stabilise_and_first_max_step_on_synthetic_trajectories():
+    T = 200
+    theta = torch.full((5, T), 0.02)
+    theta[1, :37] = 1.0  # upright from step 37
+    theta[1, 20] = 0.05
+    theta[2, -1] = -0.2  # the last step is out
+    theta[3] = 3.0  # never upright
+    theta[4] = 2 * math.pi - 0.05  # upright once wrapped
+    assert stabilise_step(theta).tolist() == [0, 37, T, T, 0]
+    rewards = torch.tensor([[-3.0, -1.0, -2.0, -1.0], [-0.5, -0.6, -0.7, -0.8]])
+    assert first_max_step(rewards).tolist() == [1, 0]
+
+
+def synthetic_pendulum(stabilise):
+    E, T = len(stabilise), 200
+    theta = torch.full((E, T), 0.01)
+    for i, s in enumerate(stabilise):
+        theta[i, :s] = 1.0
+    rewards = -theta**2
+    states = torch.stack([theta, torch.zeros_like(theta)], -1)
+    return Episodes(
+        returns=rewards.sum(-1),
+        lengths=torch.full((E,), T),
+        rewards=rewards,
+        alive=torch.ones(E, T, dtype=torch.bool),
+        trajectory=TensorDict(state=states, batch_size=[E, T]),
+        params=Pendulum().default_uncertainty().nominal((E,)),
+        initial_state=states[:, 0],
+    )
+
+
+def test_pendulum_success_and_summary_on_synthetic_trajectories():
+    task = Pendulum()
+    result = synthetic_pendulum([0, 100, 101, 200])
+    assert success(result, task).tolist() == [True, True, False, False]
+    first_max, stabilise = time_to_stabilise(result, task)
+    assert stabilise.tolist() == [0, 100, 101, 200]
+    assert first_max.tolist() == [0, 100, 101, 0]
+    summary = summarize(result, task)
+    assert summary["success_rate"] == 0.5
+    assert summary["stabilise_step_mean"] == pytest.approx(100.25)
+    assert summary["stabilise_step_median"] == pytest.approx(100.5)
+    assert summary["stabilise_step_p95"] == pytest.approx(101 + 0.85 * 99)
+    with pytest.raises(ValueError, match="pendulum"):
+        time_to_stabilise(result, CartPole())
+
+
+# -- gymnasium -----------------------------------------------------------------------------------
+
+
+def test_gymnasium_matches_the_exact_env():
+    pytest.importorskip(
+        "torchrl_prorl.envs.gym_bridge", reason="envs/gym_bridge.py (make_gym_env) is missing"
+    )
+    for task, controller, horizon in (
+        (CartPole(), WEAK_CARTPOLE, 200),
+        (CartPole(), GOOD_CARTPOLE, 200),
+        (Pendulum(), SWING_UP, 100),
+    ):
+        phi = without_noise(task)
+        gym = run_gym_episodes(controller, task, phi, episodes=3, horizon=horizon, seed=5)
+        exact = run_episodes(
+            controller,
+            task,
+            phi,
+            episodes=3,
+            horizon=horizon,
+            params=gym.params,
+            initial_state=gym.initial_state,
+            dtype=torch.float64,  # gymnasium's precision
+        )
+        assert torch.equal(gym.lengths, exact.lengths)
+        torch.testing.assert_close(gym.returns, exact.returns.float(), rtol=1e-5, atol=1e-4)
+        torch.testing.assert_close(gym.states, exact.states, rtol=0, atol=1e-6)
+        torch.testing.assert_close(gym.rewards, exact.rewards.float(), rtol=0, atol=1e-5)
+    noisy = run_gym_episodes(PUSH_RIGHT, CartPole(), episodes=4, seed=2)
+    exact = run_episodes(PUSH_RIGHT, CartPole(), episodes=4, seed=2)
+    assert torch.equal(noisy.params["pole_length"], exact.params["pole_length"])
+    assert torch.equal(noisy.returns, noisy.lengths.float() - 1)
+    assert summarize(noisy, CartPole())["success_rate"] == 0.0
+
+
+# -- validate ------------------------------------------------------------------------------------
+
+
+def test_validate_keys_certificate_and_transitions():
+    task = CartPole()
+    checks = [("static", 10), ("static", 40), ("drift", 40), ("abrupt", 40)]
+    metrics = validate(WEAK_CARTPOLE, task, checks=checks, gym_episodes=0)
+    json.dumps(metrics)
+    assert all(isinstance(v, (int, float)) for v in metrics.values())
+    prefixes = ["static_10", "static_40", "drift_40", "abrupt_40"]
+    for prefix in prefixes:
+        for key in ("success_rate", "return_mean", "return_p5", "return_min", "episodes"):
+            assert f"{prefix}/{key}" in metrics
+    assert not any(k.startswith("gym_") for k in metrics)
+    assert metrics["certificate/episodes"] == 40
+    successes = metrics["certificate/successes"]
+    assert successes == round(40 * metrics["static_40/success_rate"])
+    assert metrics["certificate/reliability_lower"] == clopper_pearson_lower(successes, 40)
+    assert metrics["transitions"] == sum(metrics[f"{p}/transitions"] for p in prefixes)
+    assert metrics["static_10/transitions"] == 10 * metrics["static_10/length_mean"]
+    with pytest.raises(ValueError, match="distinct"):
+        validate(WEAK_CARTPOLE, task, checks=[("static", 5), ("static", 5)], gym_episodes=0)
+    with pytest.raises(ValueError, match="static check"):
+        validate(WEAK_CARTPOLE, task, checks=[("drift", 5)], gym_episodes=0)
+
+
+# -- reward maps ---------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cartpole_map():
+    return reward_map(
+        GOOD_CARTPOLE, CartPole(), "pole_length", "masspole", n=5, episodes_per_cell=3
+    )
+
+
+def test_reward_map_grid(cartpole_map):
+    task, phi = CartPole(), CartPole().default_uncertainty()
+    rmap = cartpole_map
+    assert rmap.mean_return.shape == rmap.passing.shape == rmap.success_rate.shape == (5, 5)
+    for name, axis in (("pole_length", rmap.x_values), ("masspole", rmap.y_values)):
+        d = phi[name].distribution
+        assert axis.min() >= d.low and axis.max() <= d.high
+        assert axis[2].item() == pytest.approx(d.nominal)
+    x_axis, y_axis, _ = phi.grid("pole_length", "masspole", 5)
+    assert torch.equal(rmap.x_values, x_axis) and torch.equal(rmap.y_values, y_axis)
+    assert torch.equal(rmap.params["pole_length"][:, 0], x_axis)
+    for name in ("masscart", "gravity"):
+        assert (rmap.params[name] == phi[name].distribution.nominal).all()
+    assert torch.equal(rmap.passing, rmap.mean_return >= 195)
+    assert rmap.fraction_passing == rmap.passing.double().mean().item()
+    assert rmap.passing[2, 2]  # the nominal cell
+    assert rmap.mean_return.unique().numel() > 1  # each cell's φ reached its episodes
+    assert default_maps(task) == (("masscart", "masspole"), ("pole_length", "gravity"))
+    with pytest.raises(ValueError, match="physics parameters"):
+        reward_map(GOOD_CARTPOLE, task, "noise_force", "masspole", n=3)
+
+
+def test_pendulum_map_passes_cells_whose_episodes_all_succeed():
+    rmap = reward_map(SWING_UP, Pendulum(), *default_maps(Pendulum())[0], n=3, episodes_per_cell=2)
+    assert torch.equal(rmap.passing, rmap.success_rate == 1)
+    assert rmap.passing[1, 1]
+
+
+# -- certificate ---------------------------------------------------------------------------------
+
+
+def _lower_by_bisection(k, n, confidence):
+    # the p at which k or more successes have probability 1 - confidence
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = (lo + hi) / 2
+        if binom.sf(k - 1, n, mid) < 1 - confidence:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@pytest.mark.parametrize(
+    "k,n,confidence",
+    [(1000, 1000, 0.95), (999, 1000, 0.95), (97, 100, 0.99), (1, 10, 0.9), (50, 100, 0.95)],
+)
+def test_clopper_pearson_lower(k, n, confidence):
+    assert clopper_pearson_lower(k, n, confidence) == pytest.approx(
+        _lower_by_bisection(k, n, confidence), abs=1e-10
+    )
+
+
+def test_clopper_pearson_edges():
+    assert clopper_pearson_lower(1000, 1000) == pytest.approx(0.05 ** (1 / 1000), abs=1e-12)
+    assert clopper_pearson_lower(0, 100) == 0.0
+    assert clopper_pearson_lower(3, 10, 0.99) < clopper_pearson_lower(3, 10, 0.9)
+    for args, match in (((1, 0), "n must"), ((11, 10), "successes"), ((1, 10, 1.0), "confidence")):
+        with pytest.raises(ValueError, match=match):
+            clopper_pearson_lower(*args)
+
+
+# -- plots ---------------------------------------------------------------------------------------
+
+
+def _is_png(path):
+    data = path.read_bytes()
+    return data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000
+
+
+def test_plots_write_pngs(tmp_path, cartpole_map):
+    pytest.importorskip("matplotlib")
+    task = Pendulum()
+    result = run_episodes(SWING_UP, task, episodes=20)
+    cartpole = run_episodes(WEAK_CARTPOLE, CartPole(), episodes=20)
+    paths = [
+        plot_reward_map(cartpole_map, tmp_path / "maps" / "map.png"),
+        plot_returns(result, task, tmp_path / "returns.png"),
+        plot_returns(cartpole, CartPole(), tmp_path / "cp.png"),
+        plot_stabilisation(result, task, tmp_path / "stabilise.png"),
+    ]
+    assert all(_is_png(p) for p in paths)
+    with pytest.raises(ValueError, match="pendulum"):
+        plot_stabilisation(result, CartPole(), tmp_path / "no.png")

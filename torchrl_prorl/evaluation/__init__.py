@@ -1,0 +1,37 @@
+"""Validation of a policy on the real simulator: episodes over realizations of Φ, reward maps,
+time to stabilise, the reliability certificate and plots (matplotlib, imported when plotting)."""
+from torchrl_prorl.evaluation.certificate import clopper_pearson_lower
+from torchrl_prorl.evaluation.maps import RewardMap, default_maps, reward_map
+from torchrl_prorl.evaluation.plots import plot_returns, plot_reward_map, plot_stabilisation
+from torchrl_prorl.evaluation.validate import (
+    CHECKS,
+    Episodes,
+    first_max_step,
+    run_episodes,
+    run_gym_episodes,
+    stabilise_step,
+    success,
+    summarize,
+    time_to_stabilise,
+    validate,
+)
+
+__all__ = [
+    "CHECKS",
+    "Episodes",
+    "RewardMap",
+    "clopper_pearson_lower",
+    "default_maps",
+    "first_max_step",
+    "plot_returns",
+    "plot_reward_map",
+    "plot_stabilisation",
+    "reward_map",
+    "run_episodes",
+    "run_gym_episodes",
+    "stabilise_step",
+    "success",
+    "summarize",
+    "time_to_stabilise",
+    "validate",
+]

@@ -1,0 +1,161 @@
+"""Reward maps: a policy's mean return over a grid of two physics parameters, the others nominal."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict
+
+from torchrl_prorl.evaluation.validate import (
+    CARTPOLE_SUCCESS_RETURN,
+    Policy,
+    run_episodes,
+    success,
+)
+from torchrl_prorl.tasks import CartPole, Pendulum, Task
+from torchrl_prorl.uncertainty import Uncertainty
+
+__all__ = ["RewardMap", "reward_map", "default_maps"]
+
+# The maps of the paper.
+_DEFAULT_MAPS = {
+    "cartpole": (("masscart", "masspole"), ("pole_length", "gravity")),
+    "pendulum": (("m", "l"),),
+}
+
+
+def default_maps(task: Task) -> tuple[tuple[str, str], ...]:
+    """The parameter pairs the paper maps: CartPole (masscart, masspole) and (pole_length,
+    gravity); Pendulum (m, l).
+
+    Examples:
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> default_maps(Pendulum())
+        (('m', 'l'),)
+    """
+    if task.name not in _DEFAULT_MAPS:
+        raise ValueError(f"no default maps for task {task.name!r}; known: {sorted(_DEFAULT_MAPS)}")
+    return _DEFAULT_MAPS[task.name]
+
+
+@dataclass
+class RewardMap:
+    """A policy's returns on a grid over two parameters; every array is indexed ``[i_x, i_y]``.
+
+    A cell passes when, for CartPole, its mean return is at least 195 (of 200, scaled to the
+    horizon), and, for Pendulum, when every one of its episodes holds ``|theta| < 0.1`` rad from
+    step 100 to the end (the success criterion of
+    :func:`~torchrl_prorl.evaluation.success`; a threshold on the return would rank a slow
+    swing-up below a fast one that never settles).
+
+    Attributes:
+        x, y: the parameter names.
+        x_values, y_values: the axes, ``[n]``.
+        params: φ of every cell, ``[n, n]`` (the parameters not mapped at their nominal value).
+        mean_return: the mean return of each cell's episodes, ``[n, n]``.
+        success_rate: the fraction of each cell's episodes that succeeded, ``[n, n]``.
+        passing: whether each cell passes, ``[n, n]`` bool.
+    """
+
+    x: str
+    y: str
+    x_values: torch.Tensor
+    y_values: torch.Tensor
+    params: TensorDict
+    mean_return: torch.Tensor
+    success_rate: torch.Tensor
+    passing: torch.Tensor
+
+    @property
+    def fraction_passing(self) -> float:
+        return self.passing.double().mean().item()
+
+
+def reward_map(
+    policy: Policy,
+    task: Task,
+    x: str,
+    y: str,
+    *,
+    uncertainty: Uncertainty | None = None,
+    n: int = 21,
+    n_sigma: float = 3.0,
+    episodes_per_cell: int = 4,
+    horizon: int | None = None,
+    seed: int = 0,
+) -> RewardMap:
+    """The mean return of ``policy`` on an ``n × n`` grid of the physics parameters ``x``, ``y``.
+
+    The grid is :meth:`Uncertainty.grid <torchrl_prorl.Uncertainty.grid>`: nominal ± ``n_sigma``
+    std along each axis, clipped to the parameter's interval, the other parameters nominal.
+    All ``n * n * episodes_per_cell`` episodes run as one batch of :func:`run_episodes`, each
+    cell's φ set on its episodes; observation and control noise stay on, and each episode draws
+    its own initial state.
+
+    Args:
+        policy: as in :func:`~torchrl_prorl.evaluation.run_episodes`.
+        task: the task.
+        x, y: two of ``task.physics_parameters``.
+
+    Keyword Args:
+        uncertainty: Φ; defaults to the task's paper preset.
+        n: the points per axis.
+        n_sigma: the half-width of each axis in stds.
+        episodes_per_cell: the episodes run at each grid point.
+        horizon: the steps per episode; defaults to ``task.horizon``.
+        seed: seed of the noise and initial-state draws.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_right = TensorDictModule(
+        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> rmap = reward_map(
+        ...     push_right, CartPole(), "masscart", "masspole", n=3, episodes_per_cell=2
+        ... )
+        >>> rmap.mean_return.shape, rmap.fraction_passing
+        (torch.Size([3, 3]), 0.0)
+    """
+    uncertainty = uncertainty if uncertainty is not None else task.default_uncertainty()
+    for name, value in (("x", x), ("y", y)):
+        if value not in task.physics_parameters:
+            raise ValueError(
+                f"{name} must be one of the physics parameters {list(task.physics_parameters)} "
+                f"of {task.name}, got {value!r}"
+            )
+    if not isinstance(episodes_per_cell, int) or episodes_per_cell < 1:
+        raise ValueError(f"episodes_per_cell must be an int >= 1, got {episodes_per_cell!r}")
+    x_values, y_values, grid = uncertainty.grid(x, y, n, n_sigma)
+    per_episode = grid.unsqueeze(-1).expand(n, n, episodes_per_cell).reshape(-1)
+    result = run_episodes(
+        policy,
+        task,
+        uncertainty,
+        episodes=per_episode.batch_size[0],
+        horizon=horizon,
+        seed=seed,
+        params=per_episode.select(*task.physics_parameters).clone(),
+    )
+    cells = (n, n, episodes_per_cell)
+    mean_return = result.returns.reshape(cells).mean(-1)
+    ok = success(result, task).reshape(cells)
+    if isinstance(task, CartPole):
+        passing = mean_return >= CARTPOLE_SUCCESS_RETURN * result.horizon / 200
+    elif isinstance(task, Pendulum):
+        passing = ok.all(-1)
+    else:
+        raise ValueError(f"no passing criterion for task {task.name!r}; known: cartpole, pendulum")
+    return RewardMap(
+        x=x,
+        y=y,
+        x_values=x_values,
+        y_values=y_values,
+        params=grid,
+        mean_return=mean_return,
+        success_rate=ok.double().mean(-1),
+        passing=passing,
+    )

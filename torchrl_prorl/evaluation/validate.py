@@ -1,0 +1,603 @@
+"""Validation of a policy on the real simulator: many episodes under φ drawn from Φ.
+
+An episode runs for ``horizon`` steps; step ``t`` (counted from 0) applies the policy's action to
+the state reached after ``t`` steps and its reward is that of the state it reaches, the paper's
+convention. The return counts rewards only while the episode has not ended: a CartPole episode
+whose ``k``-th step (counted from 1) reaches a failure state has length ``k`` and return
+``k - 1``, the number of states it survived (the failure state's reward is 0). Success is the
+paper's: a CartPole return of at least 195 of 200; a Pendulum that holds ``|theta| < 0.1`` rad
+from step 100 to the end. Both scale with the horizon.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Composite, Unbounded
+from torchrl.envs.gym_like import BaseInfoDictReader
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+
+from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
+from torchrl_prorl.evaluation.certificate import clopper_pearson_lower
+from torchrl_prorl.tasks import CartPole, Pendulum, Task, angle_normalize
+from torchrl_prorl.uncertainty import Uncertainty
+
+__all__ = [
+    "CHECKS",
+    "Episodes",
+    "run_episodes",
+    "run_gym_episodes",
+    "success",
+    "first_max_step",
+    "stabilise_step",
+    "time_to_stabilise",
+    "summarize",
+    "validate",
+]
+
+logger = logging.getLogger(__name__)
+
+Policy = Callable[[TensorDictBase], TensorDictBase]
+
+# The paper's criteria, for its 200-step horizon.
+CARTPOLE_SUCCESS_RETURN = 195.0
+PENDULUM_UPRIGHT = 0.1  # rad
+PENDULUM_HOLD_FROM = 100
+
+# The paper's check (100 realizations), a larger one for the certificate, and time variation.
+CHECKS: tuple[tuple[str, int], ...] = (
+    ("static", 100),
+    ("static", 1000),
+    ("drift", 1000),
+    ("abrupt", 1000),
+)
+
+
+@dataclass
+class Episodes:
+    """The outcome of a batch of episodes.
+
+    After an episode ends, its rewards are 0, ``alive`` is ``False`` and its trajectory entries
+    repeat the last ones.
+
+    Attributes:
+        returns: the episode returns, ``[E]``.
+        lengths: the steps each episode simulated before it ended, ``[E]`` int64.
+        rewards: the counted reward of every step, ``[E, T]``.
+        alive: whether step ``t`` belongs to the episode, ``[E, T]`` bool.
+        trajectory: the recorded keys after every step (``"state"``: the state reached),
+            ``[E, T]``.
+        params: the episode's φ at reset, ``[E]``.
+        initial_state: the initial states, ``[E, state_dim]``.
+    """
+
+    returns: torch.Tensor
+    lengths: torch.Tensor
+    rewards: torch.Tensor
+    alive: torch.Tensor
+    trajectory: TensorDict
+    params: TensorDict
+    initial_state: torch.Tensor
+
+    @property
+    def states(self) -> torch.Tensor:
+        """The state reached by every step, ``[E, T, state_dim]``."""
+        return self.trajectory["state"]
+
+    @property
+    def episodes(self) -> int:
+        return self.returns.shape[0]
+
+    @property
+    def horizon(self) -> int:
+        return self.rewards.shape[1]
+
+    @property
+    def transitions(self) -> int:
+        """The simulator steps that belonged to an episode."""
+        return int(self.lengths.sum())
+
+
+def _episodes(
+    rewards: torch.Tensor,
+    alive: torch.Tensor,
+    trajectory: TensorDict,
+    params: TensorDictBase,
+    initial_state: torch.Tensor,
+) -> Episodes:
+    return Episodes(
+        returns=rewards.sum(-1),
+        lengths=alive.sum(-1),
+        rewards=rewards,
+        alive=alive,
+        trajectory=trajectory,
+        params=params.clone(),
+        initial_state=initial_state.clone(),
+    )
+
+
+def _check_record(record: Sequence[str]) -> tuple[str, ...]:
+    record = tuple(record)
+    if "state" not in record:
+        raise ValueError(f"record must include 'state' (success is judged on it), got {record}")
+    return record
+
+
+def _check_episodes(episodes: int) -> None:
+    if not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+
+
+def _check_horizon(task: Task, horizon: int | None) -> int:
+    horizon = task.horizon if horizon is None else horizon
+    if not isinstance(horizon, int) or horizon < 1:
+        raise ValueError(f"horizon must be an int >= 1, got {horizon!r}")
+    return horizon
+
+
+def _check_params(task: Task, params: TensorDictBase, episodes: int) -> None:
+    missing = [n for n in task.physics_parameters if n not in params.keys()]
+    if missing:
+        raise ValueError(
+            f"params lacks the physics parameters {missing}; it must give "
+            f"{list(task.physics_parameters)}"
+        )
+    if params.batch_size != torch.Size([episodes]):
+        raise ValueError(
+            f"params must have batch_size [{episodes}] (one φ per episode), "
+            f"got {list(params.batch_size)}"
+        )
+
+
+def _recorded(td: TensorDictBase, key: str) -> torch.Tensor:
+    # The step writes what it reaches under "next"; the action stays at the root.
+    for where in (("next", key), key):
+        value = td.get(where, None)
+        if value is not None:
+            return value
+    raise ValueError(
+        f"record key {key!r} is neither written by the env step nor by the policy; available: "
+        f"{sorted(str(k) for k in td.keys(True, True))}"
+    )
+
+
+def run_episodes(
+    policy: Policy,
+    task: Task,
+    uncertainty: Uncertainty | None = None,
+    *,
+    episodes: int = 1000,
+    variation: str = "static",
+    horizon: int | None = None,
+    seed: int = 0,
+    params: TensorDictBase | None = None,
+    initial_state: torch.Tensor | None = None,
+    record: Sequence[str] = ("state",),
+    **env_kwargs: Any,
+) -> Episodes:
+    """Runs ``episodes`` episodes of ``policy`` as one batch on the exact simulator.
+
+    The env is :class:`~torchrl_prorl.envs.ProbabilisticEnv` with ``batch_size=(episodes,)``:
+    each episode has its own φ (drawn from Φ unless ``params`` is given), and observation and
+    control noise are drawn every step. The batch keeps stepping after an episode has ended; its
+    later steps are masked out (see :class:`Episodes`). The policy runs under ``torch.no_grad()``
+    and :class:`~torchrl.envs.utils.ExplorationType.DETERMINISTIC`.
+
+    Args:
+        policy: reads ``"observation"`` and writes ``"action"`` in the format of
+            ``torchrl.envs.GymEnv(task.gym_id)``.
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        episodes: E, the number of episodes.
+        variation: ``"static"``, ``"drift"`` or ``"abrupt"`` (see
+            :class:`~torchrl_prorl.envs.base.TaskEnv`).
+        horizon: T, the steps per episode; defaults to ``task.horizon``.
+        seed: seed of the env's draws.
+        params: φ of every episode, a TensorDict of batch ``[E]`` giving each of
+            ``task.physics_parameters``; drawn from Φ if ``None``.
+        initial_state: the initial states ``[E, state_dim]``; drawn from p0 if ``None``.
+        record: keys recorded after every step: ``"state"`` (required), ``"observation"``,
+            ``"params"`` (φ of the step, which moves under drift), ``"action"``.
+        env_kwargs: other keyword arguments of the env (``drift_std``, ``change_step``,
+            ``dtype``, ``device``).
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_right = TensorDictModule(
+        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> result = run_episodes(push_right, CartPole(), episodes=8, horizon=50)
+        >>> result.states.shape, bool((result.returns == result.lengths - 1).all())
+        (torch.Size([8, 50, 4]), True)
+    """
+    _check_episodes(episodes)
+    horizon = _check_horizon(task, horizon)
+    record = _check_record(record)
+    if variation not in VARIATIONS:
+        raise ValueError(f"variation must be one of {VARIATIONS}, got {variation!r}")
+    env = ProbabilisticEnv(
+        task, uncertainty, batch_size=(episodes,), variation=variation, seed=seed, **env_kwargs
+    )
+    given = TensorDict(batch_size=[episodes], device=env.device)
+    if params is not None:
+        _check_params(task, params, episodes)
+        given["params"] = params
+    if initial_state is not None:
+        if initial_state.shape != (episodes, task.state_dim):
+            raise ValueError(
+                f"initial_state must have shape [{episodes}, {task.state_dim}], "
+                f"got {list(initial_state.shape)}"
+            )
+        given["state"] = initial_state
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.reset(given, set_state=initial_state is not None)
+        start = td.select("params", "state").clone()
+        alive = torch.ones(episodes, dtype=torch.bool, device=env.device)
+        rewards, alives, steps = [], [], []
+        for _ in range(horizon):
+            td = env.step(policy(td))
+            reward = td["next", "reward"][..., 0]
+            step = TensorDict({k: _recorded(td, k) for k in record}, batch_size=[episodes])
+            if steps:
+                step = torch.where(alive, step, steps[-1])
+            rewards.append(torch.where(alive, reward, torch.zeros_like(reward)))
+            alives.append(alive)
+            steps.append(step)
+            alive = alive & ~td["next", "done"][..., 0]
+            td = step_mdp(td)
+    return _episodes(
+        torch.stack(rewards, 1),
+        torch.stack(alives, 1),
+        torch.stack(steps, 1),
+        start["params"],
+        start["state"],
+    )
+
+
+class _BridgeInfoReader(BaseInfoDictReader):
+    """Reads the true state and the applied control from the gymnasium bridge's ``info``.
+
+    Angles are wrapped as the exact env wraps them (gymnasium's Pendulum never wraps its own).
+    """
+
+    def __init__(self, task: Task) -> None:
+        self.task = task
+        self._info_spec = Composite(
+            state=Unbounded((task.state_dim,), dtype=torch.float64),
+            control=Unbounded((1,), dtype=torch.float64),
+        )
+
+    def __call__(self, info_dict: dict[str, Any], tensordict: TensorDictBase) -> TensorDictBase:
+        state = torch.as_tensor(np.asarray(info_dict["state"], dtype=np.float64))
+        tensordict.set("state", self.task.wrap(state))
+        # at reset no control has been applied yet
+        control = float(info_dict.get("control", 0.0))
+        tensordict.set("control", torch.tensor([control], dtype=torch.float64))
+        return tensordict
+
+    @property
+    def info_spec(self) -> Composite:
+        return self._info_spec
+
+
+def run_gym_episodes(
+    policy: Policy,
+    task: Task,
+    uncertainty: Uncertainty | None = None,
+    *,
+    episodes: int = 100,
+    horizon: int | None = None,
+    seed: int = 0,
+    params: TensorDictBase | None = None,
+    initial_state: torch.Tensor | None = None,
+    record: Sequence[str] = ("state",),
+    **env_kwargs: Any,
+) -> Episodes:
+    """Runs ``episodes`` episodes of ``policy``, one after another, on gymnasium's own env.
+
+    The env is :func:`~torchrl_prorl.envs.gym_bridge.make_gym_env`: gymnasium's
+    ``task.gym_id`` under φ, with the same noise model as the exact simulator. Each episode is
+    ``env.rollout(horizon, policy, break_when_any_done=True)`` from a reset that sets its φ and
+    initial state. Unless given, those are drawn as :func:`run_episodes` draws them with the same
+    ``seed`` and ``episodes``, so both runs meet the same φ and initial states (the noise
+    differs). The reward is the paper's, ``task.reward`` of the true state reached under the
+    applied control (gymnasium's own differs: CartPole's is 1 on the failing step too), so the
+    result reads exactly as :func:`run_episodes`'s.
+
+    Args:
+        policy: as in :func:`run_episodes`; it sees one unbatched observation at a time.
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        episodes: the number of episodes.
+        horizon: the steps per episode; defaults to ``task.horizon``.
+        seed: seed of the φ, initial-state and noise draws.
+        params: φ of every episode, as in :func:`run_episodes`.
+        initial_state: the initial states ``[E, state_dim]``.
+        record: keys recorded after every step: ``"state"`` (required), ``"observation"``,
+            ``"control"`` (the applied control, noise included), ``"action"``.
+        env_kwargs: other keyword arguments of
+            :class:`~torchrl_prorl.envs.gym_bridge.UncertainPhysics` (``variation``,
+            ``drift_std``, ``change_step``).
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_right = TensorDictModule(
+        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> exact = run_episodes(push_right, CartPole(), episodes=3, seed=1)
+        >>> gym = run_gym_episodes(push_right, CartPole(), episodes=3, seed=1)
+        >>> torch.equal(gym.params["masscart"], exact.params["masscart"])
+        True
+    """
+    from torchrl_prorl.envs.gym_bridge import make_gym_env
+
+    _check_episodes(episodes)
+    horizon = _check_horizon(task, horizon)
+    record = _check_record(record)
+    draws = ProbabilisticEnv(task, uncertainty, batch_size=(episodes,), seed=seed).reset()
+    if params is None:
+        params = draws["params"]
+    _check_params(task, params, episodes)
+    if initial_state is None:
+        initial_state = draws["state"]
+    env = make_gym_env(task, uncertainty, seed=seed, **env_kwargs)
+    env.set_info_dict_reader(_BridgeInfoReader(task))
+    rewards, alives, trajectories = [], [], []
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        for i in range(episodes):
+            phi = {n: float(params[n][i]) for n in task.physics_parameters}
+            td = env.reset(options={"params": phi, "state": initial_state[i].tolist()})
+            rollout = env.rollout(
+                horizon, policy, auto_reset=False, tensordict=td, break_when_any_done=True
+            )
+            reward = task.reward(rollout["next", "state"], rollout["next", "control"])[..., 0]
+            steps = TensorDict({k: _recorded(rollout, k) for k in record}, batch_size=[len(reward)])
+            pad = horizon - len(reward)
+            rewards.append(torch.cat([reward, reward.new_zeros(pad)]))
+            alives.append(torch.arange(horizon) < len(reward))
+            trajectories.append(torch.cat([steps, steps[-1:].expand(pad)]))
+    return _episodes(
+        torch.stack(rewards).to(torch.float32),
+        torch.stack(alives),
+        torch.stack(trajectories),
+        params,
+        initial_state,
+    )
+
+
+def first_max_step(rewards: torch.Tensor) -> torch.Tensor:
+    """The first step at which each trial reaches its maximum reward.
+
+    Args:
+        rewards: ``[E, T]``.
+
+    Returns:
+        ``[E]`` int64, in ``[0, T)``.
+
+    Examples:
+        >>> first_max_step(torch.tensor([[-3.0, -1.0, -2.0, -1.0]]))
+        tensor([1])
+    """
+    return rewards.argmax(-1)  # argmax returns the first of equal maxima
+
+
+def stabilise_step(theta: torch.Tensor, tolerance: float = PENDULUM_UPRIGHT) -> torch.Tensor:
+    """The step from which ``|theta| < tolerance`` holds to the end of each trial.
+
+    Args:
+        theta: the angle reached by every step, ``[E, T]`` (wrapped to [-π, π) here).
+        tolerance: the upright band, rad.
+
+    Returns:
+        ``[E]`` int64 in ``[0, T]``: 0 if every step is upright, ``T`` if the last is not.
+
+    Examples:
+        >>> stabilise_step(torch.tensor([[1.0, 0.05, 0.5, 0.05, 0.0], [1.0, 0.0, 0.0, 0.0, 0.2]]))
+        tensor([3, 5])
+    """
+    outside = angle_normalize(theta).abs() >= tolerance
+    steps = torch.arange(1, theta.shape[-1] + 1, device=theta.device)
+    return (outside * steps).amax(-1)
+
+
+def _pendulum_theta(result: Episodes, task: Task) -> torch.Tensor:
+    return result.states[..., task.state_names.index("theta")]
+
+
+def time_to_stabilise(result: Episodes, task: Pendulum) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per Pendulum episode, :func:`first_max_step` and :func:`stabilise_step` (Fig. 6).
+
+    Returns:
+        two ``[E]`` int64 tensors.
+    """
+    if not isinstance(task, Pendulum):
+        raise ValueError(f"time_to_stabilise needs the pendulum task, got {task.name!r}")
+    return first_max_step(result.rewards), stabilise_step(_pendulum_theta(result, task))
+
+
+def success(result: Episodes, task: Task) -> torch.Tensor:
+    """Whether each episode succeeded, ``[E]`` bool.
+
+    CartPole: a return of at least 195 of 200 (97.5% of the horizon). Pendulum: ``|theta| <
+    0.1`` rad holds from step 100 of 200 (half the horizon) to the end.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> idle = TensorDictModule(lambda obs: obs[..., :1] * 0, ["observation"], ["action"])
+        >>> success(run_episodes(idle, Pendulum(), episodes=4), Pendulum())
+        tensor([False, False, False, False])
+    """
+    if isinstance(task, CartPole):
+        return result.returns >= CARTPOLE_SUCCESS_RETURN * result.horizon / 200
+    if isinstance(task, Pendulum):
+        hold_from = PENDULUM_HOLD_FROM * result.horizon // 200
+        return stabilise_step(_pendulum_theta(result, task)) <= hold_from
+    raise ValueError(f"no success criterion for task {task.name!r}; known: cartpole, pendulum")
+
+
+def _stats(name: str, x: torch.Tensor) -> dict[str, float]:
+    q = torch.quantile(x.double(), torch.tensor([0.5, 0.95], dtype=torch.float64))
+    return {
+        f"{name}_mean": x.double().mean().item(),
+        f"{name}_median": q[0].item(),
+        f"{name}_p95": q[1].item(),
+    }
+
+
+def summarize(result: Episodes, task: Task, *, confidence: float = 0.95) -> dict[str, float]:
+    """The numbers of a validation run, as a flat dict.
+
+    Keys: ``episodes``, ``transitions`` (the simulator steps that belonged to an episode),
+    ``success_rate``, ``success_lower`` (the one-sided Clopper-Pearson lower bound of the
+    success probability at ``confidence``), ``return_mean``, ``return_std``, ``return_p5``
+    (5th percentile), ``return_min``, ``return_max``, ``length_mean``; for Pendulum (the paper's
+    Fig. 6) also the mean, median and 95th percentile of :func:`first_max_step` and
+    :func:`stabilise_step`, e.g. ``stabilise_step_median``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_right = TensorDictModule(
+        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> summary = summarize(run_episodes(push_right, CartPole(), episodes=16), CartPole())
+        >>> summary["episodes"], summary["success_rate"], summary["return_max"] < 195
+        (16, 0.0, True)
+    """
+    ok = success(result, task)
+    returns = result.returns.double()
+    summary: dict[str, float] = {
+        "episodes": result.episodes,
+        "transitions": result.transitions,
+        "success_rate": ok.double().mean().item(),
+        "success_lower": clopper_pearson_lower(int(ok.sum()), result.episodes, confidence),
+        "return_mean": returns.mean().item(),
+        "return_std": returns.std(unbiased=False).item(),
+        "return_p5": torch.quantile(returns, 0.05).item(),
+        "return_min": returns.min().item(),
+        "return_max": returns.max().item(),
+        "length_mean": result.lengths.double().mean().item(),
+    }
+    if isinstance(task, Pendulum):
+        first_max, stabilise = time_to_stabilise(result, task)
+        summary.update(_stats("first_max_step", first_max))
+        summary.update(_stats("stabilise_step", stabilise))
+    return summary
+
+
+def validate(
+    policy: Policy,
+    task: Task,
+    uncertainty: Uncertainty | None = None,
+    *,
+    checks: Sequence[tuple[str, int]] = CHECKS,
+    gym_episodes: int = 100,
+    horizon: int | None = None,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> dict[str, float]:
+    """The validation of a policy: :func:`summarize` of every check, with prefixed keys.
+
+    Each check ``(variation, episodes)`` is one :func:`run_episodes` batch, the ``i``-th with
+    seed ``seed + i``; its keys are prefixed ``f"{variation}_{episodes}/"``, e.g.
+    ``static_100/success_rate`` (the paper's check), ``static_1000/return_p5``,
+    ``drift_1000/success_rate``. ``gym_{gym_episodes}/`` is :func:`run_gym_episodes` with seed
+    ``seed``: with the default checks it meets the φ and initial states of ``static_100``.
+
+    The ``certificate/`` keys are those of the static check with the most episodes:
+    ``episodes``, ``successes``, ``confidence`` and ``reliability_lower``, the Clopper-Pearson
+    bound of :func:`~torchrl_prorl.evaluation.clopper_pearson_lower`. ``transitions`` is the
+    number of simulator steps the whole validation used (each check's own count is under its
+    prefix).
+
+    Args:
+        policy: as in :func:`run_episodes`.
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        checks: the ``(variation, episodes)`` batches to run.
+        gym_episodes: episodes on gymnasium's own env; 0 skips that check.
+        horizon: the steps per episode; defaults to ``task.horizon``.
+        seed: the seed of the first check.
+        confidence: the confidence of the success bounds.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_right = TensorDictModule(
+        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> checks = [("static", 20), ("drift", 20)]
+        >>> metrics = validate(push_right, CartPole(), checks=checks, gym_episodes=2)
+        >>> metrics["static_20/success_rate"], metrics["certificate/reliability_lower"]
+        (0.0, 0.0)
+        >>> prefixes = ("static_20", "drift_20", "gym_2")
+        >>> metrics["transitions"] == sum(metrics[f"{p}/transitions"] for p in prefixes)
+        True
+    """
+    if not isinstance(gym_episodes, int) or gym_episodes < 0:
+        raise ValueError(f"gym_episodes must be an int >= 0, got {gym_episodes!r}")
+    prefixes = [f"{variation}_{episodes}" for variation, episodes in checks]
+    if len(set(prefixes)) != len(prefixes):
+        raise ValueError(f"checks must be distinct (variation, episodes) pairs, got {list(checks)}")
+    static = [episodes for variation, episodes in checks if variation == "static"]
+    if not static:
+        raise ValueError(
+            f"checks must include a static check for the certificate, got {list(checks)}"
+        )
+    metrics: dict[str, float] = {}
+
+    def add(prefix: str, result: Episodes) -> None:
+        summary = summarize(result, task, confidence=confidence)
+        logger.info("%s: success rate %.4f", prefix, summary["success_rate"])
+        metrics.update({f"{prefix}/{k}": v for k, v in summary.items()})
+
+    for i, (prefix, (variation, episodes)) in enumerate(zip(prefixes, checks)):
+        add(
+            prefix,
+            run_episodes(
+                policy, task, uncertainty, episodes=episodes, variation=variation,
+                horizon=horizon, seed=seed + i,
+            ),
+        )
+    if gym_episodes:
+        prefixes.append(f"gym_{gym_episodes}")
+        add(
+            prefixes[-1],
+            run_gym_episodes(
+                policy, task, uncertainty, episodes=gym_episodes, horizon=horizon, seed=seed
+            ),
+        )
+    best = f"static_{max(static)}"
+    successes = round(metrics[f"{best}/success_rate"] * metrics[f"{best}/episodes"])
+    metrics["certificate/episodes"] = metrics[f"{best}/episodes"]
+    metrics["certificate/successes"] = successes
+    metrics["certificate/confidence"] = confidence
+    metrics["certificate/reliability_lower"] = metrics[f"{best}/success_lower"]
+    metrics["transitions"] = sum(metrics[f"{prefix}/transitions"] for prefix in prefixes)
+    return metrics
