@@ -2,6 +2,7 @@
 from torchrl_prorl.data import LatinHypercubeSource, RandomRolloutSource
 from torchrl_prorl.envs import ProbabilisticEnv, UncertainPhysics, make_gym_env
 from torchrl_prorl.policy import load_policy
+from torchrl_prorl.transforms import ReliabilityTransform, RewardShaping
 from torchrl_prorl.tasks import CartPole, Pendulum, Task, make_task
 from torchrl_prorl.uncertainty import Fixed, Kind, Parameter, TruncatedNormal, Uncertainty, Uniform
 
@@ -14,6 +15,8 @@ __all__ = [
     "Pendulum",
     "ProbabilisticEnv",
     "RandomRolloutSource",
+    "ReliabilityTransform",
+    "RewardShaping",
     "Task",
     "TruncatedNormal",
     "Uncertainty",

@@ -1,0 +1,60 @@
+"""A dense shaping term added to the reliability reward (a departure from the paper, off by default)."""
+from __future__ import annotations
+
+import math
+
+from tensordict import TensorDictBase
+from torchrl.envs.transforms import Transform
+
+__all__ = ["RewardShaping"]
+
+
+class RewardShaping(Transform):
+    """Adds ``weight * task_reward / scale`` to the reward.
+
+    Reliability is sparse where the threshold is strict (Pendulum's ``r ≥ -0.01`` holds only
+    within about 0.1 rad of upright): far from it every realization misses and the reward is 0
+    everywhere, so PPO gets no signal to swing up. A small multiple of the task reward of the
+    chosen next state (which :class:`~torchrl_prorl.ReliabilityTransform` keeps under
+    ``"task_reward"``) restores a gradient there while the reliability dominates near the goal.
+    ``weight = 0`` is the paper's objective.
+
+    Args:
+        weight: the coefficient of the normalised task reward.
+
+    Keyword Args:
+        scale: the magnitude the task reward is divided by (Pendulum: 16.2736, its range).
+        in_key: the task reward's key.
+        reward_key: the reward to add to.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> t = RewardShaping(0.5, scale=2.0)
+        >>> td = TensorDict(reward=torch.ones(3, 1), task_reward=-torch.ones(3, 1), batch_size=[3])
+        >>> t(td)["reward"].squeeze(-1)
+        tensor([0.7500, 0.7500, 0.7500])
+    """
+
+    def __init__(
+        self,
+        weight: float,
+        *,
+        scale: float = 1.0,
+        in_key: str = "task_reward",
+        reward_key: str = "reward",
+    ) -> None:
+        if not math.isfinite(weight):
+            raise ValueError(f"weight must be finite, got {weight}")
+        if not (math.isfinite(scale) and scale > 0):
+            raise ValueError(f"scale must be finite and > 0, got {scale}")
+        super().__init__(in_keys=[in_key, reward_key], out_keys=[reward_key])
+        self.weight = float(weight)
+        self.scale = float(scale)
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        task_reward, reward = (next_tensordict.get(k) for k in self.in_keys)
+        next_tensordict.set(self.out_keys[0], reward + self.weight * task_reward / self.scale)
+        return next_tensordict
+
+    forward = _call
