@@ -1,5 +1,4 @@
 """Tests of torchrl_prorl.data: the Latin-hypercube and random-rollout transition sources."""
-
 from __future__ import annotations
 
 import json
@@ -159,12 +158,7 @@ def test_save_load_round_trip(tmp_path):
     assert _layout(loaded) == _layout(td) and (loaded == td).all()
     meta = read_metadata(path)
     assert (meta["n"], meta["task"], meta["seed"], meta["draw"], meta["format_version"]) == (
-        777,
-        "cartpole",
-        5,
-        0,
-        FORMAT_VERSION,
-    )
+        777, "cartpole", 5, 0, FORMAT_VERSION)
     loaded["state"].zero_()  # copy-on-write: the dataset on disk is unchanged
     assert (load_dataset(path) == td).all()
     buffer = load_buffer(path, batch_size=32)
@@ -203,15 +197,13 @@ def test_interrupted_save_leaves_nothing_loadable(tmp_path, monkeypatch):
 def test_interrupted_overwrite_keeps_the_old_dataset(tmp_path, monkeypatch):
     old = LatinHypercubeSource(CartPole(), seed=0).sample(64)
     save_dataset(old, tmp_path / "ds")
-
     def disk_full(*args):
         raise OSError("disk full")
 
     monkeypatch.setattr(storage, "_write_metadata", disk_full)
     with pytest.raises(OSError, match="disk full"):
-        save_dataset(
-            LatinHypercubeSource(CartPole(), seed=1).sample(64), tmp_path / "ds", overwrite=True
-        )
+        save_dataset(LatinHypercubeSource(CartPole(), seed=1).sample(64), tmp_path / "ds",
+                     overwrite=True)
     assert os.listdir(tmp_path) == ["ds"]
     assert (load_dataset(tmp_path / "ds") == old).all()
 
@@ -311,21 +303,7 @@ def test_command_line(tmp_path, capsys):
     assert (load_dataset(out) == LatinHypercubeSource(Pendulum(), seed=2).sample(500)).all()
     with pytest.raises(SystemExit):
         main(["--task", "pendulum", "--n", "500", "--out", str(out)])
-    assert (
-        main(
-            [
-                "--task",
-                "pendulum",
-                "--n",
-                "40",
-                "--out",
-                str(out),
-                "--overwrite",
-                "--source",
-                "random",
-            ]
-        )
-        == 0
-    )
+    assert main(["--task", "pendulum", "--n", "40", "--out", str(out), "--overwrite",
+                 "--source", "random"]) == 0
     assert read_metadata(out)["source"] == "random_rollout"
     assert load_dataset(out).batch_size == (40,)

@@ -15,7 +15,6 @@ Rewards differ by definition, and the test pins down how:
 - CartPole: gymnasium gives 1.0 on every step, the terminating one included; the paper gives 0
   to a failure state. So ``gym_reward * (1 - gym_terminated) == task.reward(next_state, u)``.
 """
-
 import gymnasium as gym
 import numpy as np
 import pytest

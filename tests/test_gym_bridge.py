@@ -1,5 +1,4 @@
 """The gymnasium bridge: φ, control noise, observation noise and time variation on gymnasium."""
-
 import math
 
 import gymnasium as gym
