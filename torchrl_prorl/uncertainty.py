@@ -79,6 +79,16 @@ class TruncatedNormal:
             float(special.ndtr((self.high - self.mean) / self.std)),
         )
 
+    def sample(self, shape, generator, dtype, device) -> torch.Tensor:
+        """Draws a tensor of ``shape``; an untruncated normal skips the inverse CDF."""
+        if self.std == 0:
+            return torch.full(shape, self.mean, dtype=dtype, device=device)
+        if math.isinf(self.low) and math.isinf(self.high):
+            x = torch.randn(shape, generator=generator, dtype=dtype, device=device)
+            return x.mul_(self.std).add_(self.mean)
+        u = torch.rand(shape, generator=generator, dtype=torch.float64, device=device)
+        return self.icdf(u).to(dtype)
+
     def icdf(self, u: torch.Tensor) -> torch.Tensor:
         if self.std == 0:
             return torch.full_like(u, self.mean)
@@ -111,8 +121,13 @@ class Uniform:
     def std(self) -> float:
         return (self.high - self.low) / math.sqrt(12.0)
 
+    def sample(self, shape, generator, dtype, device) -> torch.Tensor:
+        """Draws a tensor of ``shape``."""
+        u = torch.rand(shape, generator=generator, dtype=torch.float64, device=device)
+        return self.icdf(u).to(dtype)
+
     def icdf(self, u: torch.Tensor) -> torch.Tensor:
-        return self.low + u * (self.high - self.low)
+        return self.low + u.clamp(0, 1) * (self.high - self.low)
 
 
 @dataclass(frozen=True)
@@ -131,6 +146,10 @@ class Fixed:
     std = 0.0
     low = property(lambda self: self.value)
     high = property(lambda self: self.value)
+
+    def sample(self, shape, generator, dtype, device) -> torch.Tensor:
+        """A tensor of ``shape`` filled with the value."""
+        return torch.full(shape, self.value, dtype=dtype, device=device)
 
     def icdf(self, u: torch.Tensor) -> torch.Tensor:
         return torch.full_like(u, self.value)
@@ -259,9 +278,14 @@ class Uncertainty:
         """Independent draws of every parameter, each a tensor of ``shape``."""
         shape = torch.Size(shape)
         device = device if device is not None else (generator.device if generator else None)
-        u = torch.rand(*shape, len(self), generator=generator, dtype=torch.float64, device=device)
-        td = self.icdf(u)
-        return td.to(dtype) if dtype != torch.float64 else td
+        return TensorDict(
+            {
+                n: p.distribution.sample(shape, generator, dtype, device)
+                for n, p in self.parameters.items()
+            },
+            batch_size=shape,
+            device=device,
+        )
 
     def grid(
         self,
@@ -281,6 +305,8 @@ class Uncertainty:
             raise ValueError(f"grid needs two different parameters, got {x!r} twice")
         if n < 2:
             raise ValueError(f"n must be >= 2, got {n}")
+        if not n_sigma > 0:
+            raise ValueError(f"n_sigma must be > 0, got {n_sigma}")
         axes = []
         for name in (x, y):
             d = self.parameters[name].distribution

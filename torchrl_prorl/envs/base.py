@@ -246,11 +246,23 @@ class TaskEnv(EnvBase):
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
         B = self.batch_size
         given = tensordict if tensordict is not None else TensorDict(batch_size=B)
+        reset = given.get("_reset", None)
+        if reset is None or not B or reset.all():
+            return self._initial(given, B, kwargs.get("set_state", False))
+        # EnvBase.reset keeps the rows not reset from its input: draw only the rows reset
+        rows = reset.reshape(B)
+        fresh = self._initial(given[rows], (int(rows.sum()),), kwargs.get("set_state", False))
+        out = fresh.apply(lambda x: x.new_zeros((*B, *x.shape[1:])), batch_size=B)
+        out[rows] = fresh
+        return out
+
+    def _initial(self, given: TensorDictBase, B, set_state: bool) -> TensorDictBase:
+        B = torch.Size(B)
         if "params" in given.keys():
             params = given["params"].select(*self.task.physics_parameters).to(self.dtype).clone()
         else:
             params = self._sample(self._dynamics_phi, B)
-        if kwargs.get("set_state") and "state" in given.keys():
+        if set_state and "state" in given.keys():
             state = given["state"].to(self.dtype).clone()
             self.task.check_state(state)
         else:
@@ -260,16 +272,22 @@ class TaskEnv(EnvBase):
             observation=self._observe(state),
             params=params,
             t=torch.zeros(*B, 1, dtype=torch.int64, device=self.device),
+            done=torch.zeros(*B, 1, dtype=torch.bool, device=self.device),
+            terminated=torch.zeros(*B, 1, dtype=torch.bool, device=self.device),
             batch_size=B,
             device=self.device,
         )
-        out.update(self.done_spec.zero())
         if self.num_realizations is not None:
             shape = (*B, self.num_realizations)
-            rz = self.observation_spec["realizations"].zero()
-            rz["state"] = state.unsqueeze(-2).expand(*shape, state.shape[-1]).clone()
-            rz["observation"] = self.task.observe_clean(rz["state"])
-            out["realizations"] = rz
+            zeros = torch.zeros(*shape, 1, dtype=self.dtype, device=self.device)
+            rz_state = state.unsqueeze(-2).expand(*shape, state.shape[-1]).clone()
+            out["realizations"] = TensorDict(
+                state=rz_state,
+                observation=self.task.observe_clean(rz_state),
+                reward=zeros,
+                terminated=zeros.bool(),
+                batch_size=shape,
+            )
             if self.hold_realizations:
                 out["realization_params"] = self._sample(self._dynamics_phi, shape)
         return out

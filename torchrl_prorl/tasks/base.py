@@ -109,6 +109,7 @@ class Task(ABC):
 
     def observe(self, state: torch.Tensor, noise: Params | None = None) -> torch.Tensor:
         """The observation of ``state`` after the measurement model's noise ``noise``."""
+        self.check_state(state)
         if noise is not None:
             offsets = [
                 noise[n].to(state.dtype) if n is not None else torch.zeros_like(state[..., i])
@@ -139,6 +140,18 @@ class Task(ABC):
             raise ValueError(
                 f"{what} of {self.name} must have shape [*batch, {self.state_dim}] "
                 f"({', '.join(self.state_names)}), got {tuple(state.shape)}"
+            )
+
+    def check_control(self, control: torch.Tensor) -> None:
+        """Raises a clear error unless ``control`` is a float tensor of shape ``[*batch, 1]``."""
+        if (
+            not isinstance(control, torch.Tensor)
+            or not control.is_floating_point()
+            or control.shape[-1:] != (1,)
+        ):
+            raise ValueError(
+                f"control of {self.name} must be a float tensor of shape [*batch, 1], "
+                f"got {_describe(control)}"
             )
 
     @cached_property

@@ -93,10 +93,12 @@ class CartPole(Task):
 
     def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         self.check_action(action)
-        direction = action.argmax(-1, keepdim=True).to(noise.dtype) * 2 - 1
+        direction = (action[..., 1:] > action[..., :1]).to(noise.dtype) * 2 - 1
         return direction * self.force_mag + noise.unsqueeze(-1)
 
     def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
+        self.check_state(state)
+        self.check_control(control)
         # gymnasium classic_control/cartpole.py (Barto, Sutton & Anderson 1983), Euler integration
         x, x_dot, theta, theta_dot = state.unbind(-1)
         dt = state.dtype
@@ -124,13 +126,17 @@ class CartPole(Task):
         )
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
+        self.check_state(state)
         x, theta = state[..., 0], state[..., 2]
         return ((x.abs() > _X_LIMIT) | (theta.abs() > _THETA_LIMIT)).unsqueeze(-1)
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        self.check_state(state)
+        self.check_control(control)
         return (~self.terminated(state)).to(state.dtype)
 
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
+        self.check_state(state)
         return state
 
     def initial_state(

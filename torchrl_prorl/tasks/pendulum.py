@@ -89,6 +89,8 @@ class Pendulum(Task):
         return action.to(noise.dtype).clamp(-self.max_torque, self.max_torque) + noise.unsqueeze(-1)
 
     def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
+        self.check_state(state)
+        self.check_control(control)
         # gymnasium classic_control/pendulum.py; the angle is wrapped afterwards (gymnasium never
         # wraps it), which changes no trajectory: the dynamics read theta only through sin.
         th, thdot = state.unbind(-1)
@@ -101,15 +103,19 @@ class Pendulum(Task):
         return torch.stack(torch.broadcast_tensors(newth, newthdot), -1)
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
+        self.check_state(state)
         return torch.zeros(*state.shape[:-1], 1, dtype=torch.bool, device=state.device)
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        self.check_state(state)
+        self.check_control(control)
         th, thdot = state[..., 0], state[..., 1]
         u = control[..., 0].to(state.dtype).clamp(-self.max_torque, self.max_torque)
         cost = angle_normalize(th) ** 2 + 0.1 * thdot**2 + 0.001 * u**2
         return -cost.unsqueeze(-1)
 
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
+        self.check_state(state)
         th, thdot = state[..., 0], state[..., 1]
         return torch.stack((torch.cos(th), torch.sin(th), thdot), -1)
 
