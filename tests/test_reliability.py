@@ -86,7 +86,7 @@ def test_empirical_reliability_counts_ties_as_reliable():
         (
             {"next_state": "max"},
             ValueError,
-            r"next_state must be one of \('mode', 'mean', 'median', 'sample'\), got 'max'",
+            r"next_state must be one of \('mode', 'mean', 'median', 'sample', 'env'\), got 'max'",
         ),
         ({"bandwidth": "scot"}, ValueError, r"bandwidth must be one of \('scott', 'silverman'\)"),
         ({"bandwidth": -0.5}, ValueError, "bandwidth must be a finite float > 0, got -0.5"),
@@ -198,6 +198,19 @@ def test_trajectory_follows_the_chosen_realization(rule):
     x, x_dot = td["state"][..., 0], td["state"][..., 1]
     expected = (x + task.tau * x_dot).unsqueeze(-1).expand_as(nxt["realizations", "state"][..., 0])
     torch.testing.assert_close(nxt["realizations", "state"][..., 0], expected)
+
+
+def test_env_rule_keeps_the_episode_trajectory_and_rewards_reliability():
+    task = Pendulum()
+    policy = _constant_policy(torch.tensor([0.5]))
+    plain = ProbabilisticEnv(task, batch_size=(3,), num_realizations=16, seed=4)
+    kept = _env(task, ReliabilityTransform(task.threshold, next_state="env"), batch=3, K=16, seed=4)
+    a = plain.rollout(6, policy)
+    b = kept.rollout(6, policy)
+    assert torch.equal(a["next", "state"], b["next", "state"])
+    assert torch.equal(a["next", "reward"], b["next", "task_reward"])
+    expected = (a["next", "realizations", "reward"] >= task.threshold).float().mean(-2)
+    torch.testing.assert_close(b["next", "reward"], expected)
 
 
 @pytest.mark.parametrize("rule", ["mode", "mean", "median", "sample"])

@@ -13,7 +13,7 @@ from torchrl_prorl.transforms.kde import check_bandwidth, kde_exceedance, kde_mo
 __all__ = ["ESTIMATORS", "INTERVALS", "NEXT_STATE_RULES", "ReliabilityTransform", "reliability"]
 
 ESTIMATORS = ("empirical", "kde")
-NEXT_STATE_RULES = ("mode", "mean", "median", "sample")
+NEXT_STATE_RULES = ("mode", "mean", "median", "sample", "env")
 INTERVALS = ("stderr", "wilson")
 _REALIZATION_KEYS = ("state", "observation", "reward", "terminated")
 _INTERVAL_KEYS = {
@@ -89,7 +89,11 @@ class ReliabilityTransform(Transform):
       the mean / the coordinate-wise median of the K. The paper's mean or median point itself
       is generally no realization: taking the nearest one keeps the next state physically
       consistent with its observation, reward and termination;
-    - ``"sample"``: a uniformly drawn realization.
+    - ``"sample"``: a uniformly drawn realization;
+    - ``"env"``: keep the env's own next state, that of the episode's φ (a departure from the
+      paper: the trajectory then meets the whole of Φ across episodes, as in domain
+      randomization, while the reward stays the reliability over fresh realizations; with
+      ``"mode"`` every trajectory follows the most probable, near-nominal, realization).
 
     Rules other than ``"sample"`` read ``("next", "realizations", selection_key)``, the
     observation by default: it is continuous where the state wraps (Pendulum's cos θ, sin θ,
@@ -104,7 +108,7 @@ class ReliabilityTransform(Transform):
             misses the threshold; it suits continuous rewards (Pendulum). On a binary reward
             with the threshold at one of its two values (CartPole) a kernel puts half its mass
             below the threshold, so use ``"empirical"`` there.
-        next_state: ``"mode"``, ``"mean"``, ``"median"`` or ``"sample"``.
+        next_state: ``"mode"``, ``"mean"``, ``"median"``, ``"sample"`` or ``"env"``.
         bandwidth: ``"scott"``, ``"silverman"`` or a float > 0, the kernel width in units of
             each dimension's std, used by ``estimator="kde"`` and ``next_state="mode"``.
         interval: ``"stderr"`` or ``"wilson"``.
@@ -256,6 +260,13 @@ class ReliabilityTransform(Transform):
         p = reliability(
             reward[..., 0], self.threshold, estimator=self.estimator, bandwidth=self.bandwidth
         ).unsqueeze(-1)
+        if self.next_state == "env":
+            next_tensordict.update(
+                {"reward": p, "task_reward": next_tensordict.get("reward"), **self._uncertainty(p, K)}
+            )
+            if not self.keep_realizations:
+                del next_tensordict["realizations"]
+            return next_tensordict
         index = self._select(rz)[..., None, None]
 
         def chosen(x: torch.Tensor) -> torch.Tensor:

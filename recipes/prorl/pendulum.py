@@ -1,0 +1,22 @@
+"""PRO-RL on Pendulum: `python recipes/prorl/pendulum.py [key=value ...]` (see config_pendulum.yaml)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from utils_prorl import print_report, run_prorl
+
+CONFIG = Path(__file__).with_name("config_pendulum.yaml")
+
+
+@hydra.main(config_path=".", config_name="config_pendulum", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    metrics = run_prorl(cfg, run_dir, defaults=OmegaConf.load(CONFIG))
+    print_report(metrics, "pendulum", run_dir)
+
+
+if __name__ == "__main__":
+    main()
