@@ -1,6 +1,7 @@
 """torchrl_prorl: Proximal Reliability Optimization as TorchRL components."""
 from torchrl_prorl.data import LatinHypercubeSource, RandomRolloutSource
-from torchrl_prorl.envs import ProbabilisticEnv, UncertainPhysics, make_gym_env
+from torchrl_prorl.envs import ProbabilisticEnv, SurrogateEnv, UncertainPhysics, make_gym_env
+from torchrl_prorl.models import DynamicsModel, RewardModel
 from torchrl_prorl.policy import load_policy
 from torchrl_prorl.transforms import ReliabilityTransform, RewardShaping
 from torchrl_prorl.tasks import CartPole, Pendulum, Task, make_task
@@ -8,6 +9,7 @@ from torchrl_prorl.uncertainty import Fixed, Kind, Parameter, TruncatedNormal, U
 
 __all__ = [
     "CartPole",
+    "DynamicsModel",
     "Fixed",
     "Kind",
     "LatinHypercubeSource",
@@ -16,7 +18,9 @@ __all__ = [
     "ProbabilisticEnv",
     "RandomRolloutSource",
     "ReliabilityTransform",
+    "RewardModel",
     "RewardShaping",
+    "SurrogateEnv",
     "Task",
     "TruncatedNormal",
     "Uncertainty",

@@ -2,5 +2,6 @@
 from torchrl_prorl.envs.base import VARIATIONS, TaskEnv
 from torchrl_prorl.envs.gym_bridge import UncertainPhysics, make_gym_env
 from torchrl_prorl.envs.probabilistic import ProbabilisticEnv
+from torchrl_prorl.envs.surrogate import SurrogateEnv
 
-__all__ = ["TaskEnv", "ProbabilisticEnv", "UncertainPhysics", "VARIATIONS", "make_gym_env"]
+__all__ = ["TaskEnv", "ProbabilisticEnv", "SurrogateEnv", "UncertainPhysics", "VARIATIONS", "make_gym_env"]

@@ -1,0 +1,192 @@
+import math
+
+import pytest
+import torch
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+
+from torchrl_prorl.data import LatinHypercubeSource
+from torchrl_prorl.models import DynamicsModel, FitReport, RewardModel
+from torchrl_prorl.tasks import CartPole, Pendulum, angle_normalize
+
+TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
+
+
+def _buffer(td) -> ReplayBuffer:
+    buffer = ReplayBuffer(storage=LazyTensorStorage(td.shape[0]))
+    buffer.extend(td)
+    return buffer
+
+
+# Short training for a small data set: a larger rate, decayed, no weight decay.
+FAST = {"epochs": 20, "lr": 3e-3, "schedule": "cosine", "weight_decay": 0.0}
+
+
+def _fit(model, buffer, **kwargs) -> FitReport:
+    torch.manual_seed(0)
+    return model.fit(buffer, progress=False, **{**FAST, **kwargs})
+
+
+@pytest.fixture(scope="module", params=sorted(TASKS))
+def fitted(request):
+    """A dynamics model fitted on 2,000 LHS points, its report, and fresh test transitions."""
+    task = TASKS[request.param]()
+    torch.manual_seed(0)
+    model = DynamicsModel(task)
+    report = _fit(model, LatinHypercubeSource(task, seed=0).make_buffer(2000))
+    return model, report, LatinHypercubeSource(task, seed=1).sample(1000)
+
+
+def test_fit_beats_predicting_no_change(fitted):
+    model, report, test = fitted
+    task = model.task
+    with torch.no_grad():
+        predicted = model(test["state"], test["control"], test["params"])
+    model_rmse = model.delta(test["next", "state"], predicted).pow(2).mean(0).sqrt()
+    still_rmse = model.delta(test["next", "state"], test["state"]).pow(2).mean(0).sqrt()
+    assert (model_rmse < 0.5 * still_rmse).all(), (model_rmse, still_rmse)
+    assert list(report.nrmse) == list(task.state_names)
+    assert all(0 <= v < 0.5 for v in report.nrmse.values()), report.nrmse
+    assert len(report.loss) == len(report.holdout_loss) == 20
+    assert report.loss[-1] < report.loss[0]
+    assert (report.num_train, report.num_holdout) == (1800, 200)
+    assert report.steps == 20 * math.ceil(1800 / 32)
+
+
+def test_save_load_round_trip_is_exact(fitted, tmp_path):
+    model = fitted[0]
+    path = tmp_path / "dynamics.pt"
+    model.save(path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dynamics.pt"]
+    loaded = DynamicsModel.load(path)
+    assert loaded.task.name == model.task.name
+    assert (loaded.hidden, loaded.activation, loaded.log_params, loaded.clamp) == (
+        model.hidden, model.activation, model.log_params, model.clamp
+    )
+    for name, value in model.state_dict().items():
+        assert torch.equal(loaded.state_dict()[name], value), name
+    test = fitted[2]
+    with torch.no_grad():
+        args = (test["state"], test["control"], test["params"])
+        assert torch.equal(loaded(*args), model(*args))
+
+
+def test_save_load_keeps_dtype(tmp_path):
+    model = DynamicsModel(Pendulum(), hidden=(8,), activation="tanh").double()
+    model.save(tmp_path / "m.pt")
+    loaded = DynamicsModel.load(tmp_path / "m.pt")
+    assert loaded.in_loc.dtype == torch.float64 and loaded.hidden == (8,)
+    assert all(torch.equal(a, b) for a, b in zip(loaded.parameters(), model.parameters()))
+
+
+def test_angles_do_not_jump_at_pi():
+    torch.manual_seed(0)
+    task = Pendulum()
+    model = DynamicsModel(task)
+    _fit(model, LatinHypercubeSource(task, seed=0).make_buffer(500), epochs=2)
+    theta_dot = torch.linspace(-8, 8, 9)
+    below = torch.stack([torch.full_like(theta_dot, math.pi - 1e-6), theta_dot], -1)
+    above = torch.stack([torch.full_like(theta_dot, -math.pi + 1e-6), theta_dot], -1)
+    control = torch.linspace(-2, 2, 9).unsqueeze(-1)
+    params = task.default_uncertainty().nominal((9,))
+    with torch.no_grad():
+        a, b = model(below, control, params), model(above, control, params)
+    assert angle_normalize(a[:, 0] - b[:, 0]).abs().max() < 1e-4
+    assert (a[:, 1] - b[:, 1]).abs().max() < 1e-4
+    assert ((a[:, 0] >= -math.pi) & (a[:, 0] < math.pi)).all()
+
+
+def test_clamp_keeps_predictions_in_the_training_range():
+    torch.manual_seed(0)
+    task = Pendulum()
+    model = DynamicsModel(task)
+    _fit(model, LatinHypercubeSource(task, seed=0).make_buffer(500), epochs=1)
+    assert model.out_high[1] <= task.max_speed and model.out_low[1] >= -task.max_speed
+    assert math.isinf(model.out_high[0]) and math.isinf(model.out_low[0])  # the angle wraps
+    state = torch.tensor([[0.0, 7.9], [0.0, -7.9]])
+    params = task.default_uncertainty().nominal((2,))
+    params["l"] = torch.full((2,), 0.1)  # a short pendulum: a huge acceleration
+    with torch.no_grad():
+        predicted = model(state, torch.tensor([[2.0], [-2.0]]), params)
+    assert (predicted[:, 1] <= model.out_high[1]).all()
+    assert (predicted[:, 1] >= model.out_low[1]).all()
+
+
+def test_forward_chunks_huge_batches():
+    model = DynamicsModel(CartPole())
+    n = 70_000  # more than one chunk of 65,536 rows
+    generator = torch.Generator().manual_seed(0)
+    state = torch.rand(n, 4, generator=generator) - 0.5
+    control = torch.rand(n, 1, generator=generator)
+    params = CartPole().default_uncertainty().sample((n,), generator=generator)
+    with torch.no_grad():
+        whole = model(state, control, params)
+        parts = torch.cat([model(s, c, params[i]) for s, c, i in zip(
+            state.split(1000), control.split(1000), torch.arange(n).split(1000))])
+    torch.testing.assert_close(whole, parts)
+
+
+def test_mismatched_task_raises(tmp_path):
+    cartpole = DynamicsModel(CartPole())
+    cartpole.save(tmp_path / "cartpole.pt")
+    with pytest.raises(ValueError, match="'cartpole' with 9 inputs.*'pendulum' needs 7 inputs"):
+        DynamicsModel.load(tmp_path / "cartpole.pt", task=Pendulum())
+    RewardModel(CartPole()).save(tmp_path / "reward.pt")
+    with pytest.raises(ValueError, match="holds a RewardModel, not a DynamicsModel"):
+        DynamicsModel.load(tmp_path / "reward.pt")
+    params = CartPole().default_uncertainty().nominal((2,)).exclude("gravity")
+    with pytest.raises(ValueError, match=r"missing \['gravity'\]"):
+        cartpole(torch.zeros(2, 4), torch.zeros(2, 1), params)
+    with pytest.raises(ValueError, match=r"shape \[\*batch, 4\]"):
+        cartpole(torch.zeros(2, 2), torch.zeros(2, 1), params)
+    params = CartPole().default_uncertainty().nominal((2,))
+    with pytest.raises(ValueError, match=r"control must have shape \[\*batch, 1\]"):
+        cartpole(torch.zeros(2, 4), torch.zeros(2, 2), params)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"holdout": 0.0}, "holdout must lie in"),
+        ({"loss": "l1"}, "loss must be one of"),
+        ({"epochs": 0}, "epochs must be an int >= 1"),
+        ({"schedule": "step"}, "schedule must be one of"),
+    ],
+)
+def test_fit_checks_its_arguments(kwargs, match):
+    buffer = LatinHypercubeSource(Pendulum(), seed=0).make_buffer(16)
+    with pytest.raises(ValueError, match=match):
+        DynamicsModel(Pendulum()).fit(buffer, progress=False, **kwargs)
+
+
+def test_log_params_needs_positive_parameters():
+    td = LatinHypercubeSource(Pendulum(), seed=0).sample(16)
+    td["params", "m"][0] = 0.0
+    with pytest.raises(ValueError, match="must be > 0"):
+        DynamicsModel(Pendulum()).fit(_buffer(td), progress=False)
+    DynamicsModel(Pendulum(), log_params=False).fit(_buffer(td), epochs=1, progress=False)
+
+
+def test_a_parameter_fixed_in_phi_stays_finite():
+    task = CartPole()
+    phi = task.default_uncertainty().fixed_at_nominal()
+    model = DynamicsModel(task)
+    report = _fit(model, LatinHypercubeSource(task, phi, seed=0).make_buffer(300), epochs=2)
+    assert all(math.isfinite(v) for v in report.nrmse.values())
+    assert torch.equal(model.in_scale[-4:], torch.ones(4))  # constant φ inputs: centred only
+    with torch.no_grad():
+        out = model(torch.zeros(3, 4), torch.ones(3, 1), task.default_uncertainty().sample((3,)))
+    assert out.isfinite().all()
+
+
+def test_reward_model_learns_the_pendulum_reward():
+    task = Pendulum()
+    torch.manual_seed(0)
+    model = RewardModel(task)
+    report = _fit(model, LatinHypercubeSource(task, seed=0).make_buffer(2000))
+    assert list(report.nrmse) == ["reward"] and report.nrmse["reward"] < 0.3
+    test = LatinHypercubeSource(task, seed=1).sample(500)
+    with torch.no_grad():
+        predicted = model(test["next", "state"], test["control"])
+    truth = test["next", "reward"]
+    assert (predicted - truth).pow(2).mean() < 0.1 * (truth - truth.mean()).pow(2).mean()
+    assert predicted.max() <= 0  # clamped to the rewards seen in training
