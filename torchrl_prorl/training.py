@@ -10,7 +10,6 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torch import nn
-from torchrl.data import LazyTensorStorage, SamplerWithoutReplacement, TensorDictReplayBuffer
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
@@ -77,11 +76,7 @@ class PPO:
             normalize_advantage=True,
         ).to(device)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=lr, eps=1e-5)
-        self.buffer = TensorDictReplayBuffer(
-            storage=LazyTensorStorage(frames_per_batch, device=device),
-            sampler=SamplerWithoutReplacement(),
-            batch_size=mini_batch_size,
-        )
+        self.mini_batch_size = mini_batch_size
         self.epochs = epochs
         self.lr = lr
         self.max_grad_norm = max_grad_norm
@@ -101,9 +96,10 @@ class PPO:
         for _ in range(self.epochs):
             with torch.no_grad():
                 self.gae(batch)
-            self.buffer.extend(batch.reshape(-1))
-            for minibatch in self.buffer:
-                losses = self.loss(minibatch)
+            flat = batch.reshape(-1)
+            # a fresh permutation per epoch: no sampler state outlives an update (exact resume)
+            for index in torch.randperm(flat.shape[0], device=flat.device).split(self.mini_batch_size):
+                losses = self.loss(flat[index])
                 total = losses["loss_objective"] + losses["loss_critic"] + losses["loss_entropy"]
                 self.optimizer.zero_grad()
                 total.backward()

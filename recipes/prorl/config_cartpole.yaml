@@ -10,13 +10,14 @@ data:
   n: 20000           # real-simulator transitions of the Latin hypercube
   source: lhs        # lhs | rollout (random-policy rollouts, the paper's contrast)
 
-surrogate:
-  hidden: [32, 32]
+surrogate:                   # the paper's training: epochs 50, batch_size 32, lr 1e-3,
+  hidden: [32, 32]           # weight_decay 1e-4, schedule constant (held-out error misses 0.05)
   activation: elu
-  epochs: 50
-  batch_size: 32
-  lr: 1.0e-3
-  weight_decay: 1.0e-4
+  epochs: 600
+  batch_size: 512
+  lr: 3.0e-3
+  weight_decay: 0.0
+  schedule: cosine           # constant | cosine
   holdout: 0.1
 
 env:

@@ -121,6 +121,7 @@ def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tupl
         batch_size=cfg.surrogate.batch_size,
         lr=cfg.surrogate.lr,
         weight_decay=cfg.surrogate.weight_decay,
+        schedule=cfg.surrogate.schedule,
         holdout=cfg.surrogate.holdout,
         seed=cfg.seed,
         progress=True,
