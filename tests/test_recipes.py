@@ -113,6 +113,8 @@ def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path):
     proc = run_recipe("cartpole", split, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert not (split / "policy.pt").exists()
+    proc = run_recipe("cartpole", split, "resume=true", "seed=1")
+    assert proc.returncode != 0 and "seed" in proc.stderr  # a resumed run keeps its settings
     proc = run_recipe("cartpole", split, "resume=true")
     assert proc.returncode == 0, proc.stderr[-3000:]
     a = torch.load(straight / "policy.pt", weights_only=True)["state_dict"]

@@ -21,8 +21,8 @@ surrogate:                   # the paper's training: epochs 50, batch_size 32, l
   holdout: 0.1
 
 env:
-  num_envs: 16               # surrogate envs stepped in parallel
-  num_realizations: 256      # K, realizations of Φ per step
+  num_envs: 32               # surrogate envs stepped in parallel
+  num_realizations: 64       # K, realizations of Φ per step
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)
   max_steps: 200
 
@@ -30,7 +30,8 @@ reliability:
   estimator: empirical       # empirical | kde
   next_state: mode           # mode | mean | median | sample
   bandwidth: scott           # scott | silverman
-  shaping: 0.0               # weight of the task reward added to the reliability (0 = the paper)
+  shaping: 1.0               # weight of the normalised task reward added to the reliability
+                             # (0 = the paper: reliability >= -0.01 is too sparse to swing up)
 
 network:
   hidden: [64, 64]
@@ -38,21 +39,21 @@ network:
   shared: false
 
 collector:
-  frames_per_batch: 3200     # num_envs x 200: whole episodes each batch
-  total_frames: 160000
+  frames_per_batch: 6400     # num_envs x 200: whole episodes each batch
+  total_frames: 320000
 
 loss:
-  gamma: 0.99
+  gamma: 0.95
   gae_lambda: 0.95
   clip_epsilon: 0.2
   ppo_epochs: 10
   mini_batch_size: 256
-  entropy_coeff: 0.01
+  entropy_coeff: 0.0
   critic_coeff: 0.5
   loss_critic_type: smooth_l1
 
 optim:
-  lr: 3.0e-4
+  lr: 1.0e-3
   anneal_lr: true
   max_grad_norm: 0.5
 

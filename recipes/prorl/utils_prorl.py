@@ -43,6 +43,8 @@ from torchrl_prorl.transforms import RewardShaping
 log = logging.getLogger("prorl")
 
 RUN_MARKERS = ("checkpoint.pt", "metrics.json", "policy.pt")
+# settings a resumed run may change: they do not alter the result
+RESUMABLE = {"resume", "overwrite", "checkpoint.stop_after", "logger.backend"}
 
 
 # -- configuration --------------------------------------------------------------------------
@@ -77,6 +79,18 @@ def check_config(cfg: DictConfig, defaults: DictConfig, prefix: str = "") -> Non
             raise TypeError(f"config {name!r} must be a string, got {value!r}")
 
 
+def _flat(cfg: DictConfig, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in cfg.items():
+        if key == "hydra":
+            continue
+        if isinstance(value, DictConfig):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = OmegaConf.to_container(value) if isinstance(value, ListConfig) else value
+    return out
+
+
 def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
     """Refuses to reuse a directory that holds another run, unless resuming or overwriting."""
     existing = [m for m in RUN_MARKERS if (run_dir / m).exists()]
@@ -85,6 +99,10 @@ def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
             raise FileNotFoundError(
                 f"resume=true but {str(run_dir)!r} holds no checkpoint.pt; nothing to resume"
             )
+        saved, now = (_flat(OmegaConf.load(run_dir / "config.yaml")), _flat(cfg))
+        changed = sorted(k for k in saved.keys() | now.keys() if saved.get(k) != now.get(k) and k not in RESUMABLE)
+        if changed:
+            raise ValueError(f"resume=true with settings that differ from the run's config.yaml: {changed}")
         return
     if existing and not cfg.overwrite:
         raise FileExistsError(
