@@ -28,7 +28,7 @@ env:
 
 reliability:
   estimator: empirical       # empirical | kde
-  next_state: mode           # mode | mean | median | sample
+  next_state: env            # mode (the paper) | mean | median | sample | env (the episode's own φ)
   bandwidth: scott           # scott | silverman
   shaping: 1.0               # weight of the normalised task reward added to the reliability
                              # (0 = the paper: reliability >= -0.01 is too sparse to swing up)
@@ -40,10 +40,10 @@ network:
 
 collector:
   frames_per_batch: 6400     # num_envs x 200: whole episodes each batch
-  total_frames: 320000
+  total_frames: 960000
 
 loss:
-  gamma: 0.95
+  gamma: 0.98
   gae_lambda: 0.95
   clip_epsilon: 0.2
   ppo_epochs: 10

@@ -4,6 +4,7 @@
 """
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import math
@@ -166,12 +167,24 @@ def make_train_env(cfg: DictConfig, task, model: DynamicsModel, device) -> Trans
             estimator=cfg.reliability.estimator,
             next_state=cfg.reliability.next_state,
             bandwidth=cfg.reliability.bandwidth,
+            seed=cfg.seed,
         )
     ]
     if cfg.reliability.shaping:
         transforms.append(RewardShaping(cfg.reliability.shaping, scale=task.reward_scale))
     transforms += [StepCounter(cfg.env.max_steps), RewardSum()]
     return TransformedEnv(env, Compose(*transforms))
+
+
+def _generators(env: TransformedEnv) -> tuple[torch.Generator, ...]:
+    """The generators whose states a checkpoint keeps: the surrogate's and the transform's."""
+    return env.base_env.rng, env.transform[0].generator
+
+
+def _on_cpu(module: torch.nn.Module) -> torch.nn.Module:
+    """The module itself on CPU, else a CPU copy (validation runs on the CPU simulators)."""
+    devices = {p.device.type for p in module.parameters()}
+    return module if devices <= {"cpu"} else copy.deepcopy(module).cpu()
 
 
 def _scalars(prefix: str, metrics: dict[str, Any]) -> dict[str, float]:
@@ -242,13 +255,16 @@ def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str,
         actor.load_state_dict(ckpt["actor"])
         critic.load_state_dict(ckpt["critic"])
         ppo.load_state_dict(ckpt["ppo"])
-        set_rng_state(ckpt["rng"], train_env.base_env.rng)
+        set_rng_state(ckpt["rng"], *_generators(train_env))
         start_iter = ckpt["iteration"]
         log.info("resumed from iteration %d", start_iter)
 
     exp_name = generate_exp_name("PRO-RL", cfg.logger.exp_name)
     logger = get_logger(cfg.logger.backend, logger_name=str(run_dir / "logs"), experiment_name=exp_name) if cfg.logger.backend else None
+    history_path = run_dir / "eval_history.json"
     history: list[dict[str, float]] = []
+    if cfg.resume and history_path.is_file():
+        history = [h for h in json.loads(history_path.read_text()) if h["iteration"] <= start_iter]
     pbar = tqdm.tqdm(total=iterations, initial=start_iter, desc="PPO iterations")
     data_iter = iter(collector)
     stop = iterations
@@ -265,9 +281,10 @@ def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str,
         stats["train/surrogate_nonfinite"] = float(model_nonfinite(train_env))
         frames = (it + 1) * cfg.collector.frames_per_batch
         if (it + 1) % cfg.evaluation.every == 0 or it + 1 == iterations:
-            evaluation = summarize(run_episodes(actor, task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1), task)
+            evaluation = summarize(run_episodes(_on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1), task)
             stats.update(_scalars("eval/", evaluation))
             history.append({"iteration": it + 1, "frames": frames, **_scalars("", evaluation)})
+            history_path.write_text(json.dumps(history, indent=1))
         if logger is not None:
             for key, value in stats.items():
                 logger.log_scalar(key, value, step=frames)
@@ -281,7 +298,7 @@ def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str,
                     "actor": actor.state_dict(),
                     "critic": critic.state_dict(),
                     "ppo": ppo.state_dict(),
-                    "rng": rng_state(train_env.base_env.rng),
+                    "rng": rng_state(*_generators(train_env)),
                 },
             )
     pbar.close()
@@ -294,7 +311,7 @@ def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str,
 
     log.info("stage 4/4: validation on the exact simulator and on gymnasium")
     save_policy(run_dir / "policy.pt", actor, task, **network)
-    metrics = final_validation(actor, task, cfg, run_dir)
+    metrics = final_validation(_on_cpu(actor), task, cfg, run_dir)
     metrics.update(surrogate_stats)
     metrics["transitions/lhs"] = float(cfg.data.n)
     metrics["time/train_s"] = train_time
@@ -302,7 +319,6 @@ def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str,
     metrics["train/frames"] = float(iterations * cfg.collector.frames_per_batch)
     metrics = _scalars("", metrics)
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
-    (run_dir / "eval_history.json").write_text(json.dumps(history, indent=1))
     return metrics
 
 

@@ -7,7 +7,6 @@ import time
 from abc import abstractmethod
 from contextlib import contextmanager
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Iterator, Mapping, Sequence
 
 import torch
@@ -17,6 +16,7 @@ from torchrl.data import ReplayBuffer
 from torchrl.modules import MLP
 from tqdm.auto import tqdm
 
+from torchrl_prorl._io import atomic_torch_save
 from torchrl_prorl.tasks import Task, angle_normalize, make_task
 
 __all__ = ["DynamicsModel", "RewardModel", "FitReport"]
@@ -308,9 +308,7 @@ class _TaskRegressor(nn.Module):
 
     def save(self, path: str | os.PathLike) -> None:
         """Writes weights, normalisation, architecture and task name to ``path`` atomically."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp")
-        torch.save(
+        atomic_torch_save(
             {
                 "class": type(self).__name__,
                 "task": self.task.name,
@@ -318,9 +316,8 @@ class _TaskRegressor(nn.Module):
                 "inputs": self.input_names,
                 "state_dict": self.state_dict(),
             },
-            tmp,
+            path,
         )
-        os.replace(tmp, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike, task: Task | None = None, map_location=None):
