@@ -122,3 +122,19 @@ def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path):
     assert a.keys() == b.keys()
     for key in a:
         assert torch.equal(a[key], b[key]), key
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task, floor", [("cartpole", 0.9), ("pendulum", 0.5)])
+def test_default_recipe_learns_a_controller(tmp_path, task, floor):
+    """The whole default run; the floor is far below the measured figure (README), so only a
+    broken pipeline fails it."""
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    proc = subprocess.run(
+        [sys.executable, str(RECIPES / f"{task}.py"), f"hydra.run.dir={tmp_path}"],
+        capture_output=True, text=True, env=env, timeout=1800,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["static_1000/success_rate"] >= floor
+    assert metrics["transitions/lhs"] == 20000

@@ -28,7 +28,7 @@ env:
 
 reliability:
   estimator: empirical       # empirical | kde
-  next_state: mode           # mode (the paper) | mean | median | sample | env (the episode's own φ)
+  next_state: env            # mode (the paper) | mean | median | sample | env (the episode's own φ)
   bandwidth: scott           # scott | silverman
   shaping: 0.0               # weight of the task reward added to the reliability (0 = the paper)
 
