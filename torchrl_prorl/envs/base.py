@@ -162,8 +162,21 @@ class TaskEnv(EnvBase):
     def _sample(self, phi: Uncertainty, shape: Sequence[int]) -> TensorDict:
         return phi.sample(shape, generator=self.rng, dtype=self.dtype, device=self.device)
 
-    def _observe(self, state: torch.Tensor) -> torch.Tensor:
-        return self.task.observe(state, self._sample(self._observation_phi, state.shape[:-1]))
+    def draw_params(self, shape: Sequence[int]) -> TensorDict:
+        """Draws the physics parameters φ from Φ with the env's generator."""
+        return self._sample(self._dynamics_phi, shape)
+
+    def draw_control_noise(self, shape: Sequence[int]) -> torch.Tensor:
+        """Draws the noise added to the applied control, a tensor of ``shape``."""
+        return self._sample(self._control_phi, shape)[self.task.control_noise]
+
+    def draw_observation_noise(self, shape: Sequence[int]) -> TensorDict:
+        """Draws the measurement noise of every observed state coordinate."""
+        return self._sample(self._observation_phi, shape)
+
+    def measure(self, state: torch.Tensor) -> torch.Tensor:
+        """The observation of ``state`` under freshly drawn measurement noise."""
+        return self.task.observe(state, self.draw_observation_noise(state.shape[:-1]))
 
     # -- dynamics ---------------------------------------------------------------------------
 
@@ -173,7 +186,7 @@ class TaskEnv(EnvBase):
     ) -> torch.Tensor:
         """The next state ``[*batch, state_dim]`` (batch may include a realization dim)."""
 
-    def _vary(self, params: TensorDictBase, t: torch.Tensor) -> TensorDictBase:
+    def vary_params(self, params: TensorDictBase, t: torch.Tensor) -> TensorDictBase:
         """φ for the coming step under the env's time variation."""
         if self.variation == "static":
             return params
@@ -185,7 +198,7 @@ class TaskEnv(EnvBase):
                 self._phi_high,
             )
         else:
-            fresh = self._sample(self._dynamics_phi, values.shape[:-1])
+            fresh = self.draw_params(values.shape[:-1])
             fresh = torch.stack([fresh[n] for n in self.task.physics_parameters], -1)
             values = torch.where(t == self.change_step, fresh, values)
         return TensorDict(
@@ -202,8 +215,8 @@ class TaskEnv(EnvBase):
         K = self.num_realizations
         shape = (*state.shape[:-1], K)
         if params is None:
-            params = self._sample(self._dynamics_phi, shape)
-        noise = self._sample(self._control_phi, shape)[self.task.control_noise]
+            params = self.draw_params(shape)
+        noise = self.draw_control_noise(shape)
         control = self.task.control(action.unsqueeze(-2).expand(*shape, action.shape[-1]), noise)
         states = self._transition(state.unsqueeze(-2).expand(*shape, state.shape[-1]), control, params)
         noise_k = None if observation_noise is None else observation_noise.unsqueeze(-1)
@@ -219,11 +232,11 @@ class TaskEnv(EnvBase):
         state, action = tensordict["state"], tensordict["action"]
         self.task.check_state(state)
         t = tensordict["t"]
-        params = self._vary(tensordict["params"], t)
-        noise = self._sample(self._control_phi, state.shape[:-1])[self.task.control_noise]
+        params = self.vary_params(tensordict["params"], t)
+        noise = self.draw_control_noise(state.shape[:-1])
         control = self.task.control(action, noise)
         next_state = self._transition(state, control, params)
-        observation_noise = self._sample(self._observation_phi, state.shape[:-1])
+        observation_noise = self.draw_observation_noise(state.shape[:-1])
         terminated = self.task.terminated(next_state)
         out = TensorDict(
             state=next_state,
@@ -261,7 +274,7 @@ class TaskEnv(EnvBase):
         if "params" in given.keys():
             params = given["params"].select(*self.task.physics_parameters).to(self.dtype).clone()
         else:
-            params = self._sample(self._dynamics_phi, B)
+            params = self.draw_params(B)
         if set_state and "state" in given.keys():
             state = given["state"].to(self.dtype).clone()
             self.task.check_state(state)
@@ -269,7 +282,7 @@ class TaskEnv(EnvBase):
             state = self.task.initial_state(B, generator=self.rng, dtype=self.dtype, device=self.device)
         out = TensorDict(
             state=state,
-            observation=self._observe(state),
+            observation=self.measure(state),
             params=params,
             t=torch.zeros(*B, 1, dtype=torch.int64, device=self.device),
             done=torch.zeros(*B, 1, dtype=torch.bool, device=self.device),
@@ -289,5 +302,5 @@ class TaskEnv(EnvBase):
                 batch_size=shape,
             )
             if self.hold_realizations:
-                out["realization_params"] = self._sample(self._dynamics_phi, shape)
+                out["realization_params"] = self.draw_params(shape)
         return out

@@ -234,7 +234,7 @@ class UncertainPhysics(gym.Wrapper):
             self._draws.set_seed(seed)
         _, info = self.env.reset(seed=seed, options=options or None)
         if params is None:
-            self._params = self._draws._sample(self._draws._dynamics_phi, ())
+            self._params = self._draws.draw_params(())
         else:
             self._params = self._given_params(params)
         self._t = 0
@@ -246,9 +246,9 @@ class UncertainPhysics(gym.Wrapper):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._params is None:
             raise RuntimeError("UncertainPhysics.step was called before reset")
-        self._params = self._draws._vary(self._params, torch.tensor([self._t]))
+        self._params = self._draws.vary_params(self._params, torch.tensor([self._t]))
         self._apply_params()
-        noise = self._draws._sample(self._draws._control_phi, ())[self.task.control_noise]
+        noise = self._draws.draw_control_noise(())
         control = float(self.task.control(self._binding.action_tensor(action), noise))
         gym_action = self._binding.apply_control(self.unwrapped, control)
         _, reward, terminated, truncated, info = self.env.step(gym_action)
@@ -263,7 +263,7 @@ class UncertainPhysics(gym.Wrapper):
 
     def _observation(self) -> np.ndarray:
         state = torch.as_tensor(self.unwrapped.state, dtype=torch.float64)
-        return self._draws._observe(state).numpy().astype(np.float32)
+        return self._draws.measure(state).numpy().astype(np.float32)
 
     def _info(self, info: dict[str, Any], control: float | None = None) -> dict[str, Any]:
         info = {**info, "params": self._params_dict(), "state": np.array(self.unwrapped.state)}
