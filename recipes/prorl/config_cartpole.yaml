@@ -8,7 +8,7 @@ overwrite: false     # allow reusing an output directory that holds another run
 
 data:
   n: 20000           # real-simulator transitions of the Latin hypercube
-  source: lhs        # lhs | rollout (random-policy rollouts, the paper's contrast)
+  source: lhs        # lhs | random (random-policy rollouts, the paper's contrast)
 
 surrogate:                   # the paper's training: epochs 50, batch_size 32, lr 1e-3,
   hidden: [32, 32]           # weight_decay 1e-4, schedule constant (held-out error misses 0.05)

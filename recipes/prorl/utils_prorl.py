@@ -21,12 +21,11 @@ from torchrl.record.loggers import generate_exp_name, get_logger
 
 from torchrl_prorl import (
     DynamicsModel,
-    LatinHypercubeSource,
     ReliabilityTransform,
     SurrogateEnv,
     make_task,
 )
-from torchrl_prorl.data import RandomRolloutSource, load_buffer
+from torchrl_prorl.data import SOURCES, load_buffer
 from torchrl_prorl.evaluation import (
     default_maps,
     plot_returns,
@@ -120,10 +119,9 @@ def make_dataset(cfg: DictConfig, task, run_dir: Path):
     path = run_dir / "data"
     if cfg.resume and path.exists():
         return load_buffer(path)
-    sources = {"lhs": LatinHypercubeSource, "rollout": RandomRolloutSource}
-    if cfg.data.source not in sources:
-        raise ValueError(f"data.source must be one of {sorted(sources)}, got {cfg.data.source!r}")
-    source = sources[cfg.data.source](task, seed=cfg.seed)
+    if cfg.data.source not in SOURCES:
+        raise ValueError(f"data.source must be one of {sorted(SOURCES)}, got {cfg.data.source!r}")
+    source = SOURCES[cfg.data.source](task, seed=cfg.seed)
     return source.make_buffer(cfg.data.n, path, overwrite=True, progress=True)
 
 
@@ -278,7 +276,7 @@ def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str,
         episode_rel = data["next", "episode_reward"][done]
         stats["train/episode_reliability"] = episode_rel.mean().item() if episode_rel.numel() else float("nan")
         stats["train/task_reward"] = data["next", "task_reward"].mean().item()
-        stats["train/surrogate_nonfinite"] = float(model_nonfinite(train_env))
+        stats["train/surrogate_nonfinite"] = float(train_env.base_env.nonfinite_count)
         frames = (it + 1) * cfg.collector.frames_per_batch
         if (it + 1) % cfg.evaluation.every == 0 or it + 1 == iterations:
             evaluation = summarize(run_episodes(_on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1), task)
@@ -340,10 +338,6 @@ def final_validation(actor, task, cfg: DictConfig, run_dir: Path) -> dict[str, f
         metrics[f"map_{x}_{y}/fraction_passing"] = grid.fraction_passing
         plot_reward_map(grid, run_dir / f"map_{x}_{y}.png")
     return metrics
-
-
-def model_nonfinite(env: TransformedEnv) -> int:
-    return int(getattr(env.base_env, "nonfinite_count", 0))
 
 
 def print_report(metrics: dict[str, float], task_name: str, run_dir: Path) -> None:
