@@ -13,6 +13,7 @@ from torchrl_prorl.data.storage import (
     save_dataset,
 )
 
+#: The transition sources by name (the recipes' ``data.source``).
 SOURCES = {"lhs": LatinHypercubeSource, "random": RandomRolloutSource}
 
 __all__ = [

@@ -47,7 +47,9 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
+#: The version of the on-disk dataset format :func:`save_dataset` writes.
 FORMAT_VERSION = 1
+#: The keys every transition holds, as sources produce them and datasets store them.
 TRANSITION_KEYS = (
     "state",
     "action",

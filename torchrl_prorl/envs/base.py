@@ -14,6 +14,7 @@ from torchrl_prorl.uncertainty import Kind, Uncertainty
 
 __all__ = ["TaskEnv", "VARIATIONS"]
 
+#: How φ may change within an episode (see :class:`TaskEnv`'s ``variation``).
 VARIATIONS = ("static", "drift", "abrupt")
 
 

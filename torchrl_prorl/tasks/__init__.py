@@ -3,6 +3,7 @@ from torchrl_prorl.tasks.base import Task, angle_normalize
 from torchrl_prorl.tasks.cartpole import CartPole
 from torchrl_prorl.tasks.pendulum import Pendulum
 
+#: The registered tasks by name, as :func:`make_task` and the recipes' ``task=`` look them up.
 TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
 
 

@@ -21,6 +21,7 @@ __all__ = [
     "standardize",
 ]
 
+#: The named bandwidth rules of the Gaussian KDE (a float factor is also accepted).
 BANDWIDTH_RULES = ("scott", "silverman")
 
 # torch's CPU exp takes a slow underflow path below about -87 (float32); e^-80 is already

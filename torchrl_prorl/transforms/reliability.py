@@ -12,8 +12,11 @@ from torchrl_prorl.transforms.kde import check_bandwidth, kde_exceedance, kde_mo
 
 __all__ = ["ESTIMATORS", "INTERVALS", "NEXT_STATE_RULES", "ReliabilityTransform", "reliability"]
 
+#: The reliability estimators of :func:`reliability` and :class:`ReliabilityTransform`.
 ESTIMATORS = ("empirical", "kde")
+#: The rules by which :class:`ReliabilityTransform` picks the next state among the K.
 NEXT_STATE_RULES = ("mode", "mean", "median", "sample", "env")
+#: The uncertainty estimates :class:`ReliabilityTransform` can write beside the reliability.
 INTERVALS = ("stderr", "wilson")
 _REALIZATION_KEYS = ("state", "observation", "reward", "terminated")
 _INTERVAL_KEYS = {

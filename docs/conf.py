@@ -1,0 +1,80 @@
+"""Sphinx configuration: API reference from ``__all__``, tutorials run by sphinx-gallery."""
+from __future__ import annotations
+
+import os
+import sys
+from importlib.metadata import version as _installed_version
+from pathlib import Path
+
+# The tutorials and autodoc import torch: one thread, as everywhere on a shared machine.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import torch  # noqa: E402
+
+torch.set_num_threads(1)
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE / "_ext"))
+
+from offline_inventories import mapping  # noqa: E402
+
+project = "torchrl_prorl"
+author = "torchrl_prorl contributors"
+copyright = "2026, torchrl_prorl contributors"
+release = version = _installed_version("torchrl_prorl")
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.intersphinx",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+    "sphinx_gallery.gen_gallery",
+    "apigen",
+    "offline_inventories",
+]
+
+templates_path = ["_templates"]
+exclude_patterns = ["_build", "_intersphinx", "tutorials"]
+root_doc = "index"
+
+# -- API reference ---------------------------------------------------------------------------
+# autosummary_generate: set by apigen to the pages it writes
+autosummary_imported_members = False
+autodoc_member_order = "bysource"
+autodoc_typehints = "signature"
+autodoc_class_signature = "mixed"
+napoleon_google_docstring = True
+napoleon_numpy_docstring = False
+napoleon_use_ivar = True  # "Attributes:" as fields: no second description of a documented member
+napoleon_use_rtype = False
+
+# -- links to torch, tensordict and torchrl ------------------------------------------------------
+intersphinx_mapping = mapping("_intersphinx")
+intersphinx_timeout = 10
+
+# -- tutorials ---------------------------------------------------------------------------------
+sphinx_gallery_conf = {
+    "examples_dirs": ["tutorials"],
+    "gallery_dirs": ["auto_tutorials"],
+    "filename_pattern": r"\.py$",  # run every tutorial
+    "within_subsection_order": "FileNameSortKey",
+    "download_all_examples": False,
+    "abort_on_example_error": True,
+    "only_warn_on_example_error": False,
+    "plot_gallery": "True",
+    "reset_modules": (),
+    "remove_config_comments": True,
+    "show_memory": False,
+}
+
+# -- output ------------------------------------------------------------------------------------
+html_theme = "alabaster"
+html_static_path: list[str] = []
+html_theme_options = {
+    "description": "PRO-RL as TorchRL components",
+    "fixed_sidebar": True,
+    "page_width": "1100px",
+    "sidebar_width": "240px",
+}
