@@ -128,6 +128,30 @@ def save_policy(path: str | os.PathLike, actor: nn.Module, task: Task, **network
     """Writes the actor's weights and architecture to ``path`` atomically (``policy.pt``).
 
     ``network`` holds the keyword arguments ``make_actor_critic`` built the actor with.
+
+    Args:
+        path: the file to write.
+        actor: the actor built by :func:`make_actor_critic`.
+        task: its task (a registered one, so that :func:`load_policy` can rebuild it).
+        network: ``hidden``, ``activation`` and ``shared`` as given to
+            :func:`make_actor_critic`.
+
+    Returns:
+        ``path``.
+
+    Examples:
+        >>> import tempfile, os, torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_prorl.policy import load_policy, make_actor_critic, save_policy
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> actor, _ = make_actor_critic(Pendulum(), hidden=(16,))
+        >>> path = save_policy(os.path.join(tempfile.mkdtemp(), "policy.pt"), actor, Pendulum(),
+        ...                    hidden=(16,))
+        >>> policy = load_policy(path)
+        >>> td = TensorDict(observation=torch.zeros(4, 3), batch_size=[4])
+        >>> action = policy(td)["action"]
+        >>> action.shape, bool((action.abs() <= 2).all())
+        (torch.Size([4, 1]), True)
     """
     path = Path(path)
     payload = {

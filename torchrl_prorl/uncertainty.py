@@ -25,7 +25,19 @@ _EPS = 1e-12
 
 
 class Kind(str, Enum):
-    """What a parameter of Φ describes."""
+    """What a parameter of Φ describes.
+
+    ``PHYSICAL`` (M: masses, lengths) and ``ENVIRONMENTAL`` (E: gravity) parameters drive the
+    dynamics and are inputs of the learned model; ``OBSERVATION`` noise is added to the
+    measured state and ``CONTROL`` noise to the applied control, both known models that are
+    never learned. A :class:`Parameter` accepts the kind or its string value.
+
+    Examples:
+        >>> Kind("physical") is Kind.PHYSICAL
+        True
+        >>> [k.value for k in Kind]
+        ['physical', 'environmental', 'observation', 'control']
+    """
 
     PHYSICAL = "physical"
     ENVIRONMENTAL = "environmental"
@@ -46,6 +58,21 @@ class TruncatedNormal:
 
     ``low``/``high`` may be infinite (an untruncated normal); ``std = 0`` is a point mass at
     ``mean``. ``mean`` is the location of the untruncated normal: the parameter's nominal value.
+
+    Args:
+        mean: the location of the untruncated normal (the nominal value).
+        std: its standard deviation, >= 0.
+        low, high: the truncation interval, which must contain ``mean``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.uncertainty import TruncatedNormal
+        >>> mass = TruncatedNormal(1.0, 0.333, low=0.1, high=1.9)
+        >>> x = mass.sample((1000,), torch.Generator().manual_seed(0), torch.float32, "cpu")
+        >>> bool(((0.1 <= x) & (x <= 1.9)).all()), mass.nominal
+        (True, 1.0)
+        >>> mass.icdf(torch.tensor([0.5])).item()  # the median of a symmetric interval
+        1.0
     """
 
     mean: float
@@ -100,7 +127,18 @@ class TruncatedNormal:
 
 @dataclass(frozen=True)
 class Uniform:
-    """The uniform distribution on ``[low, high]``; its nominal value is the midpoint."""
+    """The uniform distribution on ``[low, high]``; its nominal value is the midpoint.
+
+    Args:
+        low, high: the interval, ``low < high``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.uncertainty import Uniform
+        >>> u = Uniform(0.5, 1.5)
+        >>> u.nominal, u.icdf(torch.tensor([0.0, 1.0])).tolist()
+        (1.0, [0.5, 1.5])
+    """
 
     low: float
     high: float
@@ -132,7 +170,17 @@ class Uniform:
 
 @dataclass(frozen=True)
 class Fixed:
-    """A parameter known exactly."""
+    """A parameter known exactly: a point mass at ``value``.
+
+    Args:
+        value: the parameter's value.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.uncertainty import Fixed
+        >>> Fixed(9.8).sample((3,), None, torch.float64, "cpu").tolist(), Fixed(9.8).std
+        ([9.8, 9.8, 9.8], 0.0)
+    """
 
     value: float
 
@@ -160,7 +208,21 @@ Distribution = TruncatedNormal | Uniform | Fixed
 
 @dataclass(frozen=True)
 class Parameter:
-    """One named parameter of Φ: its distribution and its kind."""
+    """One named parameter of Φ: its distribution and its kind.
+
+    Args:
+        name: the parameter's name, the key of its values in a sample of Φ.
+        distribution: a :class:`TruncatedNormal`, :class:`Uniform` or :class:`Fixed`, validated
+            on construction.
+        kind: a :class:`Kind` or its value (``"physical"``, ``"environmental"``,
+            ``"observation"``, ``"control"``).
+
+    Examples:
+        >>> from torchrl_prorl.uncertainty import Kind, Parameter, TruncatedNormal
+        >>> p = Parameter("masspole", TruncatedNormal(0.1, 0.0333, 0.01, 0.19), "physical")
+        >>> p.kind is Kind.PHYSICAL, p.distribution.nominal
+        (True, 0.1)
+    """
 
     name: str
     distribution: Distribution

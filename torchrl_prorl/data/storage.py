@@ -67,7 +67,21 @@ _RESERVED = ("format", "format_version", "n", "entries", "sha256")
 
 
 class DatasetError(RuntimeError):
-    """A dataset directory that is incomplete, corrupt or of another format."""
+    """A dataset directory that is incomplete, corrupt or of another format.
+
+    Raised by :func:`read_metadata`, :func:`load_dataset` and :func:`load_buffer`; a missing
+    directory raises :class:`FileNotFoundError` instead.
+
+    Examples:
+        >>> import tempfile
+        >>> from torchrl_prorl.data import DatasetError, read_metadata
+        >>> with tempfile.TemporaryDirectory() as tmp:  # a directory without a dataset
+        ...     try:
+        ...         read_metadata(tmp)
+        ...     except DatasetError as err:
+        ...         print("not a dataset")
+        not a dataset
+    """
 
 
 def make_transitions(
@@ -131,6 +145,15 @@ class TransitionSource(ABC):
         seed: the seed of the source's random numbers; ``None`` draws one from torch's global
             generator (so ``torch.manual_seed`` makes it reproducible) and records it.
         dtype: ``torch.float32`` or ``torch.float64``, the dtype of every floating entry.
+
+    Examples:
+        >>> from torchrl_prorl.data import LatinHypercubeSource, TransitionSource
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> source = LatinHypercubeSource(CartPole(), seed=0)
+        >>> isinstance(source, TransitionSource), source.sample(8)["state"].shape
+        (True, torch.Size([8, 4]))
+        >>> source.metadata()["seed"]
+        0
     """
 
     #: recorded in the metadata of saved datasets.
@@ -319,6 +342,17 @@ def save_dataset(
         FileExistsError: if ``path`` holds a dataset and ``overwrite`` is False, or holds
             something else.
         ValueError: if ``td`` lacks a dataset key or ``metadata`` sets a reserved key.
+
+    Examples:
+        >>> import tempfile
+        >>> from torchrl_prorl.data import LatinHypercubeSource, read_metadata, save_dataset
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> td = LatinHypercubeSource(Pendulum(), seed=0).sample(50)
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     path = save_dataset(td, f"{tmp}/lhs", metadata={"note": "tiny"})
+        ...     record = read_metadata(path)
+        >>> record["n"], record["note"]
+        (50, 'tiny')
     """
     _check_format(td)
     metadata = dict(metadata or {})
@@ -373,6 +407,13 @@ def save_dataset(
 
 def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
     """The metadata of the dataset saved at ``path``, checked for format and version.
+
+    The record holds the format and its version, N, the layout of each entry, the data's
+    SHA-256, and the keys the saver passed as ``metadata`` (a source's :meth:`metadata
+    <TransitionSource.metadata>`: task, seed, Φ, ...).
+
+    Args:
+        path: the dataset directory written by :func:`save_dataset`.
 
     Raises:
         FileNotFoundError: if ``path`` does not exist.
@@ -451,5 +492,15 @@ def load_buffer(path: str | os.PathLike, *, verify: bool = True, **buffer_kwargs
     Keyword Args:
         verify: check the data's checksum (see :func:`load_dataset`).
         **buffer_kwargs: passed to :class:`~torchrl.data.ReplayBuffer`.
+
+    Examples:
+        >>> import tempfile
+        >>> from torchrl_prorl.data import LatinHypercubeSource, load_buffer
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     _ = LatinHypercubeSource(CartPole(), seed=0).make_buffer(40, f"{tmp}/lhs")
+        ...     buffer = load_buffer(f"{tmp}/lhs", batch_size=8)
+        ...     len(buffer), buffer.sample()["action"].shape
+        (40, torch.Size([8, 2]))
     """
     return ReplayBuffer(storage=TensorStorage(load_dataset(path, verify=verify)), **buffer_kwargs)

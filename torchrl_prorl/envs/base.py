@@ -48,6 +48,21 @@ class TaskEnv(EnvBase):
         dtype: floating dtype of states and parameters.
         device: torch device.
         seed: seed of the env's generator.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.envs import ProbabilisticEnv, TaskEnv
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> env = ProbabilisticEnv(CartPole(), batch_size=(3,), num_realizations=5, seed=0)
+        >>> isinstance(env, TaskEnv)
+        True
+        >>> td = env.reset()
+        >>> td["state"].shape, td["observation"].shape, sorted(td["params"].keys())
+        (torch.Size([3, 4]), torch.Size([3, 4]), ['gravity', 'masscart', 'masspole', 'pole_length'])
+        >>> env.rand_step(td)["next", "realizations", "state"].shape
+        torch.Size([3, 5, 4])
+        >>> env.draw_params((2,))["masspole"].shape
+        torch.Size([2])
     """
 
     batch_locked = True

@@ -55,6 +55,21 @@ class RewardMap:
         mean_return: the mean return of each cell's episodes, ``[n, n]``.
         success_rate: the fraction of each cell's episodes that succeeded, ``[n, n]``.
         passing: whether each cell passes, ``[n, n]`` bool.
+        fraction_passing: the fraction of cells that pass.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> balance = TensorDictModule(  # push toward the side the pole leans to
+        ...     lambda obs: torch.nn.functional.one_hot((obs[..., 2] + 0.3 * obs[..., 3] > 0).long(), 2),
+        ...     ["observation"], ["action"],
+        ... )
+        >>> rmap = reward_map(balance, CartPole(), "masscart", "masspole", n=3, episodes_per_cell=2)
+        >>> isinstance(rmap, RewardMap), rmap.x_values.shape, rmap.passing.dtype
+        (True, torch.Size([3]), torch.bool)
+        >>> rmap.fraction_passing == rmap.passing.double().mean().item()
+        True
     """
 
     x: str
@@ -68,6 +83,7 @@ class RewardMap:
 
     @property
     def fraction_passing(self) -> float:
+        """The fraction of cells that pass."""
         return self.passing.double().mean().item()
 
 

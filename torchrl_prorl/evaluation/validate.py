@@ -74,6 +74,19 @@ class Episodes:
             ``[E, T]``.
         params: the episode's φ at reset, ``[E]``.
         initial_state: the initial states, ``[E, state_dim]``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_left = TensorDictModule(
+        ...     lambda obs: torch.tensor([1, 0]).expand(*obs.shape[:-1], 2), ["observation"], ["action"]
+        ... )
+        >>> result = run_episodes(push_left, CartPole(), episodes=5, horizon=100)
+        >>> result.episodes, result.horizon, result.states.shape
+        (5, 100, torch.Size([5, 100, 4]))
+        >>> bool((result.alive.sum(-1) == result.lengths).all()), result.transitions < 5 * 100
+        (True, True)
     """
 
     returns: torch.Tensor
@@ -424,8 +437,23 @@ def _pendulum_theta(result: Episodes, task: Task) -> torch.Tensor:
 def time_to_stabilise(result: Episodes, task: Pendulum) -> tuple[torch.Tensor, torch.Tensor]:
     """Per Pendulum episode, :func:`first_max_step` and :func:`stabilise_step` (Fig. 6).
 
+    Args:
+        result: Pendulum episodes with ``"state"`` recorded.
+        task: the Pendulum task.
+
     Returns:
         two ``[E]`` int64 tensors.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> idle = TensorDictModule(lambda obs: obs[..., :1] * 0, ["observation"], ["action"])
+        >>> upright = torch.zeros(3, 2)  # at rest, upright: the maximum reward from step 0
+        >>> result = run_episodes(idle, Pendulum(), episodes=3, horizon=20, initial_state=upright)
+        >>> first_max, stabilise = time_to_stabilise(result, Pendulum())
+        >>> first_max.shape, bool((stabilise <= 20).all())
+        (torch.Size([3]), True)
     """
     if not isinstance(task, Pendulum):
         raise ValueError(f"time_to_stabilise needs the pendulum task, got {task.name!r}")

@@ -42,6 +42,14 @@ class FitReport:
         num_holdout: transitions held out.
         steps: optimiser steps taken.
         seconds: wall-clock training time.
+
+    Examples:
+        >>> from torchrl_prorl import DynamicsModel, LatinHypercubeSource
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> buffer = LatinHypercubeSource(Pendulum(), seed=0).make_buffer(200)
+        >>> report = DynamicsModel(Pendulum()).fit(buffer, epochs=2, progress=False)
+        >>> sorted(report.nrmse), len(report.loss), report.num_train + report.num_holdout
+        (['theta', 'theta_dot'], 2, 200)
     """
 
     nrmse: dict[str, float]

@@ -8,7 +8,17 @@ TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
 
 
 def make_task(name: str, **kwargs) -> Task:
-    """The task registered under ``name`` ("cartpole" or "pendulum")."""
+    """The task registered under ``name`` ("cartpole" or "pendulum") in :data:`TASKS`.
+
+    Args:
+        name: the task's name.
+        kwargs: the keyword arguments of the task's class.
+
+    Examples:
+        >>> from torchrl_prorl.tasks import make_task
+        >>> make_task("pendulum", max_torque=1.0).control_high
+        (1.0,)
+    """
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; known tasks: {sorted(TASKS)}")
     return TASKS[name](**kwargs)

@@ -17,7 +17,18 @@ Params = Mapping[str, torch.Tensor]
 
 
 def angle_normalize(x: torch.Tensor) -> torch.Tensor:
-    """Wraps an angle to [-π, π), as gymnasium's Pendulum does for its cost."""
+    """Wraps an angle to [-π, π), as gymnasium's Pendulum does for its cost.
+
+    Args:
+        x: angles in radians, any shape.
+
+    Examples:
+        >>> import math, torch
+        >>> from torchrl_prorl.tasks import angle_normalize
+        >>> wrapped = angle_normalize(torch.tensor([0.5, math.pi, 2 * math.pi + 0.5]))
+        >>> [round(v, 4) for v in wrapped.tolist()]
+        [0.5, -3.1416, 0.5]
+    """
     return torch.remainder(x + math.pi, 2 * math.pi) - math.pi
 
 
@@ -45,6 +56,22 @@ class Task(ABC):
         reward_scale: the magnitude of the task reward's range (for normalising it).
         horizon: episode length.
         discrete: whether actions are one-hot choices (else a continuous box).
+
+    A continuous task also sets ``control_low`` and ``control_high``, the box its actions are
+    drawn from by the Latin hypercube. The tutorial "Add a new probabilistic task" writes a
+    complete subclass (MountainCarContinuous).
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.tasks import CartPole, Task
+        >>> task = CartPole()
+        >>> isinstance(task, Task), task.state_dim, task.threshold
+        (True, 4, 1.0)
+        >>> s = task.initial_state((3,), generator=torch.Generator().manual_seed(0))
+        >>> phi = task.default_uncertainty().nominal((3,))
+        >>> u = task.control(torch.tensor([[0, 1]] * 3), torch.zeros(3))
+        >>> task.step(s, u, phi).shape, task.reward(s, u).squeeze(-1).tolist()
+        (torch.Size([3, 4]), [1.0, 1.0, 1.0])
     """
 
     name: str

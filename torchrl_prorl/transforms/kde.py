@@ -33,7 +33,20 @@ _SPREAD_ULPS = 64
 
 def check_bandwidth(bandwidth: str | float) -> None:
     """Raises a ``ValueError`` unless ``bandwidth`` is a rule of :data:`BANDWIDTH_RULES` or a
-    finite number > 0."""
+    finite number > 0.
+
+    Args:
+        bandwidth: a rule name (``"scott"``, ``"silverman"``) or a kernel-width factor.
+
+    Examples:
+        >>> from torchrl_prorl.transforms.kde import check_bandwidth
+        >>> check_bandwidth("scott"), check_bandwidth(0.5)
+        (None, None)
+        >>> check_bandwidth(-1.0)
+        Traceback (most recent call last):
+        ...
+        ValueError: bandwidth must be a finite float > 0, got -1.0
+    """
     if isinstance(bandwidth, str):
         if bandwidth not in BANDWIDTH_RULES:
             raise ValueError(
