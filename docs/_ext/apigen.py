@@ -78,7 +78,7 @@ def _autosummary(names: list[str], toctree: bool) -> str:
     return "\n".join(lines + [""] + [f"   {n}" for n in names]) + "\n"
 
 
-def _relative(name: str, module: str) -> str:
+def relative_name(name: str, module: str) -> str:
     """``name`` relative to ``module`` where it lies inside it (autosummary's convention)."""
     return name[len(module) + 1 :] if name.startswith(f"{module}.") else name
 
@@ -86,8 +86,8 @@ def _relative(name: str, module: str) -> str:
 def _section(module: str, items: list[Entry], heading: str | None) -> str:
     parts = [_underline(heading, "-")] if heading else []
     parts += [f".. automodule:: {module}\n", f".. currentmodule:: {module}\n"]
-    here = [_relative(e.canonical, module) for e in items if e.documented_here]
-    elsewhere = [f"~{_relative(e.canonical, module)}" for e in items if not e.documented_here]
+    here = [relative_name(e.canonical, module) for e in items if e.documented_here]
+    elsewhere = [f"~{relative_name(e.canonical, module)}" for e in items if not e.documented_here]
     if here:
         parts.append(_autosummary(here, toctree=True))
     if elsewhere:
@@ -99,7 +99,8 @@ def _section(module: str, items: list[Entry], heading: str | None) -> str:
 def write_api(outdir: Path, package: str = PACKAGE) -> list[str]:
     """Writes ``outdir/index.rst`` and one page per group; returns the pages' module groups.
 
-    Files whose text is unchanged are left alone, so incremental builds stay incremental.
+    Files whose text is unchanged are left alone, so incremental builds stay incremental; pages
+    and autosummary stubs of names that are no longer exported are removed.
     """
     outdir.mkdir(parents=True, exist_ok=True)
     all_entries = entries(package)
@@ -124,6 +125,14 @@ def write_api(outdir: Path, package: str = PACKAGE) -> list[str]:
         path = outdir / filename
         if not path.is_file() or path.read_text() != text:
             path.write_text(text)
+    # pages of names no longer exported would be orphans, which a -W build rejects
+    for stale in outdir.glob("*.rst"):
+        if stale.name not in pages:
+            stale.unlink()
+    documented = {e.canonical for e in all_entries if e.documented_here}
+    for stale in (outdir / "generated").glob("*.rst"):
+        if stale.stem not in documented:
+            stale.unlink()
     return groups
 
 

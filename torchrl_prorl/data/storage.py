@@ -418,6 +418,16 @@ def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
     Raises:
         FileNotFoundError: if ``path`` does not exist.
         DatasetError: if ``path`` holds no complete dataset of this format and version.
+
+    Examples:
+        >>> import tempfile
+        >>> from torchrl_prorl.data import FORMAT_VERSION, LatinHypercubeSource, read_metadata
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     _ = LatinHypercubeSource(CartPole(), seed=3).make_buffer(20, f"{tmp}/lhs")
+        ...     record = read_metadata(f"{tmp}/lhs")
+        >>> record["format_version"] == FORMAT_VERSION, record["n"], record["seed"]
+        (True, 20, 3)
     """
     path = Path(path)
     if not path.is_dir():
