@@ -48,8 +48,8 @@ CARTPOLE_SUCCESS_RETURN = 195.0
 PENDULUM_UPRIGHT = 0.1  # rad
 PENDULUM_HOLD_FROM = 100
 
-#: The default ``(variation, episodes)`` checks of :func:`validate`: the paper's check (100
-#: realizations), a larger one for the certificate, and the two time-varying ones.
+#: The default checks of :func:`validate`, as ``(variation, episodes)`` pairs; the paper's check
+#: (100 realizations), a larger one for the certificate, and the two time-varying ones.
 CHECKS: tuple[tuple[str, int], ...] = (
     ("static", 100),
     ("static", 1000),
