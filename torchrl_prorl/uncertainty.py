@@ -39,9 +39,13 @@ class Kind(str, Enum):
         ['physical', 'environmental', 'observation', 'control']
     """
 
+    #: M: masses, lengths; an input of the dynamics.
     PHYSICAL = "physical"
+    #: E: gravity; an input of the dynamics.
     ENVIRONMENTAL = "environmental"
+    #: O: measurement noise added to the state the policy observes.
     OBSERVATION = "observation"
+    #: C: noise added to the applied control.
     CONTROL = "control"
 
 
