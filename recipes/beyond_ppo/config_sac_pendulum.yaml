@@ -1,0 +1,86 @@
+# SAC on the PRO-RL training env (Pendulum): every setting can be overridden (key=value).
+# The shared groups (data, surrogate, env, reliability, network, evaluation, logger) mean what
+# they mean in recipes/prorl/config_pendulum.yaml; collector, buffer, loss, optim and
+# target_update are SAC's own.
+task: pendulum
+seed: 0
+device: cpu          # "cuda" moves the surrogate, the networks and the loss to the GPU
+threads: 1           # torch intra-op threads (re-set after collection, see TORCHRL_NOTES)
+resume: false        # not supported by this recipe: true raises
+overwrite: false     # allow reusing an output directory that holds another run
+
+data:
+  n: 20000           # real-simulator transitions of the Latin hypercube
+  source: lhs        # lhs | random (random-policy rollouts, the paper's contrast)
+
+surrogate:
+  hidden: [32, 32]
+  activation: elu
+  epochs: 600
+  batch_size: 512
+  lr: 3.0e-3
+  weight_decay: 0.0
+  schedule: cosine           # constant | cosine
+  holdout: 0.1
+
+env:
+  num_envs: 8                # surrogate envs stepped in parallel
+  num_realizations: 64       # K, realizations of Φ per step
+  hold_realizations: false   # true: K realizations held per episode (false: fresh each step, Eq. 6)
+  max_steps: 200
+
+reliability:
+  threshold: -0.01           # r_threshold: the step is reliable where r_t >= this (the paper's)
+  estimator: empirical       # empirical | kde
+  next_state: env            # mode (the paper) | mean | median | sample | env (the episode's φ)
+  bandwidth: scott           # scott | silverman
+  shaping: 1.0               # weight of the normalised task reward added to the reliability
+  weight: 1.0                # of the reliability in the reward
+
+network:                     # the actor's (the PRO-RL TanhNormal actor) and each Q network's
+  hidden: [128, 128]
+  activation: relu
+  shared: false              # SAC's actor and Q networks read different inputs: must be false
+
+collector:
+  frames_per_batch: 400      # num_envs x 50 steps
+  total_frames: 32000
+  init_random_frames: 2000   # uniform random actions before the first update
+
+buffer:
+  size: 100000               # transitions kept (LazyTensorStorage)
+
+loss:
+  gamma: 0.99
+  num_qvalue_nets: 2
+  loss_function: l2          # l2 | smooth_l1 | l1
+  alpha_init: 0.1            # the entropy temperature at the start
+  fixed_alpha: false         # true: keep alpha_init; false: tune it to target_entropy
+  target_entropy: -1.0       # -(action dim)
+
+optim:
+  lr: 1.0e-3
+  batch_size: 256
+  updates_per_batch: 400     # gradient steps per collected batch (UTD = this / frames_per_batch)
+
+target_update:
+  tau: 0.005                 # SoftUpdate: target <- (1 - tau) target + tau online
+
+evaluation:
+  every: 10                  # collector batches between evaluations on the exact env
+  episodes: 100
+  final_episodes: 1000
+  gym_episodes: 100
+  map_size: 21
+  map_episodes_per_cell: 4
+
+logger:
+  backend: csv               # csv | tensorboard | wandb | "" (none)
+  exp_name: sac_pendulum
+
+hydra:
+  run:
+    dir: outputs/sac_pendulum/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/sac_pendulum/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
