@@ -1,6 +1,7 @@
 """PPO's update step (GAE + ClipPPOLoss + Adam) and atomic checkpoints, shared by every recipe."""
 from __future__ import annotations
 
+import math
 import os
 import random
 from pathlib import Path
@@ -15,7 +16,7 @@ from torchrl.objectives.value import GAE
 
 from torchrl_prorl._io import atomic_torch_save
 
-__all__ = ["PPO", "save_checkpoint", "load_checkpoint", "rng_state", "set_rng_state"]
+__all__ = ["PPO", "worst_episodes", "save_checkpoint", "load_checkpoint", "rng_state", "set_rng_state"]
 
 
 class PPO:
@@ -39,6 +40,23 @@ class PPO:
         anneal_lr: decay the learning rate linearly to zero over ``total_updates`` batches.
         total_updates: the number of batches of the whole run.
         device: where the losses run.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.envs import ProbabilisticEnv
+        >>> from torchrl_prorl.policy import make_actor_critic
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> _ = torch.manual_seed(0)
+        >>> actor, critic = make_actor_critic(CartPole())
+        >>> env = ProbabilisticEnv(CartPole(), batch_size=(4,), seed=0)
+        >>> with torch.no_grad():  # collected data carry no graph, as a collector's
+        ...     batch = env.rollout(20, actor, break_when_any_done=False)
+        >>> ppo = PPO(actor, critic, frames_per_batch=80, epochs=2, mini_batch_size=40, total_updates=2)
+        >>> stats = ppo.update(batch)
+        >>> sorted(stats), ppo.updates
+        (['loss_critic', 'loss_entropy', 'loss_objective', 'lr'], 1)
+        >>> ppo.update(batch)["lr"] == ppo.lr / 2  # annealed linearly to 0 over total_updates
+        True
     """
 
     def __init__(
@@ -85,8 +103,20 @@ class PPO:
         self.updates = 0
         self.device = torch.device(device)
 
-    def update(self, batch: TensorDictBase) -> dict[str, float]:
-        """One PPO update on a collected batch; returns mean losses and the learning rate."""
+    def update(self, batch: TensorDictBase, mask: torch.Tensor | None = None) -> dict[str, float]:
+        """One PPO update on a collected batch; returns mean losses and the learning rate.
+
+        Advantages are always computed on the whole batch, whose trajectories stay intact;
+        ``mask`` (a boolean tensor of the batch's shape) restricts the minibatches to the
+        frames it marks, as EPOpt's :func:`worst_episodes` selection does.
+        """
+        if mask is not None and (mask.shape != batch.shape or mask.dtype != torch.bool):
+            raise ValueError(
+                f"mask must be a bool tensor of the batch's shape {list(batch.shape)}, "
+                f"got {mask.dtype} of shape {list(mask.shape)}"
+            )
+        if mask is not None and not mask.any():
+            raise ValueError("mask selects no frame of the batch")
         lr = self.lr * (1 - self.updates / self.total_updates) if self.anneal_lr else self.lr
         for group in self.optimizer.param_groups:
             group["lr"] = lr
@@ -96,7 +126,7 @@ class PPO:
         for _ in range(self.epochs):
             with torch.no_grad():
                 self.gae(batch)
-            flat = batch.reshape(-1)
+            flat = batch.reshape(-1) if mask is None else batch[mask.to(batch.device)]
             # a fresh permutation per epoch: no sampler state outlives an update (exact resume)
             for index in torch.randperm(flat.shape[0], device=flat.device).split(self.mini_batch_size):
                 losses = self.loss(flat[index])
@@ -126,8 +156,62 @@ class PPO:
         self.updates = int(state["updates"])
 
 
+def worst_episodes(batch: TensorDictBase, epsilon: float) -> torch.Tensor:
+    """The frames of the batch's worst ``epsilon`` fraction of episodes by return (EPOpt).
+
+    EPOpt (Rajeswaran et al., 2017, Alg. 1) trains on the ε-percentile of the sampled
+    trajectories' returns, a CVaR objective over Φ. The batch is ``[B, T]`` as a collector
+    returns it, with ``("next", "reward")`` and ``("next", "done")``; an env row may hold
+    several episodes. Only episodes that end inside the batch compete (a row's unfinished
+    last episode would rank low for being cut short), unless none does; at least one episode
+    is kept.
+
+    Args:
+        batch: the collected batch, of shape ``[B, T]``.
+        epsilon: the fraction in ``(0, 1]`` of episodes kept.
+
+    Returns:
+        a bool mask of shape ``[B, T]``, for :meth:`PPO.update`.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> reward = torch.tensor([[1.0, 1.0, 1.0, 1.0], [0.0, 5.0, 0.0, 0.0]])
+        >>> done = torch.tensor([[False, True, False, True], [False, False, False, True]])
+        >>> batch = TensorDict(
+        ...     {"next": {"reward": reward[..., None], "done": done[..., None]}}, batch_size=[2, 4]
+        ... )
+        >>> worst_episodes(batch, 0.25)  # returns 2, 2 and 5: ceil(0.25 x 3) = 1 episode kept
+        tensor([[ True,  True, False, False],
+                [False, False, False, False]])
+    """
+    if not 0 < epsilon <= 1:
+        raise ValueError(f"epsilon must be in (0, 1], got {epsilon!r}")
+    if batch.ndim != 2:
+        raise ValueError(f"batch must have shape [B, T], got {list(batch.shape)}")
+    done = batch["next", "done"].reshape(batch.shape).long()
+    reward = batch["next", "reward"].reshape(batch.shape)
+    rows, steps = batch.shape
+    episode = done.cumsum(1) - done  # the done frame belongs to the episode it ends
+    ids = episode + torch.arange(rows, device=done.device)[:, None] * (steps + 1)
+    returns = torch.zeros(rows * (steps + 1), dtype=reward.dtype, device=reward.device)
+    returns.scatter_add_(0, ids.reshape(-1), reward.reshape(-1))
+    ended = episode < done.sum(1, keepdim=True)
+    candidates = torch.unique(ids[ended] if ended.any() else ids)
+    keep = max(1, math.ceil(epsilon * candidates.numel() - 1e-9))
+    worst = candidates[torch.argsort(returns[candidates], stable=True)[:keep]]
+    return torch.isin(ids, worst)
+
+
 def rng_state(*generators: torch.Generator) -> dict[str, Any]:
-    """The state of torch's, numpy's and Python's global RNGs and of the given generators."""
+    """The state of torch's, numpy's and Python's global RNGs and of the given generators.
+
+    Examples:
+        >>> import torch
+        >>> state = rng_state(torch.Generator().manual_seed(0))
+        >>> sorted(state), len(state["generators"])
+        (['generators', 'numpy', 'python', 'torch'], 1)
+    """
     return {
         "torch": torch.get_rng_state(),
         "numpy": np.random.get_state(),
@@ -137,7 +221,18 @@ def rng_state(*generators: torch.Generator) -> dict[str, Any]:
 
 
 def set_rng_state(state: dict[str, Any], *generators: torch.Generator) -> None:
-    """Restores what :func:`rng_state` saved."""
+    """Restores what :func:`rng_state` saved.
+
+    Examples:
+        >>> import torch
+        >>> g = torch.Generator().manual_seed(0)
+        >>> state = rng_state(g)
+        >>> first = torch.rand(2), torch.rand(2, generator=g)
+        >>> set_rng_state(state, g)
+        >>> second = torch.rand(2), torch.rand(2, generator=g)
+        >>> all(torch.equal(a, b) for a, b in zip(first, second))
+        True
+    """
     torch.set_rng_state(state["torch"])
     np.random.set_state(state["numpy"])
     random.setstate(state["python"])
@@ -151,12 +246,29 @@ def set_rng_state(state: dict[str, Any], *generators: torch.Generator) -> None:
 
 
 def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
-    """Writes ``payload`` with ``torch.save`` atomically: a crash leaves the previous file intact."""
+    """Writes ``payload`` with ``torch.save`` atomically: a crash leaves the previous file intact.
+
+    Examples:
+        >>> import os, tempfile, torch
+        >>> path = os.path.join(tempfile.mkdtemp(), "checkpoint.pt")
+        >>> save_checkpoint(path, {"iteration": 3, "weights": torch.ones(2)}).name
+        'checkpoint.pt'
+        >>> load_checkpoint(path)["iteration"]
+        3
+    """
     return atomic_torch_save(payload, path)
 
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
-    """Reads a checkpoint written by :func:`save_checkpoint`, with a clear error if it is bad."""
+    """Reads a checkpoint written by :func:`save_checkpoint`, with a clear error if it is bad.
+
+    Examples:
+        >>> import os, tempfile
+        >>> load_checkpoint(os.path.join(tempfile.mkdtemp(), "missing.pt"))
+        Traceback (most recent call last):
+        ...
+        FileNotFoundError: no checkpoint at '...missing.pt'; nothing to resume
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {str(path)!r}; nothing to resume")

@@ -1,0 +1,99 @@
+"""PPO's masked update and EPOpt's worst-episode selection."""
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+from torchrl.envs import RewardSum, StepCounter, TransformedEnv
+
+from torchrl_prorl import ProbabilisticEnv
+from torchrl_prorl.policy import make_actor_critic
+from torchrl_prorl.tasks import CartPole
+from torchrl_prorl.training import PPO, worst_episodes
+
+
+def _batch(done: torch.Tensor, reward: torch.Tensor) -> TensorDict:
+    return TensorDict({"next": {"done": done[..., None], "reward": reward[..., None]}}, batch_size=done.shape)
+
+
+def _episodes(done: torch.Tensor) -> list[list[tuple[int, int]]]:
+    """Each row's episodes as (start, stop) frame ranges; the last may be unfinished."""
+    out = []
+    for row in done:
+        spans, start = [], 0
+        for t, d in enumerate(row.tolist()):
+            if d:
+                spans.append((start, t + 1))
+                start = t + 1
+        if start < len(row):
+            spans.append((start, len(row)))
+        out.append(spans)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(20))
+@pytest.mark.parametrize("epsilon", [0.1, 0.3, 1.0])
+def test_worst_episodes_keeps_the_lowest_returns_of_finished_episodes(seed, epsilon):
+    g = torch.Generator().manual_seed(seed)
+    done = torch.rand(4, 30, generator=g) < 0.15
+    reward = torch.rand(4, 30, generator=g)
+    mask = worst_episodes(_batch(done, reward), epsilon)
+    finished, unfinished = [], []
+    for b, spans in enumerate(_episodes(done)):
+        for start, stop in spans:
+            entry = (reward[b, start:stop].sum().item(), mask[b, start:stop])
+            (finished if done[b, stop - 1] else unfinished).append(entry)
+    for _, m in finished + unfinished:  # an episode is kept whole or not at all
+        assert m.all() or not m.any()
+    pool = finished or unfinished
+    kept = [r for r, m in pool if m.all()]
+    dropped = [r for r, m in pool if not m.any()]
+    assert len(kept) == max(1, math.ceil(epsilon * len(pool) - 1e-9))
+    assert not dropped or max(kept) <= min(dropped)
+    if finished:
+        assert not any(m.any() for _, m in unfinished)
+
+
+def test_worst_episodes_rejects_bad_input():
+    batch = _batch(torch.zeros(2, 5, dtype=torch.bool), torch.zeros(2, 5))
+    for epsilon in (0.0, -0.1, 1.5):
+        with pytest.raises(ValueError, match="epsilon"):
+            worst_episodes(batch, epsilon)
+    with pytest.raises(ValueError, match=r"\[B, T\]"):
+        worst_episodes(batch.reshape(-1), 0.1)
+
+
+def _ppo_and_batch():
+    torch.manual_seed(0)
+    task = CartPole()
+    actor, critic = make_actor_critic(task)
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(4,), seed=0), StepCounter(50))
+    env.append_transform(RewardSum())
+    collector = Collector(env, actor, frames_per_batch=200, total_frames=200)
+    batch = next(iter(collector))
+    collector.shutdown()
+    ppo = PPO(actor, critic, frames_per_batch=200, epochs=1, mini_batch_size=50)
+    return ppo, actor, batch
+
+
+def test_masked_update_trains_on_the_selected_frames_only():
+    ppo, actor, batch = _ppo_and_batch()
+    mask = worst_episodes(batch, 0.25)
+    before = [p.detach().clone() for p in actor.parameters()]
+    ppo.update(batch, mask=mask)
+    changed = any(not torch.equal(a, p) for a, p in zip(before, actor.parameters()))
+    assert changed
+    # one minibatch step per 50 selected frames: the optimizer counts them
+    steps = ppo.optimizer.state[next(iter(ppo.loss.parameters()))]["step"].item()
+    assert steps == math.ceil(int(mask.sum()) / 50)
+
+
+def test_masked_update_rejects_a_bad_mask():
+    ppo, _, batch = _ppo_and_batch()
+    with pytest.raises(ValueError, match="mask"):
+        ppo.update(batch, mask=torch.ones(batch.shape[0], dtype=torch.bool))
+    with pytest.raises(ValueError, match="no frame"):
+        ppo.update(batch, mask=torch.zeros(batch.shape, dtype=torch.bool))
