@@ -5,17 +5,17 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
-from utils_prorl import print_report, run_prorl
+from omegaconf import DictConfig
+from utils_prorl import run_prorl
 
-CONFIG = Path(__file__).with_name("config_pendulum.yaml")
+from common import default_config, print_report
 
 
-@hydra.main(config_path=".", config_name="config_pendulum", version_base="1.3")
+@hydra.main(config_path="..", config_name="prorl/config_pendulum", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    metrics = run_prorl(cfg, run_dir, defaults=OmegaConf.load(CONFIG))
-    print_report(metrics, "pendulum", run_dir)
+    metrics = run_prorl(cfg, run_dir, defaults=default_config())
+    print_report(metrics, "PRO-RL pendulum", run_dir)
 
 
 if __name__ == "__main__":

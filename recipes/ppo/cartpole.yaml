@@ -1,0 +1,47 @@
+# The PPO settings every CartPole recipe shares (PRO-RL and the baselines compose this file),
+# so that methods differ only in the env, the reward and the episode selection.
+defaults:
+  - /ppo/evaluation@evaluation
+  - _self_
+
+task: cartpole
+seed: 0
+device: cpu          # "cuda" moves the networks and the losses (and any surrogate) to the GPU
+threads: 2           # torch intra-op threads (re-set after collection, see TORCHRL_NOTES)
+resume: false        # continue the run in the output directory from its checkpoint
+overwrite: false     # allow reusing an output directory that holds another run
+
+env:
+  num_envs: 16               # envs stepped in parallel
+  max_steps: 200
+
+network:
+  hidden: [64, 64]
+  activation: tanh
+  shared: false
+
+collector:
+  frames_per_batch: 3200     # num_envs x 200: whole episodes each batch
+  total_frames: 160000
+
+loss:
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_epsilon: 0.2
+  ppo_epochs: 10
+  mini_batch_size: 256
+  entropy_coeff: 0.01
+  critic_coeff: 0.5
+  loss_critic_type: smooth_l1
+
+optim:
+  lr: 3.0e-4
+  anneal_lr: true
+  max_grad_norm: 0.5
+
+checkpoint:
+  every: 5                   # iterations between checkpoints
+  stop_after: 0              # >0: stop after this many iterations of this invocation (resume later)
+
+logger:
+  backend: csv               # csv | tensorboard | wandb | "" (none)
