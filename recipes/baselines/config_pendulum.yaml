@@ -1,0 +1,25 @@
+# @package _global_
+# The PPO baselines on Pendulum: every setting can be overridden on the command line (key=value).
+# They train on the exact probabilistic env with the task reward and share every PPO, network
+# and evaluation setting with PRO-RL (../ppo/pendulum.yaml); collector.total_frames is their budget
+# of real-simulator transitions.
+defaults:
+  - /ppo/pendulum@_here_
+  - _self_
+
+method: dr                   # nominal (φ fixed at Φ's mean, no noise) | dr (φ ~ Φ every episode,
+                             # with noise) | epopt (dr, training on the worst episodes)
+
+epopt:
+  epsilon: 0.1               # the fraction of each batch's episodes, by return, an update uses
+  warmup: 30                 # iterations that use every episode first
+
+logger:
+  exp_name: ${method}_pendulum
+
+hydra:
+  run:
+    dir: outputs/baselines/${method}_${task}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/baselines/${method}_${task}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}

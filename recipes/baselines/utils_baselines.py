@@ -1,0 +1,70 @@
+"""The PPO baselines: the PRO-RL recipe's PPO on the exact probabilistic env, task reward.
+
+Each differs from PRO-RL only in the parts it swaps (DESIGN.md): the training env is the exact
+simulator instead of the surrogate, the reward is the task's (scaled to unit range) instead of
+the reliability, and EPOpt selects the episodes an update trains on. The loop, the networks,
+the hyperparameters and the validation are ``../common.py``'s.
+
+- ``nominal``: φ fixed at Φ's mean, no noise; what most users train on.
+- ``dr``: domain randomization, φ ~ Φ at every episode, observation and control noise on.
+- ``epopt``: ``dr``, each update on the worst ``epopt.epsilon`` of the batch's episodes by
+  return after ``epopt.warmup`` iterations on all of them (Rajeswaran et al., 2017).
+"""
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from pathlib import Path
+
+from omegaconf import DictConfig
+from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from common import finish_run, start_run, train_ppo  # noqa: E402
+
+from torchrl_prorl import ProbabilisticEnv  # noqa: E402
+from torchrl_prorl.tasks import Task  # noqa: E402
+from torchrl_prorl.training import worst_episodes  # noqa: E402
+
+log = logging.getLogger("baselines")
+
+METHODS = ("nominal", "dr", "epopt")
+
+
+def make_exact_env(cfg: DictConfig, task: Task, device) -> TransformedEnv:
+    """The training env: the exact simulator under Φ (or at its mean), the scaled task reward."""
+    uncertainty = task.default_uncertainty()
+    if cfg.method == "nominal":
+        uncertainty = uncertainty.fixed_at_nominal()
+    env = ProbabilisticEnv(task, uncertainty, batch_size=(cfg.env.num_envs,), device=device, seed=cfg.seed)
+    transforms = Compose(
+        RewardScaling(loc=0.0, scale=1.0 / task.reward_scale),
+        StepCounter(cfg.env.max_steps),
+        RewardSum(),
+    )
+    return TransformedEnv(env, transforms)
+
+
+def run_baseline(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, float]:
+    """Runs one PPO baseline in ``run_dir``; returns the final metrics."""
+    if cfg.method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {cfg.method!r}")
+    if not 0 < cfg.epopt.epsilon <= 1 or cfg.epopt.warmup < 0:
+        raise ValueError(
+            f"epopt.epsilon must be in (0, 1] and epopt.warmup >= 0, got {cfg.epopt.epsilon} and {cfg.epopt.warmup}"
+        )
+    task, device = start_run(cfg, run_dir, defaults)
+    t_start = time.perf_counter()
+    log.info("PPO '%s' on the exact env, %d real-simulator frames", cfg.method, cfg.collector.total_frames)
+    train_env = make_exact_env(cfg, task, device)
+
+    def epopt(batch, iteration):
+        return None if iteration < cfg.epopt.warmup else worst_episodes(batch, cfg.epopt.epsilon)
+
+    select = epopt if cfg.method == "epopt" else None
+    actor = train_ppo(cfg, task, train_env, (train_env.base_env.rng,), run_dir, device, name=cfg.method, select=select)
+    if actor is None:
+        return {}
+    frames = cfg.collector.total_frames // cfg.collector.frames_per_batch * cfg.collector.frames_per_batch
+    return finish_run(cfg, task, actor, run_dir, t_start, {"transitions/training": float(frames)})

@@ -1,0 +1,108 @@
+"""Smoke runs of the baseline recipes and the reference controllers, and their training envs."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+
+from torchrl_prorl import load_policy
+from torchrl_prorl.tasks import make_task
+
+RECIPES = Path(__file__).resolve().parents[1] / "recipes"
+
+TINY = [
+    "env.num_envs=2",
+    "collector.frames_per_batch=400",
+    "collector.total_frames=1200",
+    "loss.ppo_epochs=1",
+    "loss.mini_batch_size=100",
+    "epopt.warmup=1",
+    "evaluation.every=1",
+    "evaluation.episodes=8",
+    "evaluation.final_episodes=16",
+    "evaluation.gym_episodes=2",
+    "evaluation.map_size=3",
+    "evaluation.map_episodes_per_cell=1",
+    "threads=1",
+]
+EVAL_TINY = [o for o in TINY if o.startswith("evaluation.") and "every" not in o] + ["threads=1"]
+
+
+def run(script: str, run_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
+    return subprocess.run(
+        [sys.executable, str(RECIPES / script), f"hydra.run.dir={run_dir}", *overrides],
+        capture_output=True, text=True, env=env, timeout=600,
+    )
+
+
+@pytest.mark.parametrize("task", ["cartpole", "pendulum"])
+@pytest.mark.parametrize("method", ["nominal", "dr", "epopt"])
+def test_baseline_smoke_run(tmp_path, task, method):
+    proc = run(f"baselines/{task}.py", tmp_path, f"method={method}", *TINY)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["transitions/training"] == 1200  # its budget of real-simulator frames
+    assert 0 <= metrics["static_16/success_rate"] <= 1
+    assert (tmp_path / "returns.png").is_file() and list(tmp_path.glob("map_*.png"))
+    policy = load_policy(tmp_path / "policy.pt")
+    observation = torch.zeros(3, make_task(task).observation_dim)
+    action = policy(TensorDict(observation=observation, batch_size=[3]))["action"]
+    assert make_task(task).action_spec((3,)).is_in(action)
+    logged = {p.stem for p in (tmp_path / "logs").rglob("*.csv")}
+    assert ("selected_fraction" in logged) == (method == "epopt")  # EPOpt's episode selection
+
+
+@pytest.mark.parametrize("task", ["cartpole", "pendulum"])
+def test_baselines_share_every_ppo_setting_with_prorl(task):
+    with initialize_config_dir(str(RECIPES), version_base="1.3"):
+        prorl = compose(f"prorl/config_{task}")
+        baseline = compose(f"baselines/config_{task}")
+    for group in ("network", "collector", "loss", "optim", "evaluation"):
+        assert prorl[group] == baseline[group], group
+    assert prorl.env.num_envs == baseline.env.num_envs and prorl.env.max_steps == baseline.env.max_steps
+
+
+def test_baseline_rejects_an_unknown_method_and_key(tmp_path):
+    proc = run("baselines/cartpole.py", tmp_path / "a", "method=ppo", *TINY)
+    assert proc.returncode != 0 and "method must be one of" in proc.stderr
+    proc = run("baselines/cartpole.py", tmp_path / "b", "+data.n=3", *TINY)
+    assert proc.returncode != 0 and "data" in proc.stderr
+    assert not (tmp_path / "b" / "checkpoint.pt").exists()
+
+
+def test_nominal_env_holds_the_mean_physics_and_dr_draws_them():
+    sys.path.insert(0, str(RECIPES / "baselines"))
+    from utils_baselines import make_exact_env
+
+    task = make_task("pendulum")
+    cfg = OmegaConf.create({"method": "nominal", "env": {"num_envs": 64, "max_steps": 10}, "seed": 0})
+    nominal = make_exact_env(cfg, task, "cpu").reset()
+    cfg.method = "dr"
+    dr = make_exact_env(cfg, task, "cpu").reset()
+    for name in task.physics_parameters:
+        assert torch.all(nominal["params", name] == task.default_uncertainty().nominal(())[name])
+        assert dr["params", name].std() > 0 or name == "g"
+
+
+@pytest.mark.parametrize(
+    "task, overrides",
+    [("cartpole", ["controller=lqr"]), ("pendulum", ["controller=swing_up"]), ("pendulum", ["controller=swing_up", "oracle=true"])],
+)
+def test_reference_controller_runs_the_validation(tmp_path, task, overrides):
+    proc = run("baselines/reference.py", tmp_path, f"task={task}", *overrides, *EVAL_TINY)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["transitions/training"] == 0
+    assert ("gym_2/success_rate" in metrics) == ("oracle=true" not in overrides)
+    assert "reference" in proc.stdout
+    proc = run("baselines/reference.py", tmp_path, f"task={task}", *overrides, *EVAL_TINY)
+    assert proc.returncode != 0 and "already holds a run" in proc.stderr
