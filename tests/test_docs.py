@@ -17,18 +17,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "_ext"))
 
 import apigen  # noqa: E402
 
-# Public names whose examples the engineer changing their module is adding.
-AWAITING_EXAMPLES = frozenset(
-    {
-        "torchrl_prorl.controllers.linearize",
-        "torchrl_prorl.training.PPO",
-        "torchrl_prorl.training.save_checkpoint",
-        "torchrl_prorl.training.load_checkpoint",
-        "torchrl_prorl.training.rng_state",
-        "torchrl_prorl.training.set_rng_state",
-    }
-)
-
 ENTRIES = apigen.entries()
 
 
@@ -85,6 +73,4 @@ def test_public_name_has_summary_and_example(name, obj):
         return
     doc = inspect.cleandoc(obj.__doc__ or "")
     assert doc and doc.splitlines()[0].strip(), f"{name} has no summary line"
-    if name in AWAITING_EXAMPLES:
-        pytest.skip(f"{name}: example awaited")
     assert "Examples:" in doc, f"{name} has no Examples: section"

@@ -13,7 +13,6 @@ gymnasium step for step, and runs PRO-RL on it end to end at a tiny budget.
 """
 
 # %%
-import math
 from typing import Sequence
 
 import torch

@@ -40,18 +40,11 @@ from torchrl_prorl.tasks import Task
 
 RECIPES = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(RECIPES / "prorl"), str(RECIPES)]
+from common import (  # noqa: E402
+    _on_cpu, _scalars, check_config, default_config, final_validation, prepare_run_dir, print_report,
+)
 from utils_prorl import make_dataset, make_surrogate, make_train_env  # noqa: E402
 
-try:  # the PRO-RL recipe's run helpers, shared, not copied
-    from utils_prorl import (  # noqa: E402
-        _on_cpu, _scalars, check_config, final_validation, prepare_run_dir, print_report,
-    )
-except ImportError:  # the recipe refactor moves them to recipes/common.py
-    from common import (  # noqa: E402
-        _on_cpu, _scalars, check_config, final_validation, prepare_run_dir, print_report,
-    )
-
-CONFIG = Path(__file__).with_name("config_sac_pendulum.yaml")
 # what SACLoss reads: the replay buffer keeps only these (sampling cost grows with the keys)
 SAC_KEYS = (
     "observation", "action", *(("next", k) for k in ("observation", "reward", "done", "terminated"))
@@ -221,7 +214,7 @@ def run_sac(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, f
 @hydra.main(config_path=".", config_name="config_sac_pendulum", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    metrics = run_sac(cfg, run_dir, defaults=OmegaConf.load(CONFIG))
+    metrics = run_sac(cfg, run_dir, defaults=default_config())
     print_report(metrics, "SAC pendulum", run_dir)
 
 
