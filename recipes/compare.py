@@ -1,0 +1,382 @@
+"""PRO-RL against the baselines, and the paper's ablations, over seeds: runs, tables, plots.
+
+    python recipes/compare.py                      # the methods study, 3 seeds, both tasks
+    python recipes/compare.py --study ablations    # the ablation sweeps
+    python recipes/compare.py --jobs 2 --threads 1 # two runs at a time, one thread each
+
+Every run is one recipe invocation (``prorl/``, ``baselines/``) in its own directory under
+``<root>/runs`` (the studies share PRO-RL's default runs); a run whose ``metrics.json`` exists
+is collected, not rerun, so an interrupted study continues where it stopped. The study writes
+``<study>.md`` and ``<study>.rst`` (the table), ``<study>.json`` (every run's metrics and the
+mean ± spread over seeds) and its plots into ``--root``. ``--override`` adds a Hydra override
+to every run that has the setting (the tests use tiny budgets).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+RECIPES = Path(__file__).resolve().parent
+
+
+@dataclass(frozen=True)
+class Run:
+    """One recipe invocation: a row of a study for one seed."""
+
+    row: str
+    task: str
+    script: str
+    overrides: tuple[str, ...] = ()
+    seed: int = 0
+    group: str = ""  # the sweep a row belongs to (ablations)
+    real_frames: bool = False  # its eval history counts real-simulator transitions (baselines)
+
+
+@dataclass
+class Row:
+    name: str
+    task: str
+    group: str
+    runs: list[dict] = field(default_factory=list)
+
+
+def _methods(task: str) -> list[tuple[str, str, tuple[str, ...], bool]]:
+    rows = [("PRO-RL", f"prorl/{task}.py", (), False)]
+    rows += [(name, f"baselines/{task}.py", (f"method={m}",), True) for name, m in
+             (("PPO nominal", "nominal"), ("PPO DR", "dr"), ("EPOpt-PPO", "epopt"))]
+    return rows
+
+
+def _references(task: str) -> list[tuple[str, tuple[str, ...]]]:
+    if task == "cartpole":
+        return [("LQR (nominal)", ("controller=lqr",)), ("LQR (oracle)", ("controller=lqr", "oracle=true"))]
+    return [("swing-up + LQR (nominal)", ("controller=swing_up",)),
+            ("swing-up + LQR (oracle)", ("controller=swing_up", "oracle=true"))]
+
+
+def methods_study(tasks, seeds, methods) -> list[Run]:
+    runs = []
+    for task in tasks:
+        for name, script, overrides, real in _methods(task):
+            if name in methods:
+                runs += [Run(name, task, script, overrides, s, real_frames=real) for s in seeds]
+        if "references" in methods:
+            for name, overrides in _references(task):
+                runs.append(Run(name, task, "baselines/reference.py", (f"task={task}", *overrides), 0))
+    return runs
+
+
+# (group, row, task, overrides of the PRO-RL recipe); every group includes its default row
+ABLATIONS = [
+    ("threshold", "r_th = -0.1", "pendulum", ("reliability.threshold=-0.1",)),
+    ("threshold", "r_th = -0.01 (paper)", "pendulum", ()),
+    ("threshold", "r_th = -0.001", "pendulum", ("reliability.threshold=-0.001",)),
+    ("K", "K = 16", "cartpole", ("env.num_realizations=16",)),
+    ("K", "K = 64", "cartpole", ("env.num_realizations=64",)),
+    ("K", "K = 256 (default)", "cartpole", ()),
+    ("data", "LHS, N = 5000", "cartpole", ("data.n=5000",)),
+    ("data", "random rollouts, N = 5000", "cartpole", ("data.n=5000", "data.source=random")),
+    ("reward", "reliability (default)", "cartpole", ()),
+    ("reward", "task reward on the surrogate", "cartpole", ("reliability.weight=0.0", "reliability.shaping=1.0")),
+    ("next state", "env (default)", "cartpole", ()),
+    ("next state", "mode (paper)", "cartpole", ("reliability.next_state=mode",)),
+    ("next state", "mean", "cartpole", ("reliability.next_state=mean",)),
+    ("next state", "sample", "cartpole", ("reliability.next_state=sample",)),
+    ("estimator", "empirical (default)", "cartpole", ()),
+    ("estimator", "kde", "cartpole", ("reliability.estimator=kde",)),
+]
+
+
+def ablations_study(tasks, seeds) -> list[Run]:
+    runs = []
+    for group, row, task, overrides in ABLATIONS:
+        if task in tasks:
+            # a default row is the methods study's PRO-RL run, shared by every group that holds it
+            name = "PRO-RL" if not overrides else f"{group}: {row}"
+            runs += [Run(name, task, f"prorl/{task}.py", overrides, s, group=group) for s in seeds]
+    return runs
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)  # Hydra-safe
+
+
+# the settings of the PRO-RL recipe that the other recipes lack: an --override of one is not theirs
+PRORL_ONLY = ("data.", "surrogate.", "reliability.", "env.num_realizations", "env.hold_realizations")
+
+
+def _applies(run: Run, override: str) -> bool:
+    if run.script.startswith("prorl/"):
+        return True
+    if run.script.endswith("reference.py"):
+        return override.startswith("evaluation.")
+    return not override.startswith(PRORL_ONLY)
+
+
+def execute(run: Run, root: Path, threads: int, extra: list[str]) -> tuple[Run, dict | None, str]:
+    """Runs (or collects) one run; returns its metrics and history, or None and its stderr."""
+    extra = [o for o in extra if _applies(run, o)]
+    directory = root / "runs" / run.task / _slug(run.row) / f"seed{run.seed}"
+    metrics_path = directory / "metrics.json"
+    if not metrics_path.is_file():
+        directory.mkdir(parents=True, exist_ok=True)
+        command = [sys.executable, str(RECIPES / run.script), f"hydra.run.dir={directory}",
+                   f"seed={run.seed}", f"threads={threads}", "overwrite=true", *run.overrides, *extra]
+        env = {**os.environ, "PYTHONWARNINGS": "ignore", "OMP_NUM_THREADS": str(threads)}
+        proc = subprocess.run(command, capture_output=True, text=True, env=env)
+        (directory / "run.log").write_text(proc.stdout + proc.stderr)
+        if proc.returncode != 0 or not metrics_path.is_file():
+            return run, None, proc.stderr[-2000:]
+    history_path = directory / "eval_history.json"
+    history = json.loads(history_path.read_text()) if history_path.is_file() else []
+    return run, {"metrics": json.loads(metrics_path.read_text()), "history": history}, ""
+
+
+# -- the table ------------------------------------------------------------------------------
+
+COLUMNS = [  # (header, metric key, decimals)
+    ("real-sim transitions (training)", "transitions/training", 0),
+    ("wall time, s", "time/total_s", 0),
+    ("success, 1,000 static", "static_{n}/success_rate", 3),
+    ("return mean", "static_{n}/return_mean", 1),
+    ("return p5", "static_{n}/return_p5", 1),
+    ("map cells passing", "map/fraction_passing", 3),
+    ("success, drift", "drift_{n}/success_rate", 3),
+    ("success, abrupt", "abrupt_{n}/success_rate", 3),
+    ("certificate lower bound", "certificate/reliability_lower", 3),
+]
+
+
+def _value(metrics: dict, key: str) -> float:
+    """A metric; ``{n}`` in ``key`` is the run's final episode count (1,000 by default)."""
+    key = key.format(n=int(metrics.get("certificate/episodes", 0)))
+    if key == "map/fraction_passing":  # the mean over the task's maps
+        maps = [v for k, v in metrics.items() if k.startswith("map_") and k.endswith("/fraction_passing")]
+        return sum(maps) / len(maps) if maps else math.nan
+    return float(metrics.get(key, math.nan))
+
+
+def _mean_std(values: list[float]) -> tuple[float, float]:
+    values = [v for v in values if not math.isnan(v)] or [math.nan]
+    return statistics.fmean(values), statistics.stdev(values) if len(values) > 1 else 0.0
+
+
+def _cell(values: list[float], decimals: int) -> str:
+    values = [v for v in values if not math.isnan(v)]
+    if not values:
+        return "—"
+    mean = statistics.fmean(values)
+    if len(values) == 1:
+        return f"{mean:,.{decimals}f}"
+    return f"{mean:,.{decimals}f} ± {statistics.stdev(values):,.{decimals}f}"
+
+
+def summarize_rows(rows: list[Row]) -> list[dict]:
+    out = []
+    for row in rows:
+        entry = {"row": row.name, "task": row.task, "group": row.group, "seeds": len(row.runs)}
+        for _, key, _ in COLUMNS:
+            values = [_value(r["metrics"], key) for r in row.runs]
+            finite = [v for v in values if not math.isnan(v)]
+            entry[key] = {
+                "mean": statistics.fmean(finite) if finite else None,
+                "std": statistics.stdev(finite) if len(finite) > 1 else 0.0 if finite else None,
+                "values": values,
+            }
+        out.append(entry)
+    return out
+
+
+NOTE = ("Mean ± standard deviation over seeds; success and returns over 1,000 realizations of Φ on "
+        "the exact simulator. Real-simulator transitions count training only (validation spends "
+        "the same ~640,000 for every method).")
+
+
+def _table(rows: list[Row]) -> dict[str, list[list[str]]]:
+    """Per task, the table's lines of cells, header first."""
+    tables: dict[str, list[list[str]]] = {}
+    for row in rows:
+        lines = tables.setdefault(row.task, [["method", "seeds"] + [c[0] for c in COLUMNS]])
+        label = f"{row.group}: {row.name}" if row.group else row.name
+        cells = [_cell([_value(r["metrics"], key) for r in row.runs], d) for _, key, d in COLUMNS]
+        lines.append([label, str(len(row.runs))] + cells)
+    return tables
+
+
+def markdown(rows: list[Row], title: str) -> str:
+    out = [f"## {title}", ""]
+    for task, lines in _table(rows).items():
+        out += [f"### {task}", "", "| " + " | ".join(lines[0]) + " |", "|" + "---|" * len(lines[0])]
+        out += ["| " + " | ".join(cells) + " |" for cells in lines[1:]]
+        out.append("")
+    return "\n".join(out + [NOTE]) + "\n"
+
+
+def restructuredtext(rows: list[Row], title: str) -> str:
+    """The same tables as ``list-table`` directives, for the Sphinx docs."""
+    out = [title, "=" * len(title), ""]
+    for task, lines in _table(rows).items():
+        out += [f".. list-table:: {task}", "   :header-rows: 1", ""]
+        for cells in lines:
+            out += [f"   * - {cells[0]}"] + [f"     - {c}" for c in cells[1:]]
+        out.append("")
+    return "\n".join(out + [NOTE]) + "\n"
+
+
+# -- the plots ------------------------------------------------------------------------------
+
+
+def plot_methods(rows: list[Row], root: Path) -> list[Path]:
+    paths = []
+    for task in sorted({r.task for r in rows}):
+        task_rows = [r for r in rows if r.task == task]
+        key = "static_{n}/success_rate"
+        fig, (ax_bar, ax_curve) = plt.subplots(1, 2, figsize=(12, 4.2))
+        names = [r.name for r in task_rows]
+        for i, (metric, label, color) in enumerate(
+            ((key, "success, static", "tab:blue"), ("drift_{n}/success_rate", "drift", "tab:orange"),
+             ("abrupt_{n}/success_rate", "abrupt", "tab:green"))
+        ):
+            values = [[_value(run["metrics"], metric) for run in r.runs] for r in task_rows]
+            means, spread = zip(*(_mean_std(v) for v in values))
+            ax_bar.bar([j + 0.27 * (i - 1) for j in range(len(names))], means, 0.27, yerr=spread,
+                       label=label, color=color, capsize=2)
+        ax_bar.set_xticks(range(len(names)), names, rotation=25, ha="right", fontsize=8)
+        ax_bar.set_ylabel("success rate (1,000 realizations)")
+        ax_bar.set_ylim(0, 1.05)
+        ax_bar.legend(fontsize=8)
+        ax_bar.set_title(f"{task}: success under Φ")
+        for r in task_rows:
+            if not r.runs:
+                continue
+            real = r.runs[0]["real_frames"]
+            if not r.runs[0]["history"] and r.runs[0]["metrics"].get("transitions/training", 0) == 0:
+                level = _mean_std([_value(run["metrics"], "static_{n}/return_mean") for run in r.runs])[0]
+                ax_curve.axhline(level, ls=":", lw=1, color="gray")
+                ax_curve.annotate(r.name, (1e3, level), fontsize=7, color="gray")
+                continue
+            if real:
+                for k, run in enumerate(r.runs):
+                    xs = [h["frames"] for h in run["history"]]
+                    ys = [h["return_mean"] for h in run["history"]]
+                    ax_curve.plot(xs, ys, lw=1, alpha=0.8, label=r.name if k == 0 else None,
+                                  color=f"C{task_rows.index(r)}")
+            else:  # PRO-RL spends its transitions up front: its final return at N
+                xs = [run["metrics"]["transitions/training"] for run in r.runs]
+                ys = [_value(run["metrics"], "static_{n}/return_mean") for run in r.runs]
+                ax_curve.scatter(xs, ys, marker="*", s=90, zorder=3, label=r.name, color=f"C{task_rows.index(r)}")
+        ax_curve.set_xscale("log")
+        ax_curve.set_xlabel("real-simulator transitions used for training")
+        ax_curve.set_ylabel("mean return (exact env under Φ)")
+        ax_curve.set_title(f"{task}: data efficiency")
+        ax_curve.legend(fontsize=7)
+        fig.tight_layout()
+        path = root / f"methods_{task}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def plot_ablations(rows: list[Row], root: Path) -> list[Path]:
+    groups = [(g, t) for g, _, t, _ in ABLATIONS]
+    groups = [g for i, g in enumerate(groups) if g not in groups[:i] and any(r.group == g[0] for r in rows)]
+    if not groups:
+        return []
+    fig, axes = plt.subplots(1, len(groups), figsize=(3.2 * len(groups), 3.6), squeeze=False)
+    for ax, (group, task) in zip(axes[0], groups):
+        members = [r for r in rows if r.group == group]
+        metric = "static_{n}/success_rate"
+        values = [[_value(run["metrics"], metric) for run in r.runs] for r in members]
+        means, spread = zip(*(_mean_std(v) for v in values))
+        ax.bar(range(len(members)), means, yerr=spread, capsize=2)
+        ax.set_xticks(range(len(members)), [r.name.split(": ", 1)[-1] for r in members], rotation=30, ha="right", fontsize=7)
+        ax.set_ylim(0, 1.05)
+        ax.set_title(f"{group} ({task})", fontsize=9)
+    axes[0][0].set_ylabel("success, 1,000 static")
+    fig.tight_layout()
+    path = root / "ablations.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+# -- the driver -----------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--study", choices=("methods", "ablations"), default="methods")
+    parser.add_argument("--tasks", nargs="+", default=["cartpole", "pendulum"], choices=["cartpole", "pendulum"])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--methods", nargs="+", default=["PRO-RL", "PPO nominal", "PPO DR", "EPOpt-PPO", "references"])
+    parser.add_argument("--root", type=Path, default=Path("outputs/compare"))
+    parser.add_argument("--jobs", type=int, default=1, help="runs at a time")
+    parser.add_argument("--threads", type=int, default=2, help="torch threads of each run")
+    parser.add_argument("--override", action="append", default=[], help="a Hydra override for every run")
+    args = parser.parse_args(argv)
+    if args.jobs < 1 or args.threads < 1:
+        parser.error("--jobs and --threads must be >= 1")
+    known = {name for task in ("cartpole", "pendulum") for name, *_ in _methods(task)} | {"references"}
+    if unknown := set(args.methods) - known:
+        parser.error(f"unknown methods {sorted(unknown)}; choose from {sorted(known)}")
+    root = args.root
+    if args.study == "methods":
+        runs = methods_study(args.tasks, args.seeds, args.methods)
+    else:
+        runs = ablations_study(args.tasks, args.seeds)
+    unique = list(dict.fromkeys((r.row, r.task, r.script, r.overrides, r.seed, r.real_frames) for r in runs))
+    t0 = time.perf_counter()
+    results: dict[tuple, dict] = {}
+    failures = []
+    with ThreadPoolExecutor(args.jobs) as pool:
+        jobs = [Run(row, task, script, ov, seed, real_frames=real) for row, task, script, ov, seed, real in unique]
+        for run, result, err in pool.map(lambda r: execute(r, root, args.threads, args.override), jobs):
+            key = (run.row, run.task, run.seed)
+            print(f"[{time.perf_counter() - t0:7.0f} s] {run.task} {run.row} seed {run.seed}: "
+                  f"{'failed' if result is None else 'done'}", flush=True)
+            if result is None:
+                failures.append(f"{run.task} {run.row} seed {run.seed}:\n{err}")
+            else:
+                results[key] = {**result, "real_frames": run.real_frames}
+    rows: dict[tuple, Row] = {}
+    for run in runs:
+        label = run.row.split(": ", 1)[-1] if run.group else run.row
+        if run.group and run.row == "PRO-RL":
+            label = next(r for g, r, t, o in ABLATIONS if g == run.group and not o and t == run.task)
+        row = rows.setdefault((run.group, label, run.task), Row(label, run.task, run.group))
+        if (run.row, run.task, run.seed) in results:
+            row.runs.append(results[(run.row, run.task, run.seed)])
+    rows_list = [r for r in rows.values() if r.runs]
+    title = "PRO-RL against the baselines" if args.study == "methods" else "Ablations of PRO-RL"
+    table = markdown(rows_list, title)
+    (root / f"{args.study}.md").write_text(table)
+    (root / f"{args.study}.rst").write_text(restructuredtext(rows_list, title))
+    (root / f"{args.study}.json").write_text(json.dumps(
+        {"rows": summarize_rows(rows_list),
+         "runs": [{"row": k[0], "task": k[1], "seed": k[2], "metrics": v["metrics"]} for k, v in results.items()]},
+        indent=1))
+    plots = plot_methods(rows_list, root) if args.study == "methods" else plot_ablations(rows_list, root)
+    print(table)
+    print("wrote", *(root / f"{args.study}.{ext}" for ext in ("md", "rst", "json")), *plots)
+    for failure in failures:
+        print("FAILED", failure, file=sys.stderr)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,67 @@
+"""The comparison driver at tiny budgets: it runs, collects, tabulates and plots over seeds."""
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+RECIPES = Path(__file__).resolve().parents[1] / "recipes"
+
+TINY = [
+    "data.n=300", "surrogate.epochs=1", "env.num_envs=2", "env.num_realizations=4",
+    "collector.frames_per_batch=400", "collector.total_frames=800", "loss.ppo_epochs=1",
+    "loss.mini_batch_size=200", "evaluation.every=1", "evaluation.episodes=4",
+    "evaluation.final_episodes=8", "evaluation.gym_episodes=1", "evaluation.map_size=2",
+    "evaluation.map_episodes_per_cell=1",
+]
+
+
+def compare(root: Path, *args: str) -> subprocess.CompletedProcess:
+    overrides = [a for o in TINY for a in ("--override", o)]
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    return subprocess.run(
+        [sys.executable, str(RECIPES / "compare.py"), "--root", str(root), "--threads", "1", *args, *overrides],
+        capture_output=True, text=True, env=env, timeout=900,
+    )
+
+
+def test_methods_study_tabulates_every_seed_of_every_method(tmp_path):
+    proc = compare(tmp_path, "--tasks", "cartpole", "--seeds", "0", "1", "--methods", "PRO-RL", "PPO DR", "references")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    report = json.loads((tmp_path / "methods.json").read_text())
+    rows = {r["row"]: r for r in report["rows"]}
+    assert set(rows) == {"PRO-RL", "PPO DR", "LQR (nominal)", "LQR (oracle)"}
+    for name in ("PRO-RL", "PPO DR"):
+        runs = sorted(tmp_path.glob(f"runs/cartpole/{name.replace(' ', '_')}/seed*/metrics.json"))
+        assert len(runs) == 2
+        success = [json.loads(p.read_text())["static_8/success_rate"] for p in runs]
+        assert rows[name]["static_{n}/success_rate"]["mean"] == statistics.fmean(success)
+    assert rows["PRO-RL"]["transitions/training"]["mean"] == 300
+    assert rows["PPO DR"]["transitions/training"]["mean"] == 800
+    table = (tmp_path / "methods.md").read_text()
+    assert all(f"| {name} | " in table for name in rows)
+    assert (tmp_path / "methods_cartpole.png").stat().st_size > 0
+    # a second call collects the finished runs instead of rerunning them
+    stamp = runs[0].stat().st_mtime_ns
+    proc = compare(tmp_path, "--tasks", "cartpole", "--seeds", "0", "1", "--methods", "PRO-RL", "PPO DR", "references")
+    assert proc.returncode == 0 and runs[0].stat().st_mtime_ns == stamp
+
+
+def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
+    proc = compare(tmp_path, "--study", "ablations", "--tasks", "pendulum", "--seeds", "0")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = json.loads((tmp_path / "ablations.json").read_text())["rows"]
+    assert [r["row"] for r in rows] == ["r_th = -0.1", "r_th = -0.01 (paper)", "r_th = -0.001"]
+    assert {p.name for p in tmp_path.glob("runs/pendulum/*")} == {"PRO-RL", "threshold__r_th___-0.1", "threshold__r_th___-0.001"}
+    config = (tmp_path / "runs/pendulum/threshold__r_th___-0.001/seed0/config.yaml").read_text()
+    assert "threshold: -0.001" in config
+    assert (tmp_path / "ablations.png").stat().st_size > 0
+
+
+def test_unknown_method_is_refused():
+    proc = subprocess.run([sys.executable, str(RECIPES / "compare.py"), "--methods", "SAC"],
+                          capture_output=True, text=True)
+    assert proc.returncode != 0 and "unknown methods" in proc.stderr
