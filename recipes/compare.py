@@ -368,7 +368,8 @@ def main(argv: list[str] | None = None) -> int:
     (root / f"{args.study}.rst").write_text(restructuredtext(rows_list, title))
     (root / f"{args.study}.json").write_text(json.dumps(
         {"rows": summarize_rows(rows_list),
-         "runs": [{"row": k[0], "task": k[1], "seed": k[2], "metrics": v["metrics"]} for k, v in results.items()]},
+         "runs": [{"row": k[0], "task": k[1], "seed": k[2], "metrics": v["metrics"], "eval_history": v["history"]}
+                  for k, v in results.items()]},
         indent=1))
     plots = plot_methods(rows_list, root) if args.study == "methods" else plot_ablations(rows_list, root)
     print(table)
