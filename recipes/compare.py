@@ -88,6 +88,8 @@ ABLATIONS = [
     ("K", "K = 16", "cartpole", ("env.num_realizations=16",)),
     ("K", "K = 64", "cartpole", ("env.num_realizations=64",)),
     ("K", "K = 256 (default)", "cartpole", ()),
+    ("K", "K = 16", "pendulum", ("env.num_realizations=16",)),
+    ("K", "K = 64 (default)", "pendulum", ()),
     ("data", "LHS, N = 5000", "cartpole", ("data.n=5000",)),
     ("data", "random rollouts, N = 5000", "cartpole", ("data.n=5000", "data.source=random")),
     ("reward", "reliability (default)", "cartpole", ()),
@@ -96,6 +98,8 @@ ABLATIONS = [
     ("next state", "mode (paper)", "cartpole", ("reliability.next_state=mode",)),
     ("next state", "mean", "cartpole", ("reliability.next_state=mean",)),
     ("next state", "sample", "cartpole", ("reliability.next_state=sample",)),
+    ("next state", "env (default)", "pendulum", ()),
+    ("next state", "mode (paper)", "pendulum", ("reliability.next_state=mode",)),
     ("estimator", "empirical (default)", "cartpole", ()),
     ("estimator", "kde", "cartpole", ("reliability.estimator=kde",)),
 ]
@@ -232,6 +236,7 @@ def restructuredtext(rows: list[Row], title: str) -> str:
     for task, lines in _table(rows).items():
         out += [f".. list-table:: {task}", "   :header-rows: 1", ""]
         for cells in lines:
+            cells = [c.replace("-", "\N{MINUS SIGN}") if c.startswith("-") else c for c in cells]  # not a bullet
             out += [f"   * - {cells[0]}"] + [f"     - {c}" for c in cells[1:]]
         out.append("")
     return "\n".join(out + [NOTE]) + "\n"
@@ -267,7 +272,8 @@ def plot_methods(rows: list[Row], root: Path) -> list[Path]:
             if not r.runs[0]["history"] and r.runs[0]["metrics"].get("transitions/training", 0) == 0:
                 level = _mean_std([_value(run["metrics"], "static_{n}/return_mean") for run in r.runs])[0]
                 ax_curve.axhline(level, ls=":", lw=1, color="gray")
-                ax_curve.annotate(r.name, (1e3, level), fontsize=7, color="gray")
+                ax_curve.annotate(r.name, (0.01, level), xycoords=("axes fraction", "data"), fontsize=7,
+                                  color="gray", va="bottom")
                 continue
             if real:
                 for k, run in enumerate(r.runs):
@@ -275,7 +281,7 @@ def plot_methods(rows: list[Row], root: Path) -> list[Path]:
                     ys = [h["return_mean"] for h in run["history"]]
                     ax_curve.plot(xs, ys, lw=1, alpha=0.8, label=r.name if k == 0 else None,
                                   color=f"C{task_rows.index(r)}")
-            else:  # PRO-RL spends its transitions up front: its final return at N
+            else:  # PRO-RL spends its transitions up front: its final return (1,000 episodes) at N
                 xs = [run["metrics"]["transitions/training"] for run in r.runs]
                 ys = [_value(run["metrics"], "static_{n}/return_mean") for run in r.runs]
                 ax_curve.scatter(xs, ys, marker="*", s=90, zorder=3, label=r.name, color=f"C{task_rows.index(r)}")
@@ -294,12 +300,16 @@ def plot_methods(rows: list[Row], root: Path) -> list[Path]:
 
 def plot_ablations(rows: list[Row], root: Path) -> list[Path]:
     groups = [(g, t) for g, _, t, _ in ABLATIONS]
-    groups = [g for i, g in enumerate(groups) if g not in groups[:i] and any(r.group == g[0] for r in rows)]
+    groups = [g for i, g in enumerate(groups) if g not in groups[:i] and any((r.group, r.task) == g for r in rows)]
     if not groups:
         return []
-    fig, axes = plt.subplots(1, len(groups), figsize=(3.2 * len(groups), 3.6), squeeze=False)
-    for ax, (group, task) in zip(axes[0], groups):
-        members = [r for r in rows if r.group == group]
+    columns = min(4, len(groups))
+    rows_of_plots = math.ceil(len(groups) / columns)
+    fig, axes = plt.subplots(rows_of_plots, columns, figsize=(3.4 * columns, 3.6 * rows_of_plots), squeeze=False)
+    for ax in axes.flat[len(groups):]:
+        ax.axis("off")
+    for ax, (group, task) in zip(axes.flat, groups):
+        members = [r for r in rows if r.group == group and r.task == task]
         metric = "static_{n}/success_rate"
         values = [[_value(run["metrics"], metric) for run in r.runs] for r in members]
         means, spread = zip(*(_mean_std(v) for v in values))
@@ -307,7 +317,8 @@ def plot_ablations(rows: list[Row], root: Path) -> list[Path]:
         ax.set_xticks(range(len(members)), [r.name.split(": ", 1)[-1] for r in members], rotation=30, ha="right", fontsize=7)
         ax.set_ylim(0, 1.05)
         ax.set_title(f"{group} ({task})", fontsize=9)
-    axes[0][0].set_ylabel("success, 1,000 static")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("success, 1,000 static")
     fig.tight_layout()
     path = root / "ablations.png"
     fig.savefig(path, dpi=110)

@@ -54,8 +54,17 @@ def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
     proc = compare(tmp_path, "--study", "ablations", "--tasks", "pendulum", "--seeds", "0")
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = json.loads((tmp_path / "ablations.json").read_text())["rows"]
-    assert [r["row"] for r in rows] == ["r_th = -0.1", "r_th = -0.01 (paper)", "r_th = -0.001"]
-    assert {p.name for p in tmp_path.glob("runs/pendulum/*")} == {"PRO-RL", "threshold__r_th___-0.1", "threshold__r_th___-0.001"}
+    threshold = [r["row"] for r in rows if r["group"] == "threshold"]
+    assert threshold == ["r_th = -0.1", "r_th = -0.01 (paper)", "r_th = -0.001"]
+    sys.path.insert(0, str(RECIPES))
+    from compare import ABLATIONS
+
+    default_rows = {(g, row) for g, row, task, overrides in ABLATIONS if task == "pendulum" and not overrides}
+    defaults = [r for r in rows if (r["group"], r["row"]) in default_rows]
+    assert len(defaults) == len({g for g, _ in default_rows}) > 1
+    assert len({json.dumps(r["static_{n}/success_rate"]) for r in defaults}) == 1  # one shared run
+    directories = {p.name for p in tmp_path.glob("runs/pendulum/*")}
+    assert "PRO-RL" in directories and len(directories) == len(rows) - len(defaults) + 1
     config = (tmp_path / "runs/pendulum/threshold__r_th___-0.001/seed0/config.yaml").read_text()
     assert "threshold: -0.001" in config
     assert (tmp_path / "ablations.png").stat().st_size > 0
