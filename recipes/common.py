@@ -146,6 +146,16 @@ def network_settings(cfg: DictConfig) -> dict[str, Any]:
     return {"hidden": list(cfg.network.hidden), "activation": cfg.network.activation, "shared": cfg.network.shared}
 
 
+def iterations(cfg: DictConfig) -> int:
+    """The number of collected batches (and PPO updates) of the run."""
+    return cfg.collector.total_frames // cfg.collector.frames_per_batch
+
+
+def training_frames(cfg: DictConfig) -> int:
+    """The frames the run collects: whole batches only."""
+    return iterations(cfg) * cfg.collector.frames_per_batch
+
+
 def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
     return PPO(
         actor,
@@ -162,7 +172,7 @@ def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
         lr=cfg.optim.lr,
         max_grad_norm=cfg.optim.max_grad_norm,
         anneal_lr=cfg.optim.anneal_lr,
-        total_updates=cfg.collector.total_frames // cfg.collector.frames_per_batch,
+        total_updates=iterations(cfg),
         device=device,
     )
 
@@ -190,7 +200,7 @@ def train_ppo(
     """
     actor, critic = make_actor_critic(task, **network_settings(cfg))
     actor, critic = actor.to(device), critic.to(device)
-    iterations = cfg.collector.total_frames // cfg.collector.frames_per_batch
+    total = iterations(cfg)
     ppo = make_ppo(cfg, actor, critic, device)
     collector = Collector(
         train_env,
@@ -218,12 +228,12 @@ def train_ppo(
     history: list[dict[str, float]] = []
     if cfg.resume and history_path.is_file():
         history = [h for h in json.loads(history_path.read_text()) if h["iteration"] <= start_iter]
-    pbar = tqdm.tqdm(total=iterations, initial=start_iter, desc="PPO iterations")
+    pbar = tqdm.tqdm(total=total, initial=start_iter, desc="PPO iterations")
     data_iter = iter(collector)
-    stop = iterations
+    stop = total
     if cfg.checkpoint.stop_after > 0:
-        stop = min(iterations, start_iter + cfg.checkpoint.stop_after)
-    nonfinite = getattr(train_env.base_env, "nonfinite_count", None)
+        stop = min(total, start_iter + cfg.checkpoint.stop_after)
+    surrogate = hasattr(train_env.base_env, "nonfinite_count")
     for it in range(start_iter, stop):
         data = next(data_iter)
         torch.set_num_threads(cfg.threads)
@@ -236,10 +246,10 @@ def train_ppo(
             stats["train/selected_fraction"] = mask.float().mean().item()
         if ("next", "task_reward") in data.keys(True):
             stats["train/task_reward"] = data["next", "task_reward"].mean().item()
-        if nonfinite is not None:
+        if surrogate:
             stats["train/surrogate_nonfinite"] = float(train_env.base_env.nonfinite_count)
         frames = (it + 1) * cfg.collector.frames_per_batch
-        if (it + 1) % cfg.evaluation.every == 0 or it + 1 == iterations:
+        if (it + 1) % cfg.evaluation.every == 0 or it + 1 == total:
             evaluation = summarize(run_episodes(_on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1), task)
             stats.update(_scalars("eval/", evaluation))
             history.append({"iteration": it + 1, "frames": frames, **_scalars("", evaluation)})
@@ -249,7 +259,7 @@ def train_ppo(
                 logger.log_scalar(key, value, step=frames)
         pbar.update(1)
         pbar.set_postfix({k: round(v, 3) for k, v in stats.items() if k.startswith(("train/episode", "eval/static"))})
-        if (it + 1) % cfg.checkpoint.every == 0 or it + 1 in (stop, iterations):
+        if (it + 1) % cfg.checkpoint.every == 0 or it + 1 in (stop, total):
             save_checkpoint(
                 checkpoint_path,
                 {
@@ -263,8 +273,8 @@ def train_ppo(
     pbar.close()
     collector.shutdown()
     torch.set_num_threads(cfg.threads)
-    if stop < iterations:
-        log.info("stopped after iteration %d of %d (checkpoint.stop_after); resume=true continues", stop, iterations)
+    if stop < total:
+        log.info("stopped after iteration %d of %d (checkpoint.stop_after); resume=true continues", stop, total)
         return None
     return actor
 
@@ -296,7 +306,10 @@ def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool =
 def finish_run(
     cfg: DictConfig, task: Task, actor, run_dir: Path, t_start: float, extra: dict[str, float]
 ) -> dict[str, float]:
-    """Saves the policy, validates it, writes ``metrics.json``; returns the metrics."""
+    """Saves the policy, validates it, writes ``metrics.json``; returns the metrics.
+
+    ``extra`` adds the recipe's own figures: its real-simulator transitions, its frames.
+    """
     train_time = time.perf_counter() - t_start
     log.info("validation on the exact simulator and on gymnasium")
     save_policy(run_dir / "policy.pt", actor, task, **network_settings(cfg))
@@ -304,7 +317,6 @@ def finish_run(
     metrics.update(extra)
     metrics["time/train_s"] = train_time
     metrics["time/total_s"] = time.perf_counter() - t_start
-    metrics["train/frames"] = float(cfg.collector.total_frames // cfg.collector.frames_per_batch * cfg.collector.frames_per_batch)
     metrics = _scalars("", metrics)
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
     return metrics

@@ -21,7 +21,7 @@ from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import finish_run, start_run, train_ppo  # noqa: E402
+from common import finish_run, start_run, train_ppo, training_frames  # noqa: E402
 
 from torchrl_prorl import ProbabilisticEnv  # noqa: E402
 from torchrl_prorl.tasks import Task  # noqa: E402
@@ -66,5 +66,5 @@ def run_baseline(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[s
     actor = train_ppo(cfg, task, train_env, (train_env.base_env.rng,), run_dir, device, name=cfg.method, select=select)
     if actor is None:
         return {}
-    frames = cfg.collector.total_frames // cfg.collector.frames_per_batch * cfg.collector.frames_per_batch
-    return finish_run(cfg, task, actor, run_dir, t_start, {"transitions/training": float(frames)})
+    frames = float(training_frames(cfg))  # every training frame is a real-simulator transition
+    return finish_run(cfg, task, actor, run_dir, t_start, {"transitions/training": frames, "train/frames": frames})

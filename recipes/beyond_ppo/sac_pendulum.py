@@ -25,7 +25,7 @@ import hydra
 import torch
 import tqdm
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from torch import nn
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
@@ -33,16 +33,13 @@ from torchrl.modules import MLP, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 from torchrl.record.loggers import generate_exp_name, get_logger
 
-from torchrl_prorl import make_task
 from torchrl_prorl.evaluation import run_episodes, summarize
-from torchrl_prorl.policy import make_actor_critic, save_policy
+from torchrl_prorl.policy import make_actor_critic
 from torchrl_prorl.tasks import Task
 
 RECIPES = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(RECIPES / "prorl"), str(RECIPES)]
-from common import (  # noqa: E402
-    _on_cpu, _scalars, check_config, default_config, final_validation, prepare_run_dir, print_report,
-)
+from common import _on_cpu, _scalars, default_config, finish_run, print_report, start_run  # noqa: E402
 from utils_prorl import make_dataset, make_surrogate, make_train_env  # noqa: E402
 
 # what SACLoss reads: the replay buffer keeps only these (sampling cost grows with the keys)
@@ -105,17 +102,11 @@ def make_sac(cfg: DictConfig, task: Task, device) -> tuple[nn.Module, SACLoss, S
 
 def run_sac(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, float]:
     """Runs the whole recipe in ``run_dir``; returns the final metrics."""
-    check_config(cfg, defaults)
     if cfg.resume:
         raise ValueError(
             "resume=true: the SAC recipe keeps no checkpoint and does not support resume"
         )
-    prepare_run_dir(run_dir, cfg)
-    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
-    device = torch.device(cfg.device)
-    torch.set_num_threads(cfg.threads)
-    torch.manual_seed(cfg.seed)
-    task = make_task(cfg.task)
+    task, device = start_run(cfg, run_dir, defaults)
     t_start = time.perf_counter()
 
     log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
@@ -192,23 +183,14 @@ def run_sac(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, f
     pbar.close()
     collector.shutdown()
     torch.set_num_threads(cfg.threads)
-    train_time = time.perf_counter() - t_start
-
-    log.info("stage 4/4: validation on the exact simulator and on gymnasium")
-    network = {
-        "hidden": list(cfg.network.hidden), "activation": cfg.network.activation, "shared": False
+    log.info("stage 4/4: validation")
+    extra = {
+        **surrogate_stats,
+        "transitions/lhs": float(cfg.data.n),
+        "train/frames": float(frames),
+        "train/updates": float(updates),
     }
-    save_policy(run_dir / "policy.pt", actor, task, **network)
-    metrics = final_validation(_on_cpu(actor), task, cfg, run_dir)
-    metrics.update(surrogate_stats)
-    metrics["transitions/lhs"] = float(cfg.data.n)
-    metrics["time/train_s"] = train_time
-    metrics["time/total_s"] = time.perf_counter() - t_start
-    metrics["train/frames"] = float(frames)
-    metrics["train/updates"] = float(updates)
-    metrics = _scalars("", metrics)
-    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
-    return metrics
+    return finish_run(cfg, task, actor, run_dir, t_start, extra)
 
 
 @hydra.main(config_path=".", config_name="config_sac_pendulum", version_base="1.3")

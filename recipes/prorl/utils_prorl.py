@@ -17,7 +17,7 @@ from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import finish_run, start_run, train_ppo  # noqa: E402
+from common import finish_run, start_run, train_ppo, training_frames  # noqa: E402
 
 from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv  # noqa: E402
 from torchrl_prorl.data import SOURCES, load_buffer  # noqa: E402
@@ -111,5 +111,10 @@ def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str,
     if actor is None:
         return {}
     log.info("stage 4/4: validation")
-    extra = {**surrogate_stats, "transitions/lhs": float(cfg.data.n), "transitions/training": float(cfg.data.n)}
+    extra = {
+        **surrogate_stats,
+        "transitions/lhs": float(cfg.data.n),
+        "transitions/training": float(cfg.data.n),
+        "train/frames": float(training_frames(cfg)),
+    }
     return finish_run(cfg, task, actor, run_dir, t_start, extra)
