@@ -43,6 +43,7 @@ class Run:
     overrides: tuple[str, ...] = ()
     seed: int = 0
     group: str = ""  # the sweep a row belongs to (ablations)
+    label: str = ""  # the row's name in its table, if not ``row``
     real_frames: bool = False  # its eval history counts real-simulator transitions (baselines)
 
 
@@ -111,7 +112,7 @@ def ablations_study(tasks, seeds) -> list[Run]:
         if task in tasks:
             # a default row is the methods study's PRO-RL run, shared by every group that holds it
             name = "PRO-RL" if not overrides else f"{group}: {row}"
-            runs += [Run(name, task, f"prorl/{task}.py", overrides, s, group=group) for s in seeds]
+            runs += [Run(name, task, f"prorl/{task}.py", overrides, s, group=group, label=row) for s in seeds]
     return runs
 
 
@@ -266,8 +267,6 @@ def plot_methods(rows: list[Row], root: Path) -> list[Path]:
         ax_bar.legend(fontsize=8)
         ax_bar.set_title(f"{task}: success under Φ")
         for r in task_rows:
-            if not r.runs:
-                continue
             real = r.runs[0]["real_frames"]
             if not r.runs[0]["history"] and r.runs[0]["metrics"].get("transitions/training", 0) == 0:
                 level = _mean_std([_value(run["metrics"], "static_{n}/return_mean") for run in r.runs])[0]
@@ -350,13 +349,14 @@ def main(argv: list[str] | None = None) -> int:
         runs = methods_study(args.tasks, args.seeds, args.methods)
     else:
         runs = ablations_study(args.tasks, args.seeds)
-    unique = list(dict.fromkeys((r.row, r.task, r.script, r.overrides, r.seed, r.real_frames) for r in runs))
+    jobs: dict[tuple, Run] = {}  # a run shared by several rows runs once
+    for run in runs:
+        jobs.setdefault((run.row, run.task, run.seed), run)
     t0 = time.perf_counter()
     results: dict[tuple, dict] = {}
     failures = []
     with ThreadPoolExecutor(args.jobs) as pool:
-        jobs = [Run(row, task, script, ov, seed, real_frames=real) for row, task, script, ov, seed, real in unique]
-        for run, result, err in pool.map(lambda r: execute(r, root, args.threads, args.override), jobs):
+        for run, result, err in pool.map(lambda r: execute(r, root, args.threads, args.override), jobs.values()):
             key = (run.row, run.task, run.seed)
             print(f"[{time.perf_counter() - t0:7.0f} s] {run.task} {run.row} seed {run.seed}: "
                   f"{'failed' if result is None else 'done'}", flush=True)
@@ -366,9 +366,7 @@ def main(argv: list[str] | None = None) -> int:
                 results[key] = {**result, "real_frames": run.real_frames}
     rows: dict[tuple, Row] = {}
     for run in runs:
-        label = run.row.split(": ", 1)[-1] if run.group else run.row
-        if run.group and run.row == "PRO-RL":
-            label = next(r for g, r, t, o in ABLATIONS if g == run.group and not o and t == run.task)
+        label = run.label or run.row
         row = rows.setdefault((run.group, label, run.task), Row(label, run.task, run.group))
         if (run.row, run.task, run.seed) in results:
             row.runs.append(results[(run.row, run.task, run.seed)])

@@ -90,7 +90,7 @@ def test_nominal_env_holds_the_mean_physics_and_dr_draws_them():
     dr = make_exact_env(cfg, task, "cpu").reset()
     for name in task.physics_parameters:
         assert torch.all(nominal["params", name] == task.default_uncertainty().nominal(())[name])
-        assert dr["params", name].std() > 0 or name == "g"
+        assert dr["params", name].std() > 0
 
 
 @pytest.mark.parametrize(

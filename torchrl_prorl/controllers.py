@@ -94,7 +94,7 @@ def linearize(task: Task, params: TensorDictBase, eps: float = 1e-6) -> tuple[to
         0.75
     """
     batch = params.batch_size
-    params = params.to(torch.float64) if params.device is not None else params
+    params = params.to(torch.float64)
     n = task.state_dim
     columns = []
     for j in range(n + 1):
@@ -147,7 +147,7 @@ class _Gains(nn.Module):
             raise KeyError("an oracle controller reads the episode's φ from the tensordict's 'params'")
         key = torch.stack([params[k].to(torch.float64) for k in self.task.physics_parameters], -1)
         if self._cache is None or self._cache[0].shape != key.shape or not torch.equal(self._cache[0], key):
-            self._cache = (key, self._gain(params.to(torch.float64)))
+            self._cache = (key, self._gain(params))
         return self._cache[1]
 
 
