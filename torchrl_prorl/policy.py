@@ -10,15 +10,33 @@ from pathlib import Path
 from typing import Sequence
 
 import torch
-from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
+from tensordict.nn import (
+    NormalParamExtractor,
+    ProbabilisticTensorDictSequential,
+    TensorDictModule,
+    TensorDictModuleBase,
+    TensorDictSequential,
+)
 from torch import nn
-from torchrl.envs import ExplorationType
+from torchrl.envs import ExplorationType, Transform
 from torchrl.modules import MLP, OneHotCategorical, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.modules.utils import get_env_transforms_from_module, get_primers_from_module
 
 from torchrl_prorl._io import atomic_torch_save
+from torchrl_prorl.history import HISTORY_KEY, HistoryPush, HistoryStart, check_window
 from torchrl_prorl.tasks import Task, make_task
 
-__all__ = ["make_actor_critic", "save_policy", "load_policy"]
+__all__ = [
+    "POLICIES",
+    "make_actor_critic",
+    "probabilistic_actor",
+    "policy_transforms",
+    "save_policy",
+    "load_policy",
+]
+
+#: The policy kinds of :func:`make_actor_critic`.
+POLICIES = ("mlp", "history")
 
 _FORMAT = "torchrl_prorl.policy/1"
 _ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
@@ -46,6 +64,44 @@ def _mlp(in_features: int, out_features: int, hidden: Sequence[int], activation:
     )
 
 
+class _WindowFeatures(nn.Module):
+    """The scaled observation beside the scaled, flattened window of past steps."""
+
+    def __init__(self, observation_scale: Sequence[float], action_scale: Sequence[float]) -> None:
+        super().__init__()
+        self.observation = _Scale(observation_scale)
+        self.row = _Scale([*observation_scale, *action_scale])
+
+    def forward(self, observation: torch.Tensor, history: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.observation(observation), self.row(history).flatten(-2)], -1)
+
+
+class _Net(nn.Module):
+    """Features of the inputs, then a network (one module, whatever the number of inputs).
+
+    The last ``num_params`` inputs are physical parameters (a critic that reads φ), fed as
+    logarithms beside the features of the others.
+    """
+
+    def __init__(self, features: nn.Module, net: nn.Module, num_params: int = 0) -> None:
+        super().__init__()
+        self.features, self.net, self.num_params = features, net, num_params
+
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        if not self.num_params:
+            return self.net(self.features(*inputs))
+        observed = inputs[: -self.num_params]
+        params = torch.stack(inputs[-self.num_params :], -1).clamp_min(1e-6).log()
+        return self.net(torch.cat([self.features(*observed), params.to(observed[0].dtype)], -1))
+
+
+def _action_scale(task: Task) -> list[float]:
+    spec = task.action_spec()
+    if task.discrete:
+        return [1.0] * spec.shape[-1]
+    return spec.space.high.abs().clamp_min(1e-6).reshape(-1).tolist()
+
+
 def make_actor_critic(
     task: Task,
     *,
@@ -53,12 +109,22 @@ def make_actor_critic(
     activation: str = "tanh",
     shared: bool = False,
     deterministic: bool = False,
-) -> tuple[ProbabilisticActor | TensorDictSequential, ValueOperator | TensorDictSequential]:
+    policy: str = "mlp",
+    window: int = 8,
+    critic_params: bool = False,
+) -> tuple[TensorDictModuleBase, ValueOperator | TensorDictSequential]:
     """The PPO actor and critic for ``task``.
 
     CartPole gets a categorical actor over one-hot actions, Pendulum a TanhNormal actor over
     ``[-max_torque, max_torque]``. Both read ``"observation"`` and write ``"action"`` (and
     ``"action_log_prob"``); the critic writes ``"state_value"``.
+
+    With ``policy="history"`` both networks also read the last ``window`` observations and
+    actions (:mod:`torchrl_prorl.history`): the actor is then ``TensorDictSequential(
+    HistoryStart, ProbabilisticActor, HistoryPush)``, which reads ``"is_init"`` and carries
+    ``"history"`` as TorchRL's recurrent modules carry their state; :func:`probabilistic_actor`
+    gives its probabilistic part (what a PPO loss needs) and :func:`policy_transforms` the env
+    transforms it needs.
 
     Args:
         task: the task.
@@ -68,38 +134,66 @@ def make_actor_critic(
         activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
         shared: share one trunk between actor and critic (heads are linear).
         deterministic: the actor's default interaction is its mode (the exported policy).
+        policy: one of :data:`POLICIES`: ``"mlp"`` (the current observation) or
+            ``"history"`` (and a window of past steps).
+        window: H, the steps of a ``"history"`` policy's window.
+        critic_params: the critic also reads the episode's true φ (``("params", name)`` for
+            each of ``task.physics_parameters``), which every env of this package carries: an
+            asymmetric actor-critic, whose values tell the plants apart while the actor must
+            infer them. Not with ``shared``.
 
     Examples:
         >>> from tensordict import TensorDict
         >>> import torch
         >>> from torchrl_prorl.policy import make_actor_critic
-        >>> from torchrl_prorl.tasks import CartPole
+        >>> from torchrl_prorl.tasks import CartPole, Pendulum
         >>> actor, critic = make_actor_critic(CartPole())
         >>> td = actor(TensorDict(observation=torch.zeros(5, 4), batch_size=[5]))
         >>> td["action"].shape, critic(td)["state_value"].shape
         (torch.Size([5, 2]), torch.Size([5, 1]))
+        >>> actor, critic = make_actor_critic(Pendulum(), policy="history", window=4)
+        >>> td = TensorDict(observation=torch.zeros(5, 3), is_init=torch.ones(5, 1, dtype=torch.bool),
+        ...                 batch_size=[5])
+        >>> actor(td)["next", "history"].shape, critic(td)["state_value"].shape
+        (torch.Size([5, 4, 4]), torch.Size([5, 1]))
     """
+    if policy not in POLICIES:
+        raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
     obs_dim = task.observation_dim
-    scale = _Scale(task.observation_scale)
     spec = task.action_spec()
-    n_out = spec.space.n if task.discrete else 2 * spec.shape[-1]
+    action_dim = spec.shape[-1]
+    n_out = spec.space.n if task.discrete else 2 * action_dim
+    if policy == "history":
+        check_window(window)
+        in_keys = ["observation", HISTORY_KEY]
+        in_features = obs_dim + window * (obs_dim + action_dim)
+
+        def features() -> nn.Module:
+            return _WindowFeatures(task.observation_scale, _action_scale(task))
+    else:
+        in_keys, in_features = ["observation"], obs_dim
+
+        def features() -> nn.Module:
+            return _Scale(task.observation_scale)
+
+    if shared and critic_params:
+        raise ValueError("critic_params=True needs separate networks (shared=False)")
     if shared:
-        trunk = nn.Sequential(scale, _mlp(obs_dim, hidden[-1], hidden[:-1], activation), _ACTIVATIONS[activation]())
+        trunk = _Net(features(), nn.Sequential(_mlp(in_features, hidden[-1], hidden[:-1], activation), _ACTIVATIONS[activation]()))
         actor_net = TensorDictSequential(
-            TensorDictModule(trunk, ["observation"], ["hidden"]),
+            TensorDictModule(trunk, in_keys, ["hidden"]),
             TensorDictModule(nn.Linear(hidden[-1], n_out), ["hidden"], ["actor_out"]),
         )
         critic_net = TensorDictSequential(
-            TensorDictModule(trunk, ["observation"], ["hidden"]),
+            TensorDictModule(trunk, in_keys, ["hidden"]),
             TensorDictModule(nn.Linear(hidden[-1], 1), ["hidden"], ["state_value"]),
         )
     else:
-        actor_net = TensorDictModule(
-            nn.Sequential(scale, _mlp(obs_dim, n_out, hidden, activation)), ["observation"], ["actor_out"]
-        )
+        actor_net = TensorDictModule(_Net(features(), _mlp(in_features, n_out, hidden, activation)), in_keys, ["actor_out"])
+        params = [("params", n) for n in task.physics_parameters] if critic_params else []
         critic_net = TensorDictModule(
-            nn.Sequential(_Scale(task.observation_scale), _mlp(obs_dim, 1, hidden, activation)),
-            ["observation"],
+            _Net(features(), _mlp(in_features + len(params), 1, hidden, activation), len(params)),
+            [*in_keys, *params],
             ["state_value"],
         )
     interaction = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
@@ -120,8 +214,52 @@ def make_actor_critic(
         return_log_prob=True,
         default_interaction_type=interaction,
     )
-    critic = critic_net if shared else ValueOperator(critic_net.module, in_keys=["observation"])
+    critic = critic_net if shared else ValueOperator(critic_net.module, in_keys=critic_net.in_keys)
+    if policy == "history":
+        actor = TensorDictSequential(
+            HistoryStart(window, obs_dim, action_dim),
+            actor,
+            HistoryPush(window, obs_dim, action_dim),
+        )
     return actor, critic
+
+
+def probabilistic_actor(actor: nn.Module) -> ProbabilisticTensorDictSequential:
+    """The probabilistic part of an actor of :func:`make_actor_critic` (what PPO's loss reads).
+
+    Examples:
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> actor, _ = make_actor_critic(Pendulum(), policy="history")
+        >>> type(probabilistic_actor(actor)).__name__
+        'ProbabilisticActor'
+    """
+    if isinstance(actor, ProbabilisticTensorDictSequential):
+        return actor
+    found = [m for m in actor.modules() if isinstance(m, ProbabilisticTensorDictSequential)]
+    if len(found) != 1:
+        raise ValueError(
+            f"actor must hold exactly one probabilistic module, found {len(found)} in "
+            f"{type(actor).__name__}"
+        )
+    return found[0]
+
+
+def policy_transforms(policy: nn.Module) -> Transform | None:
+    """The env transforms a policy with memory needs (``InitTracker`` and its primers).
+
+    ``None`` for a memoryless policy. ``GymEnv(id, policy=policy)`` adds the same ones itself.
+
+    Examples:
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> policy_transforms(make_actor_critic(Pendulum())[0]) is None
+        True
+        >>> transforms = policy_transforms(make_actor_critic(Pendulum(), policy="history")[0])
+        >>> [type(t).__name__ for t in transforms]
+        ['InitTracker', 'TensorDictPrimer']
+    """
+    if get_primers_from_module(policy, warn=False) is None:
+        return None
+    return get_env_transforms_from_module(policy)
 
 
 def save_policy(path: str | os.PathLike, actor: nn.Module, task: Task, **network: object) -> Path:
@@ -133,8 +271,8 @@ def save_policy(path: str | os.PathLike, actor: nn.Module, task: Task, **network
         path: the file to write.
         actor: the actor built by :func:`make_actor_critic`.
         task: its task (a registered one, so that :func:`load_policy` can rebuild it).
-        network: ``hidden``, ``activation`` and ``shared`` as given to
-            :func:`make_actor_critic`.
+        network: ``hidden``, ``activation``, ``shared``, ``policy`` and ``window`` as given
+            to :func:`make_actor_critic`.
 
     Returns:
         ``path``.
@@ -163,12 +301,22 @@ def save_policy(path: str | os.PathLike, actor: nn.Module, task: Task, **network
     return atomic_torch_save(payload, path)
 
 
-def load_policy(path: str | os.PathLike) -> ProbabilisticActor:
+def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDictModuleBase:
     """Loads the deterministic policy saved by a recipe run (its ``policy.pt``).
 
     The policy reads ``"observation"`` and writes ``"action"`` in exactly the format of
     ``torchrl.envs.GymEnv`` for the task's gymnasium id (CartPole-v1: one-hot actions;
-    Pendulum-v1: a torque in [-2, 2]); it drives ``GymEnv`` with no adapter.
+    Pendulum-v1: a torque in [-2, 2]); it drives ``GymEnv`` with no adapter. A policy with
+    memory (``"history"``) also reads ``"is_init"`` and carries its window under ``"next"``,
+    as TorchRL's recurrent modules do: ``GymEnv(id, policy=policy)`` adds the transforms it
+    needs (:func:`policy_transforms`).
+
+    Args:
+        path: the policy file.
+
+    Keyword Args:
+        kind: if given, the policy kind (one of :data:`POLICIES`) the caller expects; a file of
+            another kind raises.
 
     Examples:
         >>> import tempfile, os
@@ -180,7 +328,13 @@ def load_policy(path: str | os.PathLike) -> ProbabilisticActor:
         >>> path = save_policy(os.path.join(tempfile.mkdtemp(), "policy.pt"), actor, CartPole())
         >>> GymEnv("CartPole-v1").rollout(10, load_policy(path))["action"].shape[-1]
         2
+        >>> load_policy(path, kind="history")
+        Traceback (most recent call last):
+        ...
+        ValueError: ...policy.pt' holds a 'mlp' policy, expected kind='history'
     """
+    if kind is not None and kind not in POLICIES:
+        raise ValueError(f"kind must be one of {POLICIES} or None, got {kind!r}")
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no policy file at {str(path)!r}")
@@ -190,6 +344,15 @@ def load_policy(path: str | os.PathLike) -> ProbabilisticActor:
         raise ValueError(f"{str(path)!r} is not a readable policy file: {err}") from err
     if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
         raise ValueError(f"{str(path)!r} is not a torchrl_prorl policy file (format {_FORMAT})")
-    actor, _ = make_actor_critic(make_task(payload["task"]), deterministic=True, **payload["network"])
-    actor.load_state_dict(payload["state_dict"])
+    network = dict(payload["network"])
+    saved = network.get("policy", "mlp")
+    if kind is not None and saved != kind:
+        raise ValueError(f"{str(path)!r} holds a {saved!r} policy, expected kind={kind!r}")
+    actor, _ = make_actor_critic(make_task(payload["task"]), deterministic=True, **network)
+    try:
+        actor.load_state_dict(payload["state_dict"])
+    except RuntimeError as err:
+        raise ValueError(
+            f"{str(path)!r}: the weights do not fit the network it records ({network}): {err}"
+        ) from err
     return actor.eval()

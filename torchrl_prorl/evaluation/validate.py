@@ -17,12 +17,15 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
+from torch import nn
 from torchrl.data import Composite, Unbounded
+from torchrl.envs import TransformedEnv
 from torchrl.envs.gym_like import BaseInfoDictReader
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
 from torchrl_prorl.evaluation.certificate import clopper_pearson_lower
+from torchrl_prorl.policy import policy_transforms
 from torchrl_prorl.tasks import CartPole, Pendulum, Task, angle_normalize
 from torchrl_prorl.uncertainty import Uncertainty
 
@@ -242,6 +245,9 @@ def run_episodes(
     env = ProbabilisticEnv(
         task, uncertainty, batch_size=(episodes,), variation=variation, seed=seed, **env_kwargs
     )
+    needs = policy_transforms(policy) if isinstance(policy, nn.Module) else None
+    if needs is not None:  # a policy with memory: InitTracker and its state's primer
+        env = TransformedEnv(env, needs)
     given = TensorDict(batch_size=[episodes], device=env.device)
     if params is not None:
         _check_params(task, params, episodes)
@@ -372,6 +378,9 @@ def run_gym_episodes(
         initial_state = draws["state"]
     env = make_gym_env(task, uncertainty, seed=seed, **env_kwargs)
     env.set_info_dict_reader(_BridgeInfoReader(task))
+    needs = policy_transforms(policy) if isinstance(policy, nn.Module) else None
+    if needs is not None:
+        env = TransformedEnv(env, needs)
     rewards, alives, trajectories = [], [], []
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         for i in range(episodes):
