@@ -13,7 +13,7 @@ from torchrl.collectors import Collector
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 from torchrl.envs.utils import RandomPolicy, check_env_specs, step_mdp
 
-from torchrl_prorl import CartPole, Fixed, Pendulum
+from torchrl_prorl import CartPole, Fixed, Kind, Pendulum
 from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
 
 TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
@@ -545,3 +545,26 @@ def test_a_state_of_the_wrong_size_or_dtype_is_rejected(task):
         match=rf"floating-point tensor, got a torch.int64 tensor of shape \(4, {d}\)",
     ):
         env.step(td.clone().set("state", torch.zeros(4, d, dtype=torch.int64)))
+
+
+def test_realization_spread_draws_the_realizations_around_the_episode_phi():
+    task = Pendulum()
+    base = task.default_uncertainty()
+    noiseless = base.replace(**{n: Fixed(0.0) for n in base.select(Kind.CONTROL, Kind.OBSERVATION).names})
+    td = None
+    spreads = {}
+    for spread in (None, 0.0, 0.1):
+        env = ProbabilisticEnv(task, noiseless, batch_size=(16,), num_realizations=32, realization_spread=spread, seed=0)
+        td = env.rand_step(env.reset())
+        own = td["next", "state"].unsqueeze(-2)
+        spreads[spread] = (td["next", "realizations", "state"] - own).abs().amax().item()
+    assert spreads[0.0] == 0.0  # the episode's own plant, no noise: every realization is its own
+    assert 0 < spreads[0.1] < spreads[None]
+
+
+def test_realization_spread_is_checked():
+    for bad in (-0.1, float("nan"), float("inf"), "wide", True):
+        with pytest.raises(ValueError, match="realization_spread"):
+            ProbabilisticEnv(Pendulum(), batch_size=(2,), num_realizations=4, realization_spread=bad)
+    with pytest.raises(ValueError, match="hold_realizations"):
+        ProbabilisticEnv(Pendulum(), batch_size=(2,), num_realizations=4, realization_spread=0.1, hold_realizations=True)

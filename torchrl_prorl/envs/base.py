@@ -40,6 +40,11 @@ class TaskEnv(EnvBase):
         num_realizations: K, or ``None`` for no realizations.
         hold_realizations: keep the K realization parameter sets for the whole episode instead
             of drawing fresh ones each step (Eq. 6 draws fresh ones).
+        realization_spread: where the K parameter sets come from. ``None`` (Eq. 6): from all
+            of Φ, whatever the episode's φ. A float ``s >= 0``: around the episode's own φ, each
+            parameter Gaussian with ``s`` times its std in Φ, clipped to its interval (the
+            reliability of the plant the episode is in, give or take ``s``; 0 is that plant
+            exactly, with only the control and observation noise drawn).
         variation: ``"static"`` (φ fixed per episode), ``"drift"`` (a random walk of
             ``drift_std`` σ per step, clipped to each parameter's interval) or ``"abrupt"``
             (φ redrawn from Φ once, at step ``change_step``).
@@ -76,6 +81,7 @@ class TaskEnv(EnvBase):
         batch_size: Sequence[int] = (),
         num_realizations: int | None = None,
         hold_realizations: bool = False,
+        realization_spread: float | None = None,
         variation: str = "static",
         drift_std: float = 0.05,
         change_step: int = 100,
@@ -91,6 +97,19 @@ class TaskEnv(EnvBase):
             raise ValueError(f"num_realizations (K) must be an int >= 1, got {num_realizations!r}")
         if variation not in VARIATIONS:
             raise ValueError(f"variation must be one of {VARIATIONS}, got {variation!r}")
+        if realization_spread is not None and not (
+            isinstance(realization_spread, (int, float))
+            and not isinstance(realization_spread, bool)
+            and 0 <= realization_spread < float("inf")
+        ):
+            raise ValueError(
+                f"realization_spread must be None or a finite float >= 0, got {realization_spread!r}"
+            )
+        if realization_spread is not None and hold_realizations:
+            raise ValueError(
+                "realization_spread draws the K realizations around the episode's φ at every "
+                "step; it cannot be combined with hold_realizations=True"
+            )
         if drift_std < 0:
             raise ValueError(f"drift_std must be >= 0, got {drift_std}")
         if change_step < 0:
@@ -105,6 +124,7 @@ class TaskEnv(EnvBase):
         self.uncertainty = uncertainty
         self.num_realizations = num_realizations
         self.hold_realizations = hold_realizations
+        self.realization_spread = None if realization_spread is None else float(realization_spread)
         self.variation = variation
         self.drift_std = float(drift_std)
         self.change_step = int(change_step)
@@ -206,19 +226,28 @@ class TaskEnv(EnvBase):
         """φ for the coming step under the env's time variation."""
         if self.variation == "static":
             return params
-        values = torch.stack([params[n] for n in self.task.physics_parameters], -1)
+        values = self._stack(params)
         if self.variation == "drift":
-            step = torch.randn(values.shape, generator=self.rng, dtype=self.dtype, device=self.device)
-            values = torch.minimum(
-                torch.maximum(values + self.drift_std * self._phi_std * step, self._phi_low),
-                self._phi_high,
-            )
+            values = self._perturb(values, self.drift_std)
         else:
             fresh = self.draw_params(values.shape[:-1])
             fresh = torch.stack([fresh[n] for n in self.task.physics_parameters], -1)
             values = torch.where(t == self.change_step, fresh, values)
+        return self._unstack(values, params.batch_size)
+
+    def _stack(self, params: TensorDictBase) -> torch.Tensor:
+        return torch.stack([params[n] for n in self.task.physics_parameters], -1)
+
+    def _unstack(self, values: torch.Tensor, batch_size: Sequence[int]) -> TensorDict:
         return TensorDict(
-            dict(zip(self.task.physics_parameters, values.unbind(-1))), batch_size=params.batch_size
+            dict(zip(self.task.physics_parameters, values.unbind(-1))), batch_size=batch_size
+        )
+
+    def _perturb(self, values: torch.Tensor, scale: float) -> torch.Tensor:
+        """``values`` plus Gaussian steps of ``scale`` σ of each parameter, clipped to Φ."""
+        step = torch.randn(values.shape, generator=self.rng, dtype=self.dtype, device=self.device)
+        return torch.minimum(
+            torch.maximum(values + scale * self._phi_std * step, self._phi_low), self._phi_high
         )
 
     def _realizations(
@@ -226,11 +255,15 @@ class TaskEnv(EnvBase):
         state: torch.Tensor,
         action: torch.Tensor,
         params: TensorDictBase | None,
+        episode_params: TensorDictBase,
         observation_noise: TensorDictBase | None,
     ) -> TensorDict:
         K = self.num_realizations
         shape = (*state.shape[:-1], K)
-        if params is None:
+        if params is None and self.realization_spread is not None:
+            around = self._stack(episode_params).unsqueeze(-2).expand(*shape, -1)
+            params = self._unstack(self._perturb(around, self.realization_spread), shape)
+        elif params is None:
             params = self.draw_params(shape)
         noise = self.draw_control_noise(shape)
         control = self.task.control(action.unsqueeze(-2).expand(*shape, action.shape[-1]), noise)
@@ -267,7 +300,7 @@ class TaskEnv(EnvBase):
         )
         if self.num_realizations is not None:
             held = tensordict.get("realization_params", None) if self.hold_realizations else None
-            out["realizations"] = self._realizations(state, action, held, observation_noise)
+            out["realizations"] = self._realizations(state, action, held, params, observation_noise)
             if held is not None:
                 out["realization_params"] = held
         return out
