@@ -6,6 +6,7 @@ in which frames of a batch an update uses; both hand those to :func:`train_ppo` 
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import logging
@@ -20,7 +21,6 @@ from hydra import compose
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from tensordict import TensorDictBase
-from torchrl.collectors import Collector
 from torchrl.envs import TransformedEnv
 from torchrl.record.loggers import generate_exp_name, get_logger
 
@@ -35,9 +35,10 @@ from torchrl_prorl.evaluation import (
     summarize,
     validate,
 )
-from torchrl_prorl.policy import make_actor_critic, save_policy
+from torchrl_prorl.history import check_window
+from torchrl_prorl.policy import POLICIES, make_actor_critic, policy_transforms, save_policy
 from torchrl_prorl.tasks import Task
-from torchrl_prorl.training import PPO, load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from torchrl_prorl.training import PPO, collect, load_checkpoint, rng_state, save_checkpoint, set_rng_state
 
 log = logging.getLogger("recipes")
 
@@ -115,9 +116,26 @@ def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
         )
 
 
-def start_run(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> tuple[Task, torch.device]:
-    """Checks the config and the run directory, saves the config, seeds; returns the task."""
+def check_ppo_settings(cfg: DictConfig) -> None:
+    """Raises at start for PPO settings that make no run (before any data is drawn)."""
+    if cfg.policy.kind not in POLICIES:
+        raise ValueError(f"policy.kind must be one of {POLICIES}, got {cfg.policy.kind!r}")
+    check_window(cfg.policy.window)
+    if cfg.env.num_envs < 1 or cfg.collector.frames_per_batch % cfg.env.num_envs:
+        raise ValueError(
+            f"collector.frames_per_batch ({cfg.collector.frames_per_batch}) must be a multiple of "
+            f"env.num_envs ({cfg.env.num_envs}): every env steps frames_per_batch / num_envs times"
+        )
+
+
+def start_run(
+    cfg: DictConfig, run_dir: Path, defaults: DictConfig, check: Callable[[DictConfig], None] | None = None
+) -> tuple[Task, torch.device]:
+    """Checks the config (its types, then ``check``'s rules) and the run directory, saves the
+    config, seeds; returns the task."""
     check_config(cfg, defaults)
+    if check is not None:
+        check(cfg)
     prepare_run_dir(run_dir, cfg)
     OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
     torch.set_num_threads(cfg.threads)
@@ -143,7 +161,14 @@ def _scalars(prefix: str, metrics: dict[str, Any]) -> dict[str, float]:
 
 
 def network_settings(cfg: DictConfig) -> dict[str, Any]:
-    return {"hidden": list(cfg.network.hidden), "activation": cfg.network.activation, "shared": cfg.network.shared}
+    return {
+        "hidden": list(cfg.network.hidden),
+        "activation": cfg.network.activation,
+        "shared": cfg.network.shared,
+        "critic_params": cfg.network.critic_params,
+        "policy": cfg.policy.kind,
+        "window": cfg.policy.window,
+    }
 
 
 def iterations(cfg: DictConfig) -> int:
@@ -180,6 +205,24 @@ def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
 Selection = Callable[[TensorDictBase, int], "torch.Tensor | None"]
 
 
+class Stopwatch:
+    """Seconds spent in each named stage of a run, summed over its entries."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    @contextlib.contextmanager
+    def __call__(self, stage: str):
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
+
+    def metrics(self) -> dict[str, float]:
+        return {f"time/{stage}_s": s for stage, s in self.seconds.items()}
+
+
 def train_ppo(
     cfg: DictConfig,
     task: Task,
@@ -189,29 +232,29 @@ def train_ppo(
     device: torch.device,
     *,
     name: str,
+    clock: Stopwatch,
     select: Selection | None = None,
 ):
     """PPO on ``train_env``, with evaluations, logging and atomic checkpoints in ``run_dir``.
 
-    ``select(batch, iteration)`` may return a ``[B, T]`` mask of the frames an update trains on
-    (EPOpt's episode selection); ``None`` trains on the whole batch. ``generators`` are the
-    env's own generators, whose states the checkpoints keep. Returns the trained actor, or
-    ``None`` when ``checkpoint.stop_after`` stopped the run early.
+    Each iteration collects ``frames_per_batch / num_envs`` steps of every env with
+    :func:`~torchrl_prorl.training.collect`; episodes run on across batches unless
+    ``collector.reset_each_batch`` (EPOpt ranks whole episodes). ``select(batch, iteration)``
+    may return a ``[B, T]`` mask of the frames an update trains on (EPOpt's episode
+    selection); ``None`` trains on the whole batch. ``generators`` are the env's own
+    generators, whose states the checkpoints keep with the env's carried tensordict. Time
+    goes to ``clock`` under ``collect``, ``update`` and ``evaluation``. Returns the trained
+    actor, or ``None`` when ``checkpoint.stop_after`` stopped the run early.
     """
     actor, critic = make_actor_critic(task, **network_settings(cfg))
     actor, critic = actor.to(device), critic.to(device)
+    needs = policy_transforms(actor)
+    if needs is not None:
+        train_env.append_transform(needs)
     total = iterations(cfg)
     ppo = make_ppo(cfg, actor, critic, device)
-    collector = Collector(
-        train_env,
-        actor,
-        frames_per_batch=cfg.collector.frames_per_batch,
-        total_frames=-1,
-        reset_at_each_iter=True,
-        device=device,
-        auto_register_policy_transforms=False,
-    )
-    start_iter = 0
+    steps = cfg.collector.frames_per_batch // cfg.env.num_envs
+    start_iter, carry = 0, None
     checkpoint_path = run_dir / "checkpoint.pt"
     if cfg.resume:
         ckpt = load_checkpoint(checkpoint_path)
@@ -219,7 +262,7 @@ def train_ppo(
         critic.load_state_dict(ckpt["critic"])
         ppo.load_state_dict(ckpt["ppo"])
         set_rng_state(ckpt["rng"], *generators)
-        start_iter = ckpt["iteration"]
+        start_iter, carry = ckpt["iteration"], ckpt["carry"]
         log.info("resumed from iteration %d", start_iter)
 
     exp_name = generate_exp_name(name, cfg.logger.exp_name)
@@ -229,16 +272,16 @@ def train_ppo(
     if cfg.resume and history_path.is_file():
         history = [h for h in json.loads(history_path.read_text()) if h["iteration"] <= start_iter]
     pbar = tqdm.tqdm(total=total, initial=start_iter, desc="PPO iterations")
-    data_iter = iter(collector)
     stop = total
     if cfg.checkpoint.stop_after > 0:
         stop = min(total, start_iter + cfg.checkpoint.stop_after)
     surrogate = hasattr(train_env.base_env, "nonfinite_count")
     for it in range(start_iter, stop):
-        data = next(data_iter)
-        torch.set_num_threads(cfg.threads)
-        mask = select(data, it) if select is not None else None
-        stats = ppo.update(data, mask=mask)
+        with clock("collect"):
+            data, carry = collect(train_env, actor, steps, None if cfg.collector.reset_each_batch else carry)
+        with clock("update"):
+            mask = select(data, it) if select is not None else None
+            stats = ppo.update(data, mask=mask)
         done = data["next", "done"]
         episode_reward = data["next", "episode_reward"][done]
         stats["train/episode_reward"] = episode_reward.mean().item() if episode_reward.numel() else float("nan")
@@ -250,7 +293,8 @@ def train_ppo(
             stats["train/surrogate_nonfinite"] = float(train_env.base_env.nonfinite_count)
         frames = (it + 1) * cfg.collector.frames_per_batch
         if (it + 1) % cfg.evaluation.every == 0 or it + 1 == total:
-            evaluation = summarize(run_episodes(_on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1), task)
+            with clock("evaluation"):
+                evaluation = summarize(run_episodes(_on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1), task)
             stats.update(_scalars("eval/", evaluation))
             history.append({"iteration": it + 1, "frames": frames, **_scalars("", evaluation)})
             history_path.write_text(json.dumps(history, indent=1))
@@ -268,11 +312,10 @@ def train_ppo(
                     "critic": critic.state_dict(),
                     "ppo": ppo.state_dict(),
                     "rng": rng_state(*generators),
+                    "carry": carry,
                 },
             )
     pbar.close()
-    collector.shutdown()
-    torch.set_num_threads(cfg.threads)
     if stop < total:
         log.info("stopped after iteration %d of %d (checkpoint.stop_after); resume=true continues", stop, total)
         return None
@@ -304,17 +347,21 @@ def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool =
 
 
 def finish_run(
-    cfg: DictConfig, task: Task, actor, run_dir: Path, t_start: float, extra: dict[str, float]
+    cfg: DictConfig, task: Task, actor, run_dir: Path, t_start: float, extra: dict[str, float],
+    clock: Stopwatch,
 ) -> dict[str, float]:
     """Saves the policy, validates it, writes ``metrics.json``; returns the metrics.
 
     ``extra`` adds the recipe's own figures: its real-simulator transitions, its frames.
+    ``clock``'s stage times go in as ``time/<stage>_s``, with ``time/validation_s``.
     """
     train_time = time.perf_counter() - t_start
     log.info("validation on the exact simulator and on gymnasium")
     save_policy(run_dir / "policy.pt", actor, task, **network_settings(cfg))
-    metrics = final_validation(_on_cpu(actor), task, cfg, run_dir)
+    with clock("validation"):
+        metrics = final_validation(_on_cpu(actor), task, cfg, run_dir)
     metrics.update(extra)
+    metrics.update(clock.metrics())
     metrics["time/train_s"] = train_time
     metrics["time/total_s"] = time.perf_counter() - t_start
     metrics = _scalars("", metrics)

@@ -121,7 +121,7 @@ def _slug(text: str) -> str:
 
 
 # the settings of the PRO-RL recipe that the other recipes lack: an --override of one is not theirs
-PRORL_ONLY = ("data.", "surrogate.", "reliability.", "env.num_realizations", "env.hold_realizations")
+PRORL_ONLY = ("data.", "surrogate.", "reliability.", "env.num_realizations", "env.hold_realizations", "env.realization_spread")
 
 
 def _applies(run: Run, override: str) -> bool:

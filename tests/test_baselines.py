@@ -61,6 +61,16 @@ def test_baseline_smoke_run(tmp_path, task, method):
     assert ("selected_fraction" in logged) == (method == "epopt")  # EPOpt's episode selection
 
 
+def test_epopt_runs_in_its_own_regime_of_whole_trajectories():
+    with initialize_config_dir(str(RECIPES), version_base="1.3"):
+        dr = compose("baselines/config_cartpole", overrides=["method=dr"])
+        epopt = compose("baselines/config_cartpole", overrides=["method=epopt"])
+    assert epopt.method == "epopt" and epopt.env.num_envs >= 100  # Rajeswaran et al.: 100+ a batch
+    assert epopt.collector.frames_per_batch == epopt.env.num_envs * epopt.env.max_steps
+    assert epopt.collector.reset_each_batch and not dr.collector.reset_each_batch
+    assert epopt.collector.total_frames == dr.collector.total_frames  # the same real-simulator budget
+
+
 @pytest.mark.parametrize("task", ["cartpole", "pendulum"])
 def test_baselines_share_every_ppo_setting_with_prorl(task):
     with initialize_config_dir(str(RECIPES), version_base="1.3"):
@@ -73,7 +83,7 @@ def test_baselines_share_every_ppo_setting_with_prorl(task):
 
 def test_baseline_rejects_an_unknown_method_and_key(tmp_path):
     proc = run("baselines/cartpole.py", tmp_path / "a", "method=ppo", *TINY)
-    assert proc.returncode != 0 and "method must be one of" in proc.stderr
+    assert proc.returncode != 0 and "Could not find 'method/ppo'" in proc.stderr
     proc = run("baselines/cartpole.py", tmp_path / "b", "+data.n=3", *TINY)
     assert proc.returncode != 0 and "data" in proc.stderr
     assert not (tmp_path / "b" / "checkpoint.pt").exists()

@@ -69,6 +69,17 @@ def test_recipe_smoke_run_writes_its_outputs(tmp_path, task, gym_id):
     assert spec.is_in(rollout["action"][0])
 
 
+def test_history_policy_recipe_writes_a_policy_that_drives_gymenv(tmp_path):
+    run_dir = tmp_path / "run"
+    proc = run_recipe("pendulum", run_dir, "policy=history", "policy.window=3", "env.realization_spread=0.1")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    policy = load_policy(run_dir / "policy.pt", kind="history")
+    rollout = GymEnv("Pendulum-v1", policy=policy).rollout(20, policy)
+    assert rollout["history"].shape == (20, 3, 4) and rollout["is_init"][0].item()
+    proc = run_recipe("pendulum", tmp_path / "bad", "policy=history", "policy.window=0")
+    assert proc.returncode != 0 and "window length must be an int >= 1, got 0" in proc.stderr
+
+
 def test_unknown_key_and_wrong_type_fail_before_any_work(tmp_path):
     proc = run_recipe("cartpole", tmp_path / "a", "+data.nn=3")
     assert proc.returncode != 0
@@ -107,15 +118,21 @@ def test_corrupt_checkpoint_on_resume_says_so(tmp_path):
     assert "corrupt" in proc.stderr
 
 
-def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path):
+@pytest.mark.parametrize("task, policy", [("cartpole", "mlp"), ("pendulum", "history")])
+def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy):
+    """Episodes run on across batches: the checkpoint's carry (states, φ, windows) resumes them."""
     straight, split = tmp_path / "straight", tmp_path / "split"
-    assert run_recipe("cartpole", straight).returncode == 0
-    proc = run_recipe("cartpole", split, "checkpoint.stop_after=2")
+    kind = f"policy={policy}"
+    assert run_recipe(task, straight, kind).returncode == 0
+    proc = run_recipe(task, split, kind, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert not (split / "policy.pt").exists()
-    proc = run_recipe("cartpole", split, "resume=true", "seed=1")
+    proc = run_recipe(task, split, kind, "resume=true", "seed=1")
     assert proc.returncode != 0 and "seed" in proc.stderr  # a resumed run keeps its settings
-    proc = run_recipe("cartpole", split, "resume=true")
+    other = "mlp" if policy == "history" else "history"
+    proc = run_recipe(task, split, f"policy={other}", "resume=true")
+    assert proc.returncode != 0 and "policy.kind" in proc.stderr  # and its policy kind
+    proc = run_recipe(task, split, kind, "resume=true")
     assert proc.returncode == 0, proc.stderr[-3000:]
     a = torch.load(straight / "policy.pt", weights_only=True)["state_dict"]
     b = torch.load(split / "policy.pt", weights_only=True)["state_dict"]

@@ -1,4 +1,4 @@
-"""PPO's masked update and EPOpt's worst-episode selection."""
+"""PPO's update (masked, history actors), the collection loop and EPOpt's worst-episode selection."""
 from __future__ import annotations
 
 import math
@@ -10,9 +10,9 @@ from torchrl.collectors import Collector
 from torchrl.envs import RewardSum, StepCounter, TransformedEnv
 
 from torchrl_prorl import ProbabilisticEnv
-from torchrl_prorl.policy import make_actor_critic
-from torchrl_prorl.tasks import CartPole
-from torchrl_prorl.training import PPO, worst_episodes
+from torchrl_prorl.policy import make_actor_critic, policy_transforms
+from torchrl_prorl.tasks import CartPole, Pendulum
+from torchrl_prorl.training import PPO, collect, worst_episodes
 
 
 def _batch(done: torch.Tensor, reward: torch.Tensor) -> TensorDict:
@@ -97,3 +97,41 @@ def test_masked_update_rejects_a_bad_mask():
         ppo.update(batch, mask=torch.ones(batch.shape[0], dtype=torch.bool))
     with pytest.raises(ValueError, match="no frame"):
         ppo.update(batch, mask=torch.zeros(batch.shape, dtype=torch.bool))
+
+
+def test_collect_continues_episodes_across_calls_and_resets_the_ended():
+    task = CartPole()
+    actor, _ = make_actor_critic(task)
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(8,), seed=0), StepCounter(30))
+    first, carry = collect(env, actor, 20)
+    second, carry = collect(env, actor, 20, carry)
+    both = torch.cat([first, second], 1)
+    t, done = both["t"][..., 0], both["next", "done"][..., 0]
+    # every frame's step index follows the previous frame's, or restarts at 0 after a done
+    expected = torch.where(done[:, :-1], torch.zeros_like(t[:, 1:]), t[:, :-1] + 1)
+    assert torch.equal(t[:, 1:], expected)
+    assert done.any()  # episodes of at most 30 steps in 40 steps: some ended and restarted
+    assert torch.equal(carry["t"], second["next", "t"][:, -1].masked_fill(second["next", "done"][:, -1], 0))
+
+
+def test_collect_rejects_a_bad_step_count():
+    task = CartPole()
+    env = ProbabilisticEnv(task, batch_size=(2,), seed=0)
+    for steps in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="steps"):
+            collect(env, make_actor_critic(task)[0], steps)
+
+
+def test_update_trains_a_history_actor_on_its_stored_windows():
+    torch.manual_seed(0)
+    task = Pendulum()
+    actor, critic = make_actor_critic(task, policy="history", window=4)
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(4,), seed=0), policy_transforms(actor))
+    batch, _ = collect(env, actor, 25)
+    assert batch["history"].shape == (4, 25, 4, 4) and batch["next", "history"].shape == (4, 25, 4, 4)
+    # the window a frame stores is the previous frame's next window (same episode)
+    assert torch.equal(batch["history"][:, 1:], batch["next", "history"][:, :-1])
+    ppo = PPO(actor, critic, frames_per_batch=100, epochs=1, mini_batch_size=50)
+    before = [p.detach().clone() for p in actor.parameters()]
+    ppo.update(batch)
+    assert any(not torch.equal(a, p) for a, p in zip(before, actor.parameters()))

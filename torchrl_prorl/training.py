@@ -11,12 +11,61 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torch import nn
+from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from torchrl_prorl._io import atomic_torch_save
+from torchrl_prorl.policy import probabilistic_actor
 
-__all__ = ["PPO", "worst_episodes", "save_checkpoint", "load_checkpoint", "rng_state", "set_rng_state"]
+__all__ = ["PPO", "collect", "worst_episodes", "save_checkpoint", "load_checkpoint", "rng_state", "set_rng_state"]
+
+
+def collect(
+    env: EnvBase, policy: nn.Module, steps: int, carry: TensorDictBase | None = None
+) -> tuple[TensorDictBase, TensorDictBase]:
+    """``steps`` steps of ``policy`` on a batched env, continuing from ``carry``.
+
+    The loop of TorchRL's ``env.step_and_maybe_reset`` documentation: episodes run on across
+    calls (the envs that end are reset in place), so a batch ``[*env.batch_size, steps]`` need
+    not hold whole episodes. The returned carry is the root tensordict the next call starts
+    from (state, observation, φ, step counts, any state the policy carries); keeping it in a
+    checkpoint makes a resumed run continue exactly where it stopped, which a ``Collector``,
+    whose in-flight tensordict is private, cannot. The policy samples
+    (:class:`~torchrl.envs.utils.ExplorationType.RANDOM`) without gradients.
+
+    Args:
+        env: a batched env (``batch_size=(B,)``), with the transforms the policy needs.
+        policy: the acting policy.
+        steps: T, the steps of the batch.
+        carry: where the previous call stopped; ``None`` resets the env.
+
+    Returns:
+        the batch of shape ``[B, T]`` and the carry.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.envs import ProbabilisticEnv
+        >>> from torchrl_prorl.policy import make_actor_critic
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> actor, _ = make_actor_critic(Pendulum())
+        >>> env = ProbabilisticEnv(Pendulum(), batch_size=(4,), seed=0)
+        >>> batch, carry = collect(env, actor, 5)
+        >>> batch.shape, carry["t"][:, 0].tolist()
+        (torch.Size([4, 5]), [5, 5, 5, 5])
+        >>> batch, carry = collect(env, actor, 5, carry)
+        >>> batch["t"][:, 0, 0].tolist()  # the episodes run on from step 5
+        [5, 5, 5, 5]
+    """
+    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+        raise ValueError(f"steps must be an int >= 1, got {steps!r}")
+    frames = []
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        td = env.reset() if carry is None else carry
+        for _ in range(steps):
+            frame, td = env.step_and_maybe_reset(policy(td))
+            frames.append(frame)
+    return torch.stack(frames, dim=len(env.batch_size)), td
 
 
 class PPO:
@@ -27,7 +76,9 @@ class PPO:
     do), with the learning rate annealed linearly to zero over training when ``anneal_lr``.
 
     Args:
-        actor: a ``ProbabilisticActor`` built with ``return_log_prob=True``.
+        actor: a ``ProbabilisticActor`` built with ``return_log_prob=True``, or an actor of
+            :func:`~torchrl_prorl.policy.make_actor_critic` that holds one (the loss trains
+            its probabilistic part on the stored frames).
         critic: a value module writing ``"state_value"``.
 
     Keyword Args:
@@ -51,7 +102,8 @@ class PPO:
         >>> env = ProbabilisticEnv(CartPole(), batch_size=(4,), seed=0)
         >>> with torch.no_grad():  # collected data carry no graph, as a collector's
         ...     batch = env.rollout(20, actor, break_when_any_done=False)
-        >>> ppo = PPO(actor, critic, frames_per_batch=80, epochs=2, mini_batch_size=40, total_updates=2)
+        >>> ppo = PPO(actor, critic, frames_per_batch=80, epochs=2, mini_batch_size=40, total_updates=2,
+        ...           entropy_coeff=0.01)
         >>> stats = ppo.update(batch)
         >>> sorted(stats), ppo.updates
         (['loss_critic', 'loss_entropy', 'loss_objective', 'lr'], 1)
@@ -85,14 +137,16 @@ class PPO:
             )
         self.gae = GAE(gamma=gamma, lmbda=gae_lambda, value_network=critic, average_gae=False, device=device)
         self.loss = ClipPPOLoss(
-            actor,
+            probabilistic_actor(actor),
             critic,
             clip_epsilon=clip_epsilon,
             entropy_coeff=entropy_coeff,
             critic_coeff=critic_coeff,
             loss_critic_type=loss_critic_type,
             normalize_advantage=True,
+            entropy_bonus=entropy_coeff != 0,  # TanhNormal's entropy is a sampled estimate
         ).to(device)
+        self._terms = ("loss_objective", "loss_critic") + (("loss_entropy",) if entropy_coeff else ())
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=lr, eps=1e-5)
         self.mini_batch_size = mini_batch_size
         self.epochs = epochs
@@ -127,19 +181,21 @@ class PPO:
             with torch.no_grad():
                 self.gae(batch)
             flat = batch.reshape(-1) if mask is None else batch[mask.to(batch.device)]
-            # a fresh permutation per epoch: no sampler state outlives an update (exact resume)
-            for index in torch.randperm(flat.shape[0], device=flat.device).split(self.mini_batch_size):
-                losses = self.loss(flat[index])
-                total = losses["loss_objective"] + losses["loss_critic"] + losses["loss_entropy"]
+            # a fresh permutation per epoch: no sampler state outlives an update (exact resume);
+            # one gather per epoch, then the minibatches are slices of it
+            shuffled = flat[torch.randperm(flat.shape[0], device=flat.device)]
+            for start in range(0, shuffled.shape[0], self.mini_batch_size):
+                losses = self.loss(shuffled[start : start + self.mini_batch_size])
+                terms = [losses[key] for key in self._terms]
                 self.optimizer.zero_grad()
-                total.backward()
+                sum(terms).backward()
                 nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm)
                 self.optimizer.step()
-                for key in ("loss_objective", "loss_critic", "loss_entropy"):
-                    sums[key] = sums.get(key, 0.0) + losses[key].item()
+                for key, term in zip(self._terms, terms):
+                    sums[key] = sums.get(key, 0.0) + term.detach()
                 n += 1
         self.updates += 1
-        out = {k: v / max(n, 1) for k, v in sums.items()}
+        out = {k: v.item() / max(n, 1) for k, v in sums.items()}
         out["lr"] = lr
         return out
 

@@ -6,13 +6,11 @@
 defaults:
   - /ppo/cartpole@_here_
   - _self_
-
-method: dr                   # nominal (φ fixed at Φ's mean, no noise) | dr (φ ~ Φ every episode,
-                             # with noise) | epopt (dr, training on the worst episodes)
+  - /method: dr              # nominal | dr | epopt (../method/*.yaml: each method's settings)
 
 epopt:
   epsilon: 0.1               # the fraction of each batch's episodes, by return, an update uses
-  warmup: 10                 # iterations that use every episode first
+  warmup: 2                  # iterations that use every episode first (a quarter of them)
 
 logger:
   exp_name: ${method}_cartpole

@@ -21,7 +21,7 @@ from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import finish_run, start_run, train_ppo, training_frames  # noqa: E402
+from common import Stopwatch, check_ppo_settings, finish_run, start_run, train_ppo, training_frames  # noqa: E402
 
 from torchrl_prorl import ProbabilisticEnv  # noqa: E402
 from torchrl_prorl.tasks import Task  # noqa: E402
@@ -54,8 +54,8 @@ def run_baseline(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[s
         raise ValueError(
             f"epopt.epsilon must be in (0, 1] and epopt.warmup >= 0, got {cfg.epopt.epsilon} and {cfg.epopt.warmup}"
         )
-    task, device = start_run(cfg, run_dir, defaults)
-    t_start = time.perf_counter()
+    task, device = start_run(cfg, run_dir, defaults, check=check_ppo_settings)
+    t_start, clock = time.perf_counter(), Stopwatch()
     log.info("PPO '%s' on the exact env, %d real-simulator frames", cfg.method, cfg.collector.total_frames)
     train_env = make_exact_env(cfg, task, device)
 
@@ -63,8 +63,8 @@ def run_baseline(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[s
         return None if iteration < cfg.epopt.warmup else worst_episodes(batch, cfg.epopt.epsilon)
 
     select = epopt if cfg.method == "epopt" else None
-    actor = train_ppo(cfg, task, train_env, (train_env.base_env.rng,), run_dir, device, name=cfg.method, select=select)
+    actor = train_ppo(cfg, task, train_env, (train_env.base_env.rng,), run_dir, device, name=cfg.method, clock=clock, select=select)
     if actor is None:
         return {}
     frames = float(training_frames(cfg))  # every training frame is a real-simulator transition
-    return finish_run(cfg, task, actor, run_dir, t_start, {"transitions/training": frames, "train/frames": frames})
+    return finish_run(cfg, task, actor, run_dir, t_start, {"transitions/training": frames, "train/frames": frames}, clock)

@@ -27,6 +27,7 @@ env:
   num_envs: 8                # surrogate envs stepped in parallel
   num_realizations: 64       # K, realizations of Φ per step
   hold_realizations: false   # true: K realizations held per episode (false: fresh each step, Eq. 6)
+  realization_spread: null   # null: the K realizations from all of Φ (Eq. 6); s: around the episode's φ, s·σ
   max_steps: 200
 
 reliability:

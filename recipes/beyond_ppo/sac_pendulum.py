@@ -39,7 +39,7 @@ from torchrl_prorl.tasks import Task
 
 RECIPES = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(RECIPES / "prorl"), str(RECIPES)]
-from common import _on_cpu, _scalars, default_config, finish_run, print_report, start_run  # noqa: E402
+from common import Stopwatch, _on_cpu, _scalars, default_config, finish_run, print_report, start_run  # noqa: E402
 from utils_prorl import make_dataset, make_surrogate, make_train_env  # noqa: E402
 
 # what SACLoss reads: the replay buffer keeps only these (sampling cost grows with the keys)
@@ -107,15 +107,17 @@ def run_sac(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, f
             "resume=true: the SAC recipe keeps no checkpoint and does not support resume"
         )
     task, device = start_run(cfg, run_dir, defaults)
-    t_start = time.perf_counter()
+    t_start, clock = time.perf_counter(), Stopwatch()
 
     log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
-    buffer = make_dataset(cfg, task, run_dir)
+    with clock("data"):
+        buffer = make_dataset(cfg, task, run_dir)
     log.info(
         "stage 2/4: surrogate training (%d epochs, batch %d)",
         cfg.surrogate.epochs, cfg.surrogate.batch_size,
     )
-    model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
+    with clock("fit"):
+        model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
 
     log.info(
         "stage 3/4: SAC on the surrogate, K=%d realizations per step", cfg.env.num_realizations
@@ -190,7 +192,7 @@ def run_sac(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, f
         "train/frames": float(frames),
         "train/updates": float(updates),
     }
-    return finish_run(cfg, task, actor, run_dir, t_start, extra)
+    return finish_run(cfg, task, actor, run_dir, t_start, extra, clock)
 
 
 @hydra.main(config_path=".", config_name="config_sac_pendulum", version_base="1.3")

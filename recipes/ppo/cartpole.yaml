@@ -2,6 +2,7 @@
 # so that methods differ only in the env, the reward and the episode selection.
 defaults:
   - /ppo/evaluation@evaluation
+  - /policy@policy: mlp        # mlp | history (policy=history on the command line)
   - _self_
 
 task: cartpole
@@ -19,9 +20,11 @@ network:
   hidden: [64, 64]
   activation: tanh
   shared: false
+  critic_params: false       # the critic also reads the episode's true φ (asymmetric actor-critic)
 
 collector:
-  frames_per_batch: 3200     # num_envs x 200: whole episodes each batch
+  frames_per_batch: 3200     # num_envs x the steps of each env per batch
+  reset_each_batch: false    # true: every batch starts new episodes (EPOpt ranks whole ones)
   total_frames: 160000
 
 loss:

@@ -22,6 +22,7 @@ surrogate:                   # the paper's training: epochs 50, batch_size 32, l
 env:
   num_realizations: 256      # K, realizations of Φ per step
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)
+  realization_spread: null   # null: the K realizations from all of Φ (Eq. 6); s: around the episode's φ, s·σ
 
 reliability:
   threshold: 1.0             # r_threshold: the step is reliable where r_t >= this (the paper's)

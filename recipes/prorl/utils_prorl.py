@@ -17,7 +17,7 @@ from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import finish_run, start_run, train_ppo, training_frames  # noqa: E402
+from common import Stopwatch, check_ppo_settings, finish_run, start_run, train_ppo, training_frames  # noqa: E402
 
 from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv  # noqa: E402
 from torchrl_prorl.data import SOURCES, load_buffer  # noqa: E402
@@ -71,6 +71,7 @@ def make_train_env(cfg: DictConfig, task, model: DynamicsModel, device) -> Trans
         batch_size=(cfg.env.num_envs,),
         num_realizations=cfg.env.num_realizations,
         hold_realizations=cfg.env.hold_realizations,
+        realization_spread=cfg.env.realization_spread,
         device=device,
         seed=cfg.seed,
     )
@@ -98,16 +99,18 @@ def _generators(env: TransformedEnv) -> tuple[torch.Generator, ...]:
 
 def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, float]:
     """Runs the whole PRO-RL recipe in ``run_dir``; returns the final metrics."""
-    task, device = start_run(cfg, run_dir, defaults)
-    t_start = time.perf_counter()
+    task, device = start_run(cfg, run_dir, defaults, check=check_ppo_settings)
+    t_start, clock = time.perf_counter(), Stopwatch()
     log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
-    buffer = make_dataset(cfg, task, run_dir)
+    with clock("data"):
+        buffer = make_dataset(cfg, task, run_dir)
     log.info("stage 2/4: surrogate training (%d epochs, batch %d)", cfg.surrogate.epochs, cfg.surrogate.batch_size)
-    model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
+    with clock("fit"):
+        model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
     log.info("surrogate held-out normalised RMSE: %s", {k.split("_", 1)[1]: round(v, 4) for k, v in surrogate_stats.items()})
     log.info("stage 3/4: PPO on the surrogate, K=%d realizations per step", cfg.env.num_realizations)
     train_env = make_train_env(cfg, task, model, device)
-    actor = train_ppo(cfg, task, train_env, _generators(train_env), run_dir, device, name="PRO-RL")
+    actor = train_ppo(cfg, task, train_env, _generators(train_env), run_dir, device, name="PRO-RL", clock=clock)
     if actor is None:
         return {}
     log.info("stage 4/4: validation")
@@ -117,4 +120,4 @@ def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str,
         "transitions/training": float(cfg.data.n),
         "train/frames": float(training_frames(cfg)),
     }
-    return finish_run(cfg, task, actor, run_dir, t_start, extra)
+    return finish_run(cfg, task, actor, run_dir, t_start, extra, clock)

@@ -1,0 +1,89 @@
+"""Where a recipe run's time goes: one run, its stages, next to its figures.
+
+Runs ``python recipes/<recipe>.py`` with the given Hydra overrides in a fresh output directory
+(a subprocess, so imports and Hydra's start count), then reads the run's ``metrics.json`` and
+``config.yaml`` and prints one JSON line: the whole wall time; ``startup`` (interpreter,
+imports, Hydra: the wall time the run itself did not measure); the recipe's own stages
+(``data``, ``fit``, ``collect``, ``update``, ``evaluation``, ``validation``, as the recipes
+record them in ``time/<stage>_s``); collection in frames/s and the PPO update in
+frame-epochs/s (frames × ``loss.ppo_epochs`` per second of update); and the run's figures
+(success over the 1,000 static realizations, under drift and abrupt change, on gymnasium,
+surrogate error).
+
+Usage::
+
+    python benchmarks/recipe_stages.py prorl/pendulum [key=value ...] [--out result.json]
+        [--run-dir DIR]
+    python benchmarks/recipe_stages.py prorl/cartpole seed=1
+    python benchmarks/recipe_stages.py baselines/pendulum method=dr
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+RECIPES = Path(__file__).resolve().parents[1] / "recipes"
+STAGES = ("data", "fit", "collect", "update", "evaluation", "validation")
+FIGURES = (
+    "static_1000/success_rate", "drift_1000/success_rate", "abrupt_1000/success_rate",
+    "gym_100/success_rate", "static_1000/return_p5", "certificate/reliability_lower",
+)
+
+
+def run(recipe: str, overrides: list[str], keep: Path | None = None) -> dict:
+    """Runs the recipe once (in ``keep``, else a temporary directory); returns its figures."""
+    script = RECIPES / f"{recipe}.py"
+    if not script.is_file():
+        raise SystemExit(f"no recipe {recipe!r}: {script} does not exist")
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = keep if keep is not None else Path(tmp) / "run"
+        start = time.perf_counter()
+        subprocess.run(
+            [sys.executable, str(script), f"hydra.run.dir={run_dir}", *overrides],
+            check=True, stdout=subprocess.DEVNULL,
+        )
+        wall = time.perf_counter() - start
+        metrics = json.loads((run_dir / "metrics.json").read_text())
+        cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    seconds = {s: metrics.get(f"time/{s}_s", 0.0) for s in STAGES}
+    out = {
+        "recipe": recipe,
+        "overrides": overrides,
+        "wall_s": round(wall, 2),
+        "startup_s": round(wall - metrics["time/total_s"], 2),
+        **{f"{s}_s": round(v, 2) for s, v in seconds.items()},
+    }
+    frames = metrics.get("train/frames", 0.0)
+    if seconds["collect"]:
+        out["collect_frames_per_s"] = round(frames / seconds["collect"])
+    if seconds["update"] and "loss" in cfg:
+        out["update_frame_epochs_per_s"] = round(frames * cfg["loss"]["ppo_epochs"] / seconds["update"])
+    out.update({k: metrics[k] for k in FIGURES if k in metrics})
+    out.update({k: round(v, 4) for k, v in metrics.items() if k.startswith("surrogate/")})
+    out["machine"] = {"cpu": platform.processor() or platform.machine(), "threads": cfg.get("threads")}
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("recipe", help="a recipe under recipes/, e.g. prorl/pendulum")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides, key=value")
+    parser.add_argument("--out", type=Path, help="also write the JSON line to this file")
+    parser.add_argument("--run-dir", type=Path, help="keep the run in this (new) directory")
+    args = parser.parse_args()
+    line = json.dumps(run(args.recipe, args.overrides, args.run_dir))
+    print(line)
+    if args.out:
+        args.out.write_text(line + "\n")
+
+
+if __name__ == "__main__":
+    main()

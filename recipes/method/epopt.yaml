@@ -1,0 +1,12 @@
+# @package _global_
+# EPOpt-PPO (Rajeswaran et al., 2017): domain randomization whose updates use the worst
+# epopt.epsilon of each batch's episodes by return, in its own regime: every batch is
+# env.num_envs whole trajectories (the paper samples 240 per iteration; with 100 of 200 steps,
+# ε = 0.1 trains each update on the 10 worst), within the same real-simulator budget
+# (collector.total_frames) as the other baselines.
+method: epopt
+env:
+  num_envs: 100
+collector:
+  frames_per_batch: 20000    # num_envs x env.max_steps: whole episodes, new ones each batch
+  reset_each_batch: true
