@@ -249,6 +249,14 @@ def test_replace_changes_only_the_named_distributions():
     assert phi["mass"].distribution == TruncatedNormal(1.0, 0.333, 0.1, 1.9)
 
 
+def test_equality_is_by_value_and_order():
+    phi = make_phi()
+    assert phi == make_phi() and phi is not make_phi()
+    assert phi != phi.replace(mass=Fixed(1.5))
+    assert phi != Uncertainty(reversed(list(phi.parameters.values())))
+    assert phi != phi.select("physical")
+
+
 def test_repr_names_every_parameter_with_its_kind():
     phi = make_phi()
     lines = repr(phi).splitlines()

@@ -387,6 +387,12 @@ class Uncertainty:
         td[y] = gy.contiguous()
         return axes[0], axes[1], td
 
+    def __eq__(self, other: object) -> bool:
+        # by value, so that gymnasium can tell a recreated env's Φ from the one it was made with
+        if not isinstance(other, Uncertainty):
+            return NotImplemented
+        return list(self.parameters.values()) == list(other.parameters.values())
+
     def __repr__(self) -> str:
         lines = [f"{type(self).__name__}("]
         for p in self.parameters.values():
