@@ -1,16 +1,19 @@
 """The gymnasium bridge: φ, control noise, observation noise and time variation on gymnasium."""
+import importlib.util
 import math
+import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from gymnasium.utils.env_checker import check_env
 from torchrl.envs import GymEnv
 from torchrl.envs.utils import check_env_specs
 
 from torchrl_prorl.envs import ProbabilisticEnv
-from torchrl_prorl.envs.gym_bridge import UncertainPhysics, make_gym_env
-from torchrl_prorl.tasks import CartPole, Pendulum, angle_normalize
+from torchrl_prorl.envs.gym_bridge import GYM_IDS, UncertainPhysics, make_gym_env
+from torchrl_prorl.tasks import CartPole, Pendulum, angle_normalize, make_task
 from torchrl_prorl.uncertainty import Fixed
 
 TASKS = [CartPole(), Pendulum()]
@@ -234,3 +237,86 @@ def test_bad_pairings_and_options_raise():
     cartpole.reset(seed=0)
     with pytest.raises(ValueError, match="0 .left. or 1 .right., got 2"):
         cartpole.step(2)
+
+
+# -- registered ids, gymnasium's checker and vector envs --------------------------------------
+
+VARIATIONS = ("static", "drift", "abrupt")
+
+
+@pytest.mark.parametrize("variation", VARIATIONS)
+@pytest.mark.parametrize("env_id", sorted(GYM_IDS))
+def test_check_env_passes_on_every_registered_id(env_id, variation):
+    task = make_task(GYM_IDS[env_id])
+    # a Φ given as an object must survive gymnasium's recreation of the env from its spec
+    phi = task.default_uncertainty().replace(**{task.control_noise: Fixed(0.2)})
+    env = gym.make(env_id, uncertainty=phi, variation=variation)
+    with warnings.catch_warnings():
+        # expected: "is different from the unwrapped version", the unbounded noisy observation
+        warnings.simplefilter("ignore", UserWarning)
+        # rendering is gymnasium's own and needs pygame
+        check_env(env, skip_render_check=importlib.util.find_spec("pygame") is None)
+    assert env.spec.max_episode_steps == task.horizon
+    again = gym.make(env.spec)
+    assert isinstance(again.unwrapped, type(env.unwrapped))
+    obs, info = env.reset(seed=3)
+    obs_again, info_again = again.reset(seed=3)
+    np.testing.assert_array_equal(obs, obs_again)
+    assert info["params"] == info_again["params"] == _unwrapped_params(task, env)
+    assert again.get_wrapper_attr("uncertainty") == phi
+    assert again.get_wrapper_attr("_draws").variation == variation
+
+
+@pytest.mark.parametrize("task", TASKS, ids=ids)
+def test_a_wrapped_env_is_recreated_from_its_spec(task):
+    env = UncertainPhysics(gym.make(task.gym_id), task, variation="drift", seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        check_env(env, skip_render_check=True)
+    again = gym.make(env.spec)
+    assert isinstance(again, UncertainPhysics) and type(again.task) is type(task)
+    assert again._draws.variation == "drift"
+    np.testing.assert_array_equal(env.reset(seed=1)[0], again.reset(seed=1)[0])
+
+
+def test_registered_episode_is_the_papers():
+    env = gym.make("torchrl_prorl/CartPole-v1")
+    _, info = env.reset(seed=0)
+    phi = env.get_wrapper_attr("uncertainty")
+    assert phi == CartPole().default_uncertainty()
+    for n, v in info["params"].items():
+        assert phi[n].distribution.low <= v <= phi[n].distribution.high
+    steps, truncated = 0, False
+    while not truncated:  # a pole held upright by hand: only the time limit ends the episode
+        env.unwrapped.state = np.zeros(4)
+        _, _, terminated, truncated, info = env.step(steps % 2)
+        assert not terminated and "control" in info
+        steps += 1
+    assert steps == 200  # the paper's horizon, not CartPole-v1's 500
+
+
+@pytest.mark.parametrize("n", [1, 5])
+@pytest.mark.parametrize("task", TASKS, ids=ids)
+def test_make_vec_gives_each_sub_env_its_own_phi(task, n):
+    def distinct(info):
+        return all(len(set(info["params"][p].tolist())) == n for p in task.physics_parameters)
+
+    registered = gym.make_vec(f"torchrl_prorl/{task.gym_id}", num_envs=n, vectorization_mode="sync")
+    wrapped = gym.make_vec(
+        task.gym_id, num_envs=n, vectorization_mode="sync",
+        wrappers=[lambda env: UncertainPhysics(env, task)],
+    )
+    for envs in (registered, wrapped):
+        _, first = envs.reset(seed=0)
+        assert distinct(first)
+        for i, sub in enumerate(envs.envs):
+            assert _unwrapped_params(task, sub) == {
+                p: first["params"][p][i] for p in task.physics_parameters
+            }
+        _, later = envs.reset()  # each sub-env draws its next φ
+        _, again = envs.reset(seed=0)
+        for p in task.physics_parameters:
+            assert (later["params"][p] != first["params"][p]).all()
+            np.testing.assert_array_equal(again["params"][p], first["params"][p])
+        envs.step(np.stack([envs.single_action_space.sample() for _ in range(n)]))
+        envs.close()

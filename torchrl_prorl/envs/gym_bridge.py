@@ -5,6 +5,10 @@ Final validation runs on gymnasium itself (DESIGN.md, "The real environment is g
 physical and environmental parameters on the unwrapped env, perturbs the applied control and
 returns the observation of the noisy measured state, with the same draws, measurement model and
 time variation as :class:`~torchrl_prorl.envs.ProbabilisticEnv`.
+
+Importing the package registers, for every task with a bridge, the gymnasium id
+``f"torchrl_prorl/{task.gym_id}"`` (:data:`GYM_IDS`), so that any gymnasium user can make the
+uncertain env by id: ``gym.make("torchrl_prorl/Pendulum-v1", variation="drift")``.
 """
 from __future__ import annotations
 
@@ -18,10 +22,10 @@ from tensordict import TensorDict
 from torchrl.envs import GymWrapper
 
 from torchrl_prorl.envs.probabilistic import ProbabilisticEnv
-from torchrl_prorl.tasks import Task
+from torchrl_prorl.tasks import TASKS, Task, make_task
 from torchrl_prorl.uncertainty import Uncertainty
 
-__all__ = ["UncertainPhysics", "make_gym_env", "apply_physics", "apply_control"]
+__all__ = ["GYM_IDS", "UncertainPhysics", "make_gym_env", "apply_physics", "apply_control"]
 
 
 class _CartPoleBinding:
@@ -147,7 +151,7 @@ def apply_control(env: gym.Env, task: Task, control: float) -> Any:
     return _binding_for(env, task).apply_control(env.unwrapped, float(control))
 
 
-class UncertainPhysics(gym.Wrapper):
+class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Gymnasium's own env for a task, under physics, noise and time variation drawn from Φ.
 
     On every :meth:`reset` φ (the task's physics parameters) is drawn from Φ and applied to the
@@ -164,7 +168,7 @@ class UncertainPhysics(gym.Wrapper):
 
     Args:
         env: gymnasium's env for ``task.gym_id``, e.g. ``gym.make(task.gym_id)``.
-        task: the task.
+        task: the task, or its name in :data:`~torchrl_prorl.tasks.TASKS`.
         uncertainty: Φ; defaults to the task's paper preset.
 
     Keyword Args:
@@ -178,6 +182,11 @@ class UncertainPhysics(gym.Wrapper):
     giving every physics parameter, which sets the episode's φ instead of drawing it, and
     ``"state"``: the initial true state.
 
+    The wrapper records its constructor arguments, so ``gym.make(env.spec)`` recreates it and
+    ``gym.make_vec(..., wrappers=[lambda env: UncertainPhysics(env, task)])`` builds vector envs
+    whose sub-envs draw their own φ (each seeds its draws from torch's global generator unless
+    ``seed`` is given, and ``reset(seed=...)`` reseeds them).
+
     Examples:
         >>> import gymnasium as gym
         >>> from torchrl_prorl.tasks import CartPole
@@ -190,12 +199,19 @@ class UncertainPhysics(gym.Wrapper):
         >>> obs, reward, terminated, truncated, info = env.step(1)
         >>> obs.shape, obs.dtype
         ((4,), dtype('float32'))
+
+        The registered ids (:data:`GYM_IDS`) build it by name:
+
+        >>> env = gym.make("torchrl_prorl/Pendulum-v1", variation="drift")
+        >>> _, info = env.reset(seed=0)
+        >>> sorted(info["params"]), env.spec.max_episode_steps
+        (['g', 'l', 'm'], 200)
     """
 
     def __init__(
         self,
         env: gym.Env,
-        task: Task,
+        task: Task | str,
         uncertainty: Uncertainty | None = None,
         *,
         variation: str = "static",
@@ -203,7 +219,17 @@ class UncertainPhysics(gym.Wrapper):
         change_step: int = 100,
         seed: int | None = None,
     ) -> None:
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(
+            self,
+            task=task,
+            uncertainty=uncertainty,
+            variation=variation,
+            drift_std=drift_std,
+            change_step=change_step,
+            seed=seed,
+        )
+        gym.Wrapper.__init__(self, env)
+        task = make_task(task) if isinstance(task, str) else task
         self._binding = _binding_for(env, task)
         self.task = task
         # Φ's split, its draws and the time variation are exactly those of the torch env.
@@ -315,3 +341,30 @@ def make_gym_env(task: Task, uncertainty: Uncertainty | None = None, **kwargs) -
         torch.Size([3, 1])
     """
     return GymWrapper(UncertainPhysics(gym.make(task.gym_id), task, uncertainty, **kwargs))
+
+
+#: The gymnasium ids registered on import, each mapped to the name of its task in
+#: :data:`~torchrl_prorl.tasks.TASKS`: ``"torchrl_prorl/CartPole-v1"``,
+#: ``"torchrl_prorl/Pendulum-v1"``.
+GYM_IDS: dict[str, str] = {
+    f"torchrl_prorl/{cls.gym_id}": name for name, cls in TASKS.items() if cls.gym_id in _BINDINGS
+}
+
+
+def _make_registered(task: str, render_mode: str | None = None, **kwargs) -> UncertainPhysics:
+    """The entry point of the ids in :data:`GYM_IDS`: the bare gymnasium env under Φ."""
+    # the task goes by name: gymnasium compares a recreated env's arguments with the recorded ones
+    env = _BINDINGS[TASKS[task].gym_id].env_class(render_mode=render_mode)
+    return UncertainPhysics(env, task, **kwargs)
+
+
+for _id, _task in GYM_IDS.items():
+    if _id in gym.registry:  # the module was imported twice (as doctests may do)
+        continue
+    # The paper's horizon (200 steps) truncates the episode; gymnasium's CartPole-v1 allows 500.
+    gym.register(
+        _id,
+        entry_point=f"{__name__}:_make_registered",
+        kwargs={"task": _task},
+        max_episode_steps=TASKS[_task].horizon,
+    )
