@@ -12,7 +12,7 @@ uncertain env by id: ``gym.make("torchrl_prorl/Pendulum-v1", variation="drift")`
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import gymnasium as gym
 import numpy as np
@@ -151,6 +151,21 @@ def apply_control(env: gym.Env, task: Task, control: float) -> Any:
     return _binding_for(env, task).apply_control(env.unwrapped, float(control))
 
 
+class _NoiseBlocks:
+    """A noise drawn ``size`` steps at a time: a draw per step would cost more than the step."""
+
+    def __init__(self, draw: Callable[[tuple[int]], torch.Tensor], size: int = 256) -> None:
+        self._draw, self._size = draw, size
+        self._block: tuple[torch.Tensor, ...] = ()
+        self._next = size
+
+    def next(self) -> torch.Tensor:
+        if self._next == self._size:
+            self._block, self._next = self._draw((self._size,)).unbind(0), 0
+        self._next += 1
+        return self._block[self._next - 1]
+
+
 class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Gymnasium's own env for a task, under physics, noise and time variation drawn from Φ.
 
@@ -161,6 +176,9 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
     model of :class:`~torchrl_prorl.envs.ProbabilisticEnv`. The reward, termination and
     truncation are gymnasium's own (CartPole: 1 on every step; Pendulum: the cost of the state
     left); ``info`` carries what the paper's ``task.reward(state, control)`` needs.
+
+    The wrapper draws both noises from its generator 256 steps at a time (a draw per step would
+    cost more than gymnasium's step) and skips the φ update of a static episode.
 
     ``info`` holds ``"params"`` (the φ of the step, or of the episode at reset: a dict of
     floats), ``"state"`` (the true state, float64) and, after a step, ``"control"`` (the applied
@@ -250,6 +268,7 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
         )
         self._params: TensorDict | None = None
         self._t = 0
+        self._new_noise()
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -258,13 +277,13 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
         params, state = options.pop("params", None), options.pop("state", None)
         if seed is not None:
             self._draws.set_seed(seed)
+            self._new_noise()
         _, info = self.env.reset(seed=seed, options=options or None)
         if params is None:
-            self._params = self._draws.draw_params(())
+            self._set_params(self._draws.draw_params(()))
         else:
-            self._params = self._given_params(params)
+            self._set_params(self._given_params(params))
         self._t = 0
-        self._apply_params()
         if state is not None:
             self.unwrapped.state = self._given_state(state)
         return self._observation(), self._info(info)
@@ -272,27 +291,37 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._params is None:
             raise RuntimeError("UncertainPhysics.step was called before reset")
-        self._params = self._draws.vary_params(self._params, torch.tensor([self._t]))
-        self._apply_params()
-        noise = self._draws.draw_control_noise(())
+        if self._draws.variation != "static":  # a static φ holds for the whole episode
+            self._set_params(self._draws.vary_params(self._params, torch.tensor([self._t])))
+        noise = self._control_noise.next()
         control = float(self.task.control(self._binding.action_tensor(action), noise))
         gym_action = self._binding.apply_control(self.unwrapped, control)
         _, reward, terminated, truncated, info = self.env.step(gym_action)
         self._t += 1
         return self._observation(), reward, terminated, truncated, self._info(info, control)
 
-    def _apply_params(self) -> None:
-        self._binding.apply_physics(self.unwrapped, self.task, self._params_dict())
+    def _new_noise(self) -> None:
+        draws, task = self._draws, self.task
 
-    def _params_dict(self) -> dict[str, float]:
-        return {n: self._params[n].item() for n in self.task.physics_parameters}
+        def measurement_offsets(shape: tuple[int]) -> torch.Tensor:
+            states = torch.zeros(*shape, task.state_dim, dtype=torch.float64)
+            return task.measurement_offset(draws.draw_observation_noise(shape), states)
+
+        self._control_noise = _NoiseBlocks(draws.draw_control_noise)
+        self._measurement_offset = _NoiseBlocks(measurement_offsets)
+
+    def _set_params(self, params: TensorDict) -> None:
+        self._params = params
+        self._params_dict = {n: params[n].item() for n in self.task.physics_parameters}
+        self._binding.apply_physics(self.unwrapped, self.task, self._params_dict)
 
     def _observation(self) -> np.ndarray:
         state = torch.as_tensor(self.unwrapped.state, dtype=torch.float64)
-        return self._draws.measure(state).numpy().astype(np.float32)
+        observation = self.task.observe_clean(state + self._measurement_offset.next())
+        return observation.numpy().astype(np.float32)
 
     def _info(self, info: dict[str, Any], control: float | None = None) -> dict[str, Any]:
-        info = {**info, "params": self._params_dict(), "state": np.array(self.unwrapped.state)}
+        info = {**info, "params": dict(self._params_dict), "state": np.array(self.unwrapped.state)}
         if control is not None:
             info["control"] = control
         return info

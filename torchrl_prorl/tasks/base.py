@@ -138,12 +138,16 @@ class Task(ABC):
         """The observation of ``state`` after the measurement model's noise ``noise``."""
         self.check_state(state)
         if noise is not None:
-            offsets = [
-                noise[n].to(state.dtype) if n is not None else torch.zeros_like(state[..., i])
-                for i, n in enumerate(self.observation_noise)
-            ]
-            state = state + torch.stack(torch.broadcast_tensors(*offsets), -1)
+            state = state + self.measurement_offset(noise, state)
         return self.observe_clean(state)
+
+    def measurement_offset(self, noise: Params, like: torch.Tensor) -> torch.Tensor:
+        """What the measurement noise ``noise`` adds to each coordinate of states like ``like``."""
+        offsets = [
+            noise[n].to(like.dtype) if n is not None else torch.zeros_like(like[..., i])
+            for i, n in enumerate(self.observation_noise)
+        ]
+        return torch.stack(torch.broadcast_tensors(*offsets), -1)
 
     def wrap(self, state: torch.Tensor) -> torch.Tensor:
         """Maps the angle coordinates of ``state`` to [-π, π)."""
