@@ -5,7 +5,7 @@ import pytest
 import torch
 from scipy.stats import binom
 from tensordict import TensorDict
-from tensordict.nn import TensorDictModule
+from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import nn
 
 from torchrl_prorl.evaluation import (
@@ -272,8 +272,36 @@ def test_gymnasium_matches_the_exact_env():
     noisy = run_gym_episodes(PUSH_RIGHT, CartPole(), episodes=4, seed=2)
     exact = run_episodes(PUSH_RIGHT, CartPole(), episodes=4, seed=2)
     assert torch.equal(noisy.params["pole_length"], exact.params["pole_length"])
+    assert torch.equal(noisy.initial_state, exact.initial_state)
+    # every episode fails early: the steps after the last one are masked, not cut
+    assert noisy.rewards.shape == (4, 200) and bool((noisy.lengths < 100).all())
     assert torch.equal(noisy.returns, noisy.lengths.float() - 1)
     assert summarize(noisy, CartPole())["success_rate"] == 0.0
+    with pytest.raises(ValueError, match="record keys \\['params'\\] are not recorded on gym"):
+        run_gym_episodes(PUSH_RIGHT, CartPole(), episodes=2, record=("state", "params"))
+
+
+class Alternate(TensorDictModuleBase):
+    """Pushes right, left, right, ...: the side pushed last is a state carried between steps."""
+
+    in_keys = ["observation", "is_init", "side"]
+    out_keys = ["action", ("next", "side")]
+
+    def forward(self, td):
+        previous = td.get("side", None)
+        right = td["is_init"].clone() if previous is None else td["is_init"] | ~previous
+        td["action"] = torch.cat([~right, right], -1).long()
+        td["next", "side"] = right
+        return td
+
+
+def test_gym_episodes_carry_a_recurrent_state():
+    record = ("state", "action")
+    result = run_gym_episodes(Alternate(), CartPole(), episodes=5, seed=0, record=record)
+    right = result.trajectory["action"][..., 1].bool()
+    expected = (torch.arange(200) % 2 == 0).expand(5, 200)
+    assert torch.equal(right[result.alive], expected[result.alive])
+    assert result.lengths.min() > 2
 
 
 # -- validate ------------------------------------------------------------------------------------

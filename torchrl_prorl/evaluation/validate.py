@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Callable, Sequence
 
+import gymnasium as gym
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Composite, Unbounded
-from torchrl.envs.gym_like import BaseInfoDictReader
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
+from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv, UncertainPhysics
 from torchrl_prorl.evaluation.certificate import clopper_pearson_lower
 from torchrl_prorl.tasks import CartPole, Pendulum, Task, angle_normalize
 from torchrl_prorl.uncertainty import Uncertainty
@@ -179,6 +179,39 @@ def _recorded(td: TensorDictBase, key: str) -> torch.Tensor:
     )
 
 
+class _Recorder:
+    """Collects a batch of episodes step by step; a step after an episode's end is masked out."""
+
+    def __init__(self, episodes: int, device: torch.device | None = None) -> None:
+        self.alive = torch.ones(episodes, dtype=torch.bool, device=device)
+        self.rewards: list[torch.Tensor] = []
+        self.alives: list[torch.Tensor] = []
+        self.steps: list[TensorDict] = []
+
+    def add(self, reward: torch.Tensor, step: TensorDict, done: torch.Tensor) -> None:
+        if self.steps:
+            step = torch.where(self.alive, step, self.steps[-1])
+        self.rewards.append(torch.where(self.alive, reward, torch.zeros_like(reward)))
+        self.alives.append(self.alive)
+        self.steps.append(step)
+        self.alive = self.alive & ~done
+
+    def pad(self, horizon: int) -> None:
+        """Masked steps up to ``horizon``, once every episode has ended."""
+        while len(self.steps) < horizon:
+            ended = torch.ones_like(self.alive)
+            self.add(torch.zeros_like(self.rewards[-1]), self.steps[-1], ended)
+
+    def episodes(self, params: TensorDictBase, initial_state: torch.Tensor) -> Episodes:
+        return _episodes(
+            torch.stack(self.rewards, 1),
+            torch.stack(self.alives, 1),
+            torch.stack(self.steps, 1),
+            params,
+            initial_state,
+        )
+
+
 def run_episodes(
     policy: Policy,
     task: Task,
@@ -256,52 +289,96 @@ def run_episodes(
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         td = env.reset(given, set_state=initial_state is not None)
         start = td.select("params", "state").clone()
-        alive = torch.ones(episodes, dtype=torch.bool, device=env.device)
-        rewards, alives, steps = [], [], []
+        recorder = _Recorder(episodes, env.device)
         for _ in range(horizon):
             td = env.step(policy(td))
-            reward = td["next", "reward"][..., 0]
             step = TensorDict({k: _recorded(td, k) for k in record}, batch_size=[episodes])
-            if steps:
-                step = torch.where(alive, step, steps[-1])
-            rewards.append(torch.where(alive, reward, torch.zeros_like(reward)))
-            alives.append(alive)
-            steps.append(step)
-            alive = alive & ~td["next", "done"][..., 0]
+            recorder.add(td["next", "reward"][..., 0], step, td["next", "done"][..., 0])
             td = step_mdp(td)
-    return _episodes(
-        torch.stack(rewards, 1),
-        torch.stack(alives, 1),
-        torch.stack(steps, 1),
-        start["params"],
-        start["state"],
-    )
+    return recorder.episodes(start["params"], start["state"])
 
 
-class _BridgeInfoReader(BaseInfoDictReader):
-    """Reads the true state and the applied control from the gymnasium bridge's ``info``.
+# what a gymnasium episode can record after every step
+_GYM_RECORD = ("state", "observation", "control", "action")
 
-    Angles are wrapped as the exact env wraps them (gymnasium's Pendulum never wraps its own).
-    """
+# gymnasium's batched action for the observations [E, obs_dim] of a step (the first if the flag
+# is set), and the action to record
+_Actor = Callable[[np.ndarray, bool], tuple[Any, torch.Tensor]]
 
-    def __init__(self, task: Task) -> None:
-        self.task = task
-        self._info_spec = Composite(
-            state=Unbounded((task.state_dim,), dtype=torch.float64),
-            control=Unbounded((1,), dtype=torch.float64),
+
+def _tensordict_actor(policy: Policy, task: Task, episodes: int) -> _Actor:
+    """A TorchRL policy as an actor: ``"is_init"`` at the first step, and what the policy
+    writes under ``"next"`` (a recurrent state) read back at the root, as ``step_mdp`` does."""
+    spec = task.action_spec((episodes,))
+    carried: TensorDictBase | None = None
+
+    def act(observation: np.ndarray, first: bool) -> tuple[np.ndarray, torch.Tensor]:
+        nonlocal carried
+        td = TensorDict(
+            observation=torch.from_numpy(observation),
+            is_init=torch.full((episodes, 1), first),
+            batch_size=[episodes],
         )
+        if carried is not None:
+            td.update(carried)
+        td = policy(td)
+        carried = td.get("next", None)
+        return spec.to_numpy(td["action"]), td["action"]
 
-    def __call__(self, info_dict: dict[str, Any], tensordict: TensorDictBase) -> TensorDictBase:
-        state = torch.as_tensor(np.asarray(info_dict["state"], dtype=np.float64))
-        tensordict.set("state", self.task.wrap(state))
-        # at reset no control has been applied yet
-        control = float(info_dict.get("control", 0.0))
-        tensordict.set("control", torch.tensor([control], dtype=torch.float64))
-        return tensordict
+    return act
 
-    @property
-    def info_spec(self) -> Composite:
-        return self._info_spec
+
+def _gym_episodes(
+    act: _Actor,
+    make_env: Callable[[int], gym.Env],
+    task: Task,
+    uncertainty: Uncertainty | None,
+    *,
+    episodes: int,
+    horizon: int,
+    seed: int,
+    params: TensorDictBase | None,
+    initial_state: torch.Tensor | None,
+    record: Sequence[str],
+) -> Episodes:
+    """One episode on each sub-env of a ``SyncVectorEnv`` of ``make_env(noise_seed)``."""
+    source = ProbabilisticEnv(task, uncertainty, batch_size=(episodes,), seed=seed)
+    draws = source.reset()
+    if params is None:
+        params = draws["params"]
+    _check_params(task, params, episodes)
+    if initial_state is None:
+        initial_state = draws["state"]
+    # each sub-env draws its noise from its own stream, all fixed by the seed
+    noise_seeds = torch.randint(2**62, (episodes,), generator=source.rng).tolist()
+    envs = gym.vector.SyncVectorEnv([partial(make_env, s) for s in noise_seeds])
+    envs.reset()  # a masked reset below needs every sub-env's observation
+    for i in range(episodes):
+        phi = {n: float(params[n][i]) for n in task.physics_parameters}
+        options = {"reset_mask": np.arange(episodes) == i, "params": phi}
+        observation, _ = envs.reset(options={**options, "state": initial_state[i].tolist()})
+    recorder = _Recorder(episodes)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        for t in range(horizon):
+            if not recorder.alive.any():
+                break  # the sub-envs reset themselves: the steps left would be masked out
+            gym_action, action = act(observation, t == 0)
+            observation, _, terminated, truncated, info = envs.step(gym_action)
+            # the paper's reward, of the true state reached under the applied control
+            state = task.wrap(torch.from_numpy(info["state"]))
+            control = torch.from_numpy(info["control"]).unsqueeze(-1)
+            reached = {
+                "state": state,
+                "observation": torch.from_numpy(observation),
+                "control": control,
+                "action": action,
+            }
+            step = TensorDict({k: reached[k] for k in record}, batch_size=[episodes])
+            done = torch.from_numpy(terminated | truncated)
+            recorder.add(task.reward(state, control)[..., 0].to(torch.float32), step, done)
+    envs.close()
+    recorder.pad(horizon)
+    return recorder.episodes(params, initial_state)
 
 
 def run_gym_episodes(
@@ -317,19 +394,24 @@ def run_gym_episodes(
     record: Sequence[str] = ("state",),
     **env_kwargs: Any,
 ) -> Episodes:
-    """Runs ``episodes`` episodes of ``policy``, one after another, on gymnasium's own env.
+    """Runs ``episodes`` episodes of ``policy`` as one batch on gymnasium's own env.
 
-    The env is :func:`~torchrl_prorl.envs.gym_bridge.make_gym_env`: gymnasium's
-    ``task.gym_id`` under φ, with the same noise model as the exact simulator. Each episode is
-    ``env.rollout(horizon, policy, break_when_any_done=True)`` from a reset that sets its φ and
-    initial state. Unless given, those are drawn as :func:`run_episodes` draws them with the same
-    ``seed`` and ``episodes``, so both runs meet the same φ and initial states (the noise
-    differs). The reward is the paper's, ``task.reward`` of the true state reached under the
-    applied control (gymnasium's own differs: CartPole's is 1 on the failing step too), so the
-    result reads exactly as :func:`run_episodes`'s.
+    Each episode has its own sub-env of a ``gymnasium.vector.SyncVectorEnv``, gymnasium's
+    ``task.gym_id`` wrapped in :class:`~torchrl_prorl.envs.gym_bridge.UncertainPhysics` (φ
+    applied, the noise model of the exact simulator) and truncated at ``horizon``; the policy
+    sees the ``[E, observation_dim]`` observations of all sub-envs in one call per step. Every
+    episode starts from a reset that sets its φ and initial state. Unless given, those are drawn
+    as :func:`run_episodes` draws them with the same ``seed`` and ``episodes``, so both runs
+    meet the same φ and initial states; the noise differs (each sub-env draws its own, from a
+    seed drawn from ``seed``). The reward is the paper's, ``task.reward`` of the true state
+    reached under the applied control (gymnasium's own differs: CartPole's is 1 on the failing
+    step too), so the result reads exactly as :func:`run_episodes`'s.
+
+    A policy with memory works as on a TorchRL env: it sees ``"is_init"`` (True at the first
+    step) and, at the root, what it wrote under ``"next"`` on the previous step.
 
     Args:
-        policy: as in :func:`run_episodes`; it sees one unbatched observation at a time.
+        policy: as in :func:`run_episodes`; it sees the batch ``[E]`` of observations.
         task: the task.
         uncertainty: Φ; defaults to the task's paper preset.
 
@@ -339,8 +421,9 @@ def run_gym_episodes(
         seed: seed of the φ, initial-state and noise draws.
         params: φ of every episode, as in :func:`run_episodes`.
         initial_state: the initial states ``[E, state_dim]``.
-        record: keys recorded after every step: ``"state"`` (required), ``"observation"``,
-            ``"control"`` (the applied control, noise included), ``"action"``.
+        record: keys recorded after every step: ``"state"`` (required),
+            ``"observation"``, ``"control"`` (the applied control, noise included),
+            ``"action"`` (the policy's).
         env_kwargs: other keyword arguments of
             :class:`~torchrl_prorl.envs.gym_bridge.UncertainPhysics` (``variation``,
             ``drift_std``, ``change_step``).
@@ -359,40 +442,36 @@ def run_gym_episodes(
         >>> torch.equal(gym.params["masscart"], exact.params["masscart"])
         True
     """
-    from torchrl_prorl.envs.gym_bridge import make_gym_env
-
     _check_episodes(episodes)
     horizon = _check_horizon(task, horizon)
-    record = _check_record(record)
-    draws = ProbabilisticEnv(task, uncertainty, batch_size=(episodes,), seed=seed).reset()
-    if params is None:
-        params = draws["params"]
-    _check_params(task, params, episodes)
-    if initial_state is None:
-        initial_state = draws["state"]
-    env = make_gym_env(task, uncertainty, seed=seed, **env_kwargs)
-    env.set_info_dict_reader(_BridgeInfoReader(task))
-    rewards, alives, trajectories = [], [], []
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        for i in range(episodes):
-            phi = {n: float(params[n][i]) for n in task.physics_parameters}
-            td = env.reset(options={"params": phi, "state": initial_state[i].tolist()})
-            rollout = env.rollout(
-                horizon, policy, auto_reset=False, tensordict=td, break_when_any_done=True
-            )
-            reward = task.reward(rollout["next", "state"], rollout["next", "control"])[..., 0]
-            steps = TensorDict({k: _recorded(rollout, k) for k in record}, batch_size=[len(reward)])
-            pad = horizon - len(reward)
-            rewards.append(torch.cat([reward, reward.new_zeros(pad)]))
-            alives.append(torch.arange(horizon) < len(reward))
-            trajectories.append(torch.cat([steps, steps[-1:].expand(pad)]))
-    return _episodes(
-        torch.stack(rewards).to(torch.float32),
-        torch.stack(alives),
-        torch.stack(trajectories),
-        params,
-        initial_state,
+    record = _check_gym_record(record)
+
+    def make_env(noise_seed: int) -> gym.Env:
+        env = gym.make(task.gym_id, max_episode_steps=horizon, disable_env_checker=True)
+        return UncertainPhysics(env, task, uncertainty, seed=noise_seed, **env_kwargs)
+
+    return _gym_episodes(
+        _tensordict_actor(policy, task, episodes),
+        make_env,
+        task,
+        uncertainty,
+        episodes=episodes,
+        horizon=horizon,
+        seed=seed,
+        params=params,
+        initial_state=initial_state,
+        record=record,
     )
+
+
+def _check_gym_record(record: Sequence[str]) -> tuple[str, ...]:
+    record = _check_record(record)
+    unknown = [k for k in record if k not in _GYM_RECORD]
+    if unknown:
+        raise ValueError(
+            f"record keys {unknown} are not recorded on gymnasium; allowed: {_GYM_RECORD}"
+        )
+    return record
 
 
 def first_max_step(rewards: torch.Tensor) -> torch.Tensor:
