@@ -19,12 +19,14 @@ from torchrl_prorl.evaluation import (
     reward_map,
     run_episodes,
     run_gym_episodes,
+    score_policy,
     stabilise_step,
     success,
     summarize,
     time_to_stabilise,
     validate,
 )
+from torchrl_prorl.controllers import lqr_policy, swing_up_policy
 from torchrl_prorl.tasks import CartPole, Pendulum
 from torchrl_prorl.uncertainty import Fixed, Kind
 
@@ -302,6 +304,50 @@ def test_gym_episodes_carry_a_recurrent_state():
     expected = (torch.arange(200) % 2 == 0).expand(5, 200)
     assert torch.equal(right[result.alive], expected[result.alive])
     assert result.lengths.min() > 2
+
+
+def numpy_controller(controller, task):
+    """A TorchRL controller as a gymnasium user's batched numpy policy."""
+
+    def act(obs):
+        td = TensorDict(observation=torch.as_tensor(obs), batch_size=[len(obs)])
+        return task.action_spec((len(obs),)).to_numpy(controller(td)["action"])
+
+    return act
+
+
+@pytest.mark.parametrize(
+    "task, controller",
+    [(CartPole(), lqr_policy(CartPole())), (Pendulum(), swing_up_policy(Pendulum()))],
+    ids=["cartpole-lqr", "pendulum-swing-up"],
+)
+def test_score_policy_reproduces_the_validation_of_the_same_controller(task, controller):
+    n = 100
+    scores = score_policy(
+        numpy_controller(controller, task), f"torchrl_prorl/{task.gym_id}", episodes=n, batched=True
+    )
+    exact = summarize(run_episodes(controller, task, episodes=n, seed=0), task)
+    assert scores.keys() == exact.keys() and scores["episodes"] == n
+    # the same φ and initial states, other noise: within 3σ of the difference of two estimates
+    p = exact["success_rate"]
+    assert abs(scores["success_rate"] - p) <= 3 * math.sqrt(2 * p * (1 - p) / n) + 1 / n
+    assert scores["success_lower"] == clopper_pearson_lower(round(n * scores["success_rate"]), n)
+    spread = 3 * math.sqrt(2 / n) * max(exact["return_std"], 1.0)
+    assert abs(scores["return_mean"] - exact["return_mean"]) <= spread
+    if isinstance(task, Pendulum):
+        assert 0.5 < scores["success_rate"] < 1  # a figure that can move
+        assert abs(scores["stabilise_step_median"] - exact["stabilise_step_median"]) <= 10
+
+
+def test_score_policy_one_observation_at_a_time_equals_batched():
+    task = Pendulum()
+    batched = numpy_controller(SWING_UP, task)
+    env_id, kwargs = "torchrl_prorl/Pendulum-v1", {"episodes": 6, "horizon": 40, "seed": 3}
+    one = score_policy(lambda obs: batched(obs[None])[0], env_id, variation="drift", **kwargs)
+    assert one == score_policy(batched, env_id, batched=True, variation="drift", **kwargs)
+    assert one != score_policy(batched, env_id, batched=True, **kwargs)  # static
+    with pytest.raises(ValueError, match="env_id must be one of .'torchrl_prorl/CartPole-v1'"):
+        score_policy(batched, "Pendulum-v1")
 
 
 # -- validate ------------------------------------------------------------------------------------

@@ -1,6 +1,7 @@
 """torchrl_prorl: Proximal Reliability Optimization as TorchRL components."""
 from torchrl_prorl.data import LatinHypercubeSource, RandomRolloutSource
 from torchrl_prorl.envs import ProbabilisticEnv, SurrogateEnv, UncertainPhysics, make_gym_env
+from torchrl_prorl.evaluation import score_policy
 from torchrl_prorl.models import DynamicsModel, RewardModel
 from torchrl_prorl.policy import load_policy
 from torchrl_prorl.transforms import ReliabilityTransform, RewardShaping
@@ -29,4 +30,5 @@ __all__ = [
     "load_policy",
     "make_gym_env",
     "make_task",
+    "score_policy",
 ]

@@ -22,8 +22,9 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv, UncertainPhysics
+from torchrl_prorl.envs.gym_bridge import GYM_IDS
 from torchrl_prorl.evaluation.certificate import clopper_pearson_lower
-from torchrl_prorl.tasks import CartPole, Pendulum, Task, angle_normalize
+from torchrl_prorl.tasks import CartPole, Pendulum, Task, angle_normalize, make_task
 from torchrl_prorl.uncertainty import Uncertainty
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "Episodes",
     "run_episodes",
     "run_gym_episodes",
+    "score_policy",
     "success",
     "first_max_step",
     "stabilise_step",
@@ -612,6 +614,82 @@ def summarize(result: Episodes, task: Task, *, confidence: float = 0.95) -> dict
         summary.update(_stats("first_max_step", first_max))
         summary.update(_stats("stabilise_step", stabilise))
     return summary
+
+
+def score_policy(
+    policy: Callable[[np.ndarray], Any],
+    env_id: str,
+    *,
+    episodes: int = 100,
+    horizon: int | None = None,
+    seed: int = 0,
+    batched: bool = False,
+    confidence: float = 0.95,
+    **env_kwargs: Any,
+) -> dict[str, float]:
+    """Scores any gymnasium policy under Φ as this package's validation scores its own.
+
+    Runs ``episodes`` episodes, one on each sub-env of a ``SyncVectorEnv`` of
+    ``gym.make(env_id, **env_kwargs)``, with the φ and initial states that
+    :func:`run_episodes` draws with the same ``seed`` (as :func:`run_gym_episodes` does), and
+    returns their :func:`summarize`: ``success_rate``, ``success_lower`` (the Clopper-Pearson
+    bound at ``confidence``), the return's mean, std, 5th percentile, min and max and, for
+    Pendulum, the steps to the first maximum reward and to stabilisation (mean, median, 95th
+    percentile). Success and return use the paper's reward, not gymnasium's.
+
+    Args:
+        policy: maps an observation (a float32 array) to an action of the env's action space
+            (CartPole: 0 or 1; Pendulum: a torque array of shape ``(1,)``). With
+            ``batched=True`` it maps the ``[episodes, observation_dim]`` observations of a
+            step to a batch of actions instead, in one call.
+        env_id: one of :data:`~torchrl_prorl.envs.gym_bridge.GYM_IDS`, e.g.
+            ``"torchrl_prorl/Pendulum-v1"``.
+
+    Keyword Args:
+        episodes: the number of episodes (realizations of Φ).
+        horizon: the steps per episode; defaults to the task's (200).
+        seed: seed of the φ, initial-state and noise draws.
+        batched: whether ``policy`` takes the whole batch of observations.
+        confidence: the confidence of ``success_lower``.
+        env_kwargs: the keyword arguments of the id: ``uncertainty`` (Φ), ``variation``
+            (``"static"``, ``"drift"``, ``"abrupt"``), ``drift_std``, ``change_step``.
+
+    Examples:
+        >>> def balance(obs):  # push towards the side the pole leans to
+        ...     return int(obs[2] + 0.5 * obs[3] > 0)
+        >>> scores = score_policy(balance, "torchrl_prorl/CartPole-v1", episodes=20)
+        >>> scores["episodes"], 0.0 <= scores["success_lower"] <= scores["success_rate"]
+        (20, True)
+    """
+    if env_id not in GYM_IDS:
+        raise ValueError(f"env_id must be one of {sorted(GYM_IDS)}, got {env_id!r}")
+    _check_episodes(episodes)
+    task = make_task(GYM_IDS[env_id])
+    horizon = _check_horizon(task, horizon)
+
+    def make_env(noise_seed: int) -> gym.Env:
+        return gym.make(env_id, max_episode_steps=horizon, seed=noise_seed, **env_kwargs)
+
+    def act(observation: np.ndarray, first: bool) -> tuple[Any, torch.Tensor]:
+        if batched:
+            action = np.asarray(policy(observation))
+        else:
+            action = np.stack([np.asarray(policy(o)) for o in observation])
+        return action, torch.as_tensor(action)
+
+    result = _gym_episodes(
+        act,
+        make_env,
+        task,
+        env_kwargs.get("uncertainty"),
+        episodes=episodes,
+        horizon=horizon,
+        seed=seed,
+        params=None,
+        initial_state=None,
+        record=("state",),
+    )
+    return summarize(result, task, confidence=confidence)
 
 
 def validate(
