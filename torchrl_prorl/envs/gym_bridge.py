@@ -5,10 +5,14 @@ Final validation runs on gymnasium itself (DESIGN.md, "The real environment is g
 physical and environmental parameters on the unwrapped env, perturbs the applied control and
 returns the observation of the noisy measured state, with the same draws, measurement model and
 time variation as :class:`~torchrl_prorl.envs.ProbabilisticEnv`.
+
+Importing the package registers, for every task with a bridge, the gymnasium id
+``f"torchrl_prorl/{task.gym_id}"`` (:data:`GYM_IDS`), so that any gymnasium user can make the
+uncertain env by id: ``gym.make("torchrl_prorl/Pendulum-v1", variation="drift")``.
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import gymnasium as gym
 import numpy as np
@@ -18,10 +22,10 @@ from tensordict import TensorDict
 from torchrl.envs import GymWrapper
 
 from torchrl_prorl.envs.probabilistic import ProbabilisticEnv
-from torchrl_prorl.tasks import Task
+from torchrl_prorl.tasks import TASKS, Task, make_task
 from torchrl_prorl.uncertainty import Uncertainty
 
-__all__ = ["UncertainPhysics", "make_gym_env", "apply_physics", "apply_control"]
+__all__ = ["GYM_IDS", "UncertainPhysics", "make_gym_env", "apply_physics", "apply_control"]
 
 
 class _CartPoleBinding:
@@ -147,7 +151,22 @@ def apply_control(env: gym.Env, task: Task, control: float) -> Any:
     return _binding_for(env, task).apply_control(env.unwrapped, float(control))
 
 
-class UncertainPhysics(gym.Wrapper):
+class _NoiseBlocks:
+    """A noise drawn ``size`` steps at a time: a draw per step would cost more than the step."""
+
+    def __init__(self, draw: Callable[[tuple[int]], torch.Tensor], size: int = 256) -> None:
+        self._draw, self._size = draw, size
+        self._block: tuple[torch.Tensor, ...] = ()
+        self._next = size
+
+    def next(self) -> torch.Tensor:
+        if self._next == self._size:
+            self._block, self._next = self._draw((self._size,)).unbind(0), 0
+        self._next += 1
+        return self._block[self._next - 1]
+
+
+class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Gymnasium's own env for a task, under physics, noise and time variation drawn from Φ.
 
     On every :meth:`reset` φ (the task's physics parameters) is drawn from Φ and applied to the
@@ -158,13 +177,16 @@ class UncertainPhysics(gym.Wrapper):
     truncation are gymnasium's own (CartPole: 1 on every step; Pendulum: the cost of the state
     left); ``info`` carries what the paper's ``task.reward(state, control)`` needs.
 
+    The wrapper draws both noises from its generator 256 steps at a time (a draw per step would
+    cost more than gymnasium's step) and skips the φ update of a static episode.
+
     ``info`` holds ``"params"`` (the φ of the step, or of the episode at reset: a dict of
     floats), ``"state"`` (the true state, float64) and, after a step, ``"control"`` (the applied
     control, noise included, before gymnasium's clipping).
 
     Args:
         env: gymnasium's env for ``task.gym_id``, e.g. ``gym.make(task.gym_id)``.
-        task: the task.
+        task: the task, or its name in :data:`~torchrl_prorl.tasks.TASKS`.
         uncertainty: Φ; defaults to the task's paper preset.
 
     Keyword Args:
@@ -178,6 +200,11 @@ class UncertainPhysics(gym.Wrapper):
     giving every physics parameter, which sets the episode's φ instead of drawing it, and
     ``"state"``: the initial true state.
 
+    The wrapper records its constructor arguments, so ``gym.make(env.spec)`` recreates it and
+    ``gym.make_vec(..., wrappers=[lambda env: UncertainPhysics(env, task)])`` builds vector envs
+    whose sub-envs draw their own φ (each seeds its draws from torch's global generator unless
+    ``seed`` is given, and ``reset(seed=...)`` reseeds them).
+
     Examples:
         >>> import gymnasium as gym
         >>> from torchrl_prorl.tasks import CartPole
@@ -190,12 +217,19 @@ class UncertainPhysics(gym.Wrapper):
         >>> obs, reward, terminated, truncated, info = env.step(1)
         >>> obs.shape, obs.dtype
         ((4,), dtype('float32'))
+
+        The registered ids (:data:`GYM_IDS`) build it by name:
+
+        >>> env = gym.make("torchrl_prorl/Pendulum-v1", variation="drift")
+        >>> _, info = env.reset(seed=0)
+        >>> sorted(info["params"]), env.spec.max_episode_steps
+        (['g', 'l', 'm'], 200)
     """
 
     def __init__(
         self,
         env: gym.Env,
-        task: Task,
+        task: Task | str,
         uncertainty: Uncertainty | None = None,
         *,
         variation: str = "static",
@@ -203,7 +237,17 @@ class UncertainPhysics(gym.Wrapper):
         change_step: int = 100,
         seed: int | None = None,
     ) -> None:
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(
+            self,
+            task=task,
+            uncertainty=uncertainty,
+            variation=variation,
+            drift_std=drift_std,
+            change_step=change_step,
+            seed=seed,
+        )
+        gym.Wrapper.__init__(self, env)
+        task = make_task(task) if isinstance(task, str) else task
         self._binding = _binding_for(env, task)
         self.task = task
         # Φ's split, its draws and the time variation are exactly those of the torch env.
@@ -224,6 +268,7 @@ class UncertainPhysics(gym.Wrapper):
         )
         self._params: TensorDict | None = None
         self._t = 0
+        self._new_noise()
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -232,13 +277,13 @@ class UncertainPhysics(gym.Wrapper):
         params, state = options.pop("params", None), options.pop("state", None)
         if seed is not None:
             self._draws.set_seed(seed)
+            self._new_noise()
         _, info = self.env.reset(seed=seed, options=options or None)
         if params is None:
-            self._params = self._draws.draw_params(())
+            self._set_params(self._draws.draw_params(()))
         else:
-            self._params = self._given_params(params)
+            self._set_params(self._given_params(params))
         self._t = 0
-        self._apply_params()
         if state is not None:
             self.unwrapped.state = self._given_state(state)
         return self._observation(), self._info(info)
@@ -246,27 +291,37 @@ class UncertainPhysics(gym.Wrapper):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._params is None:
             raise RuntimeError("UncertainPhysics.step was called before reset")
-        self._params = self._draws.vary_params(self._params, torch.tensor([self._t]))
-        self._apply_params()
-        noise = self._draws.draw_control_noise(())
+        if self._draws.variation != "static":  # a static φ holds for the whole episode
+            self._set_params(self._draws.vary_params(self._params, torch.tensor([self._t])))
+        noise = self._control_noise.next()
         control = float(self.task.control(self._binding.action_tensor(action), noise))
         gym_action = self._binding.apply_control(self.unwrapped, control)
         _, reward, terminated, truncated, info = self.env.step(gym_action)
         self._t += 1
         return self._observation(), reward, terminated, truncated, self._info(info, control)
 
-    def _apply_params(self) -> None:
-        self._binding.apply_physics(self.unwrapped, self.task, self._params_dict())
+    def _new_noise(self) -> None:
+        draws, task = self._draws, self.task
 
-    def _params_dict(self) -> dict[str, float]:
-        return {n: self._params[n].item() for n in self.task.physics_parameters}
+        def measurement_offsets(shape: tuple[int]) -> torch.Tensor:
+            states = torch.zeros(*shape, task.state_dim, dtype=torch.float64)
+            return task.measurement_offset(draws.draw_observation_noise(shape), states)
+
+        self._control_noise = _NoiseBlocks(draws.draw_control_noise)
+        self._measurement_offset = _NoiseBlocks(measurement_offsets)
+
+    def _set_params(self, params: TensorDict) -> None:
+        self._params = params
+        self._params_dict = {n: params[n].item() for n in self.task.physics_parameters}
+        self._binding.apply_physics(self.unwrapped, self.task, self._params_dict)
 
     def _observation(self) -> np.ndarray:
         state = torch.as_tensor(self.unwrapped.state, dtype=torch.float64)
-        return self._draws.measure(state).numpy().astype(np.float32)
+        observation = self.task.observe_clean(state + self._measurement_offset.next())
+        return observation.numpy().astype(np.float32)
 
     def _info(self, info: dict[str, Any], control: float | None = None) -> dict[str, Any]:
-        info = {**info, "params": self._params_dict(), "state": np.array(self.unwrapped.state)}
+        info = {**info, "params": dict(self._params_dict), "state": np.array(self.unwrapped.state)}
         if control is not None:
             info["control"] = control
         return info
@@ -315,3 +370,30 @@ def make_gym_env(task: Task, uncertainty: Uncertainty | None = None, **kwargs) -
         torch.Size([3, 1])
     """
     return GymWrapper(UncertainPhysics(gym.make(task.gym_id), task, uncertainty, **kwargs))
+
+
+#: The gymnasium ids registered on import, each mapped to the name of its task in
+#: :data:`~torchrl_prorl.tasks.TASKS`: ``"torchrl_prorl/CartPole-v1"``,
+#: ``"torchrl_prorl/Pendulum-v1"``.
+GYM_IDS: dict[str, str] = {
+    f"torchrl_prorl/{cls.gym_id}": name for name, cls in TASKS.items() if cls.gym_id in _BINDINGS
+}
+
+
+def _make_registered(task: str, render_mode: str | None = None, **kwargs) -> UncertainPhysics:
+    """The entry point of the ids in :data:`GYM_IDS`: the bare gymnasium env under Φ."""
+    # the task goes by name: gymnasium compares a recreated env's arguments with the recorded ones
+    env = _BINDINGS[TASKS[task].gym_id].env_class(render_mode=render_mode)
+    return UncertainPhysics(env, task, **kwargs)
+
+
+for _id, _task in GYM_IDS.items():
+    if _id in gym.registry:  # the module was imported twice (as doctests may do)
+        continue
+    # The paper's horizon (200 steps) truncates the episode; gymnasium's CartPole-v1 allows 500.
+    gym.register(
+        _id,
+        entry_point=f"{__name__}:_make_registered",
+        kwargs={"task": _task},
+        max_episode_steps=TASKS[_task].horizon,
+    )
