@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> dict:
     torch.manual_seed(args.seed)
 
     rates: dict = {}
-    for task, kind, n in tqdm(list(cases()), desc="env throughput", leave=False):
+    for task, kind, n in tqdm(list(cases()), desc="env throughput", leave=False, disable=None):
         step, close = make_stepper(task, kind, n, args.seed)
         rate = steps_per_second(step, n, args.duration, args.warmup)
         close()

@@ -228,7 +228,7 @@ def train_ppo(
     history: list[dict[str, float]] = []
     if cfg.resume and history_path.is_file():
         history = [h for h in json.loads(history_path.read_text()) if h["iteration"] <= start_iter]
-    pbar = tqdm.tqdm(total=total, initial=start_iter, desc="PPO iterations")
+    pbar = tqdm.tqdm(total=total, initial=start_iter, desc="PPO iterations", disable=None)  # silent off a terminal
     data_iter = iter(collector)
     stop = total
     if cfg.checkpoint.stop_after > 0:

@@ -144,7 +144,7 @@ def run_sac(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, f
     history: list[dict[str, float]] = []
     iterations = -(-cfg.collector.total_frames // cfg.collector.frames_per_batch)
     frames = updates = 0
-    pbar = tqdm.tqdm(total=iterations, desc="SAC batches")
+    pbar = tqdm.tqdm(total=iterations, desc="SAC batches", disable=None)  # silent off a terminal
     for it, data in enumerate(collector):
         torch.set_num_threads(cfg.threads)  # the collector's env close resets it
         replay.extend(data.select(*SAC_KEYS).reshape(-1))

@@ -4,8 +4,8 @@ from __future__ import annotations
 import torch
 from scipy.stats import qmc
 from tensordict import TensorDict
-from tqdm.auto import tqdm
 
+from torchrl_prorl._progress import progress_bar
 from torchrl_prorl.data.storage import TransitionSource, make_transitions
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
@@ -89,7 +89,7 @@ class LatinHypercubeSource(TransitionSource):
         """Maps unit-cube points ``u`` ``[n, len(columns)]`` to transitions of the exact physics.
 
         Keyword Args:
-            progress: show a tqdm progress bar over the chunks.
+            progress: show a progress bar over the chunks when the output is a terminal.
         """
         if u.ndim != 2 or u.shape[1] != len(self.columns):
             raise ValueError(
@@ -97,8 +97,8 @@ class LatinHypercubeSource(TransitionSource):
                 f"got {tuple(u.shape)}"
             )
         chunks = []
-        with tqdm(total=u.shape[0], desc=f"LHS {self.task.name}", unit="step",
-                  disable=not progress) as bar:
+        with progress_bar(total=u.shape[0], desc=f"LHS {self.task.name}", unit="step",
+                          progress=progress) as bar:
             for chunk in u.double().split(self.chunk_size):
                 chunks.append(self._transitions(chunk))
                 bar.update(chunk.shape[0])

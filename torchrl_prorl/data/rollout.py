@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDict
-from tqdm.auto import tqdm
 
+from torchrl_prorl._progress import progress_bar
 from torchrl_prorl.data.storage import TransitionSource, make_transitions
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
@@ -80,8 +80,8 @@ class RandomRolloutSource(TransitionSource):
         params = self._draw(self.dynamics_uncertainty, B)
         t = torch.zeros(B, dtype=torch.int64)
         steps, collected = [], 0
-        with tqdm(total=n, desc=f"random rollouts {self.task.name}", unit="step",
-                  disable=not progress) as bar:
+        with progress_bar(total=n, desc=f"random rollouts {self.task.name}", unit="step",
+                          progress=progress) as bar:
             while collected < n:
                 action = self._random_action(B)
                 noise = self._draw(self.control_uncertainty, B)[self.task.control_noise]

@@ -198,7 +198,8 @@ class TransitionSource(ABC):
             n: the number of transitions, N >= 1.
 
         Keyword Args:
-            progress: show a tqdm progress bar over the exact-physics steps.
+            progress: show a progress bar over the exact-physics steps when the output is a
+                terminal.
         """
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise ValueError(f"n (the number of transitions) must be an int >= 1, got {n!r}")
@@ -240,7 +241,7 @@ class TransitionSource(ABC):
 
         Keyword Args:
             overwrite: replace a dataset already saved at ``path``.
-            progress: show a progress bar.
+            progress: show a progress bar when the output is a terminal.
             **buffer_kwargs: passed to :class:`~torchrl.data.ReplayBuffer`
                 (``batch_size``, ``sampler``, ...).
 

@@ -14,9 +14,8 @@ from tensordict import TensorDictBase
 from torch import nn
 from torchrl.data import ReplayBuffer
 from torchrl.modules import MLP
-from tqdm.auto import tqdm
-
 from torchrl_prorl._io import atomic_torch_save
+from torchrl_prorl._progress import progress_bar
 from torchrl_prorl.tasks import Task, angle_normalize, make_task
 
 __all__ = ["DynamicsModel", "RewardModel", "FitReport"]
@@ -236,7 +235,7 @@ class _TaskRegressor(nn.Module):
                 ``None`` keeps the current setting. Small batches through a small network gain
                 nothing from more threads and, on cores shared with other processes, run many
                 times slower with them.
-            progress: show a tqdm progress bar over epochs.
+            progress: show a progress bar over epochs when the output is a terminal.
 
         Returns:
             a :class:`FitReport`, with the held-out normalised RMSE of every target.
@@ -286,7 +285,7 @@ class _TaskRegressor(nn.Module):
             )
             curve, held_curve = [], []
             desc = f"fit {type(self).__name__}({self.task.name})"
-            bar = tqdm(range(epochs), desc=desc, disable=not progress)
+            bar = progress_bar(range(epochs), desc=desc, progress=progress)
             for _ in bar:
                 total = torch.zeros((), dtype=x.dtype)
                 for idx in train[torch.randperm(len(train), generator=generator)].split(batch_size):
