@@ -259,6 +259,36 @@ def test_repr_names_every_parameter_with_its_kind():
         assert type(p.distribution).__name__ in matching[0], name
 
 
+
+def test_repr_writes_numbers_as_a_person_would():
+    text = repr(CartPole().default_uncertainty())
+    # masspole's interval is 0.1 * 0.1 and 1.9 * 0.1 in floating point
+    assert "TruncatedNormal(mean=0.1, std=0.0333, low=0.01, high=0.19)," in text
+    assert "TruncatedNormal(mean=0, std=0.1)," in text  # no infinite bounds
+    assert not re.search(r"\d{7,}", text), text
+
+
+@pytest.mark.parametrize(
+    "distribution",
+    [TruncatedNormal(1.0, 1 / 3, 0.1, 1.9), TruncatedNormal(0.0, 0.01), Uniform(-0.5, 2.0),
+     Fixed(9.8)],
+)
+def test_distribution_repr_rebuilds_it(distribution):
+    namespace = {"TruncatedNormal": TruncatedNormal, "Uniform": Uniform, "Fixed": Fixed}
+    rebuilt = eval(repr(distribution), namespace)
+    assert type(rebuilt) is type(distribution)
+    for field in ("low", "high", "std", "nominal"):
+        assert math.isclose(getattr(rebuilt, field), getattr(distribution, field), rel_tol=1e-11)
+
+
+def test_parameter_repr_is_its_constructor_call():
+    p = Parameter("mass", TruncatedNormal(1.0, 0.333, 0.1, 1.9), "physical")
+    assert repr(p) == (
+        "Parameter('mass', TruncatedNormal(mean=1, std=0.333, low=0.1, high=1.9), 'physical')"
+    )
+    assert eval(repr(p), {"Parameter": Parameter, "TruncatedNormal": TruncatedNormal}) == p
+
+
 # -- the tasks' presets ---------------------------------------------------------------------
 
 _NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?")

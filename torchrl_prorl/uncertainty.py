@@ -56,6 +56,11 @@ def _check_finite(name: str, what: str, value: float, allow_inf: bool = False) -
     return value
 
 
+def _number(value: float) -> str:
+    # 12 significant digits drop float noise (0.1 * 0.1 -> 0.01) and keep any digit a user typed
+    return f"{value:.12g}"
+
+
 @dataclass(frozen=True)
 class TruncatedNormal:
     """A normal distribution N(mean, std²) truncated to ``[low, high]``.
@@ -77,6 +82,8 @@ class TruncatedNormal:
         (True, 1.0)
         >>> mass.icdf(torch.tensor([0.5])).item()  # the median of a symmetric interval
         1.0
+        >>> mass, TruncatedNormal(0.0, 0.1)  # an untruncated normal shows no bounds
+        (TruncatedNormal(mean=1, std=0.333, low=0.1, high=1.9), TruncatedNormal(mean=0, std=0.1))
     """
 
     mean: float
@@ -101,6 +108,12 @@ class TruncatedNormal:
     @property
     def nominal(self) -> float:
         return self.mean
+
+    def __repr__(self) -> str:
+        fields = [f"mean={_number(self.mean)}", f"std={_number(self.std)}"]
+        fields += [f"{k}={_number(v)}" for k, v in (("low", self.low), ("high", self.high))
+                   if not math.isinf(v)]
+        return f"{type(self).__name__}({', '.join(fields)})"
 
     @cached_property
     def _cdf_bounds(self) -> tuple[float, float]:
@@ -142,6 +155,8 @@ class Uniform:
         >>> u = Uniform(0.5, 1.5)
         >>> u.nominal, u.icdf(torch.tensor([0.0, 1.0])).tolist()
         (1.0, [0.5, 1.5])
+        >>> u
+        Uniform(low=0.5, high=1.5)
     """
 
     low: float
@@ -158,6 +173,9 @@ class Uniform:
     @property
     def nominal(self) -> float:
         return 0.5 * (self.low + self.high)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(low={_number(self.low)}, high={_number(self.high)})"
 
     @property
     def std(self) -> float:
@@ -184,6 +202,8 @@ class Fixed:
         >>> from torchrl_prorl.uncertainty import Fixed
         >>> Fixed(9.8).sample((3,), None, torch.float64, "cpu").tolist(), Fixed(9.8).std
         ([9.8, 9.8, 9.8], 0.0)
+        >>> Fixed(0.1 + 0.2)
+        Fixed(0.3)
     """
 
     value: float
@@ -194,6 +214,9 @@ class Fixed:
     @property
     def nominal(self) -> float:
         return self.value
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({_number(self.value)})"
 
     std = 0.0
     low = property(lambda self: self.value)
@@ -226,6 +249,9 @@ class Parameter:
         >>> p = Parameter("masspole", TruncatedNormal(0.1, 0.0333, 0.01, 0.19), "physical")
         >>> p.kind is Kind.PHYSICAL, p.distribution.nominal
         (True, 0.1)
+        >>> from torchrl_prorl.uncertainty import Uniform
+        >>> Parameter("push", Uniform(-1.0, 1.0), Kind.CONTROL)
+        Parameter('push', Uniform(low=-1, high=1), 'control')
     """
 
     name: str
@@ -240,6 +266,9 @@ class Parameter:
             )
         object.__setattr__(self, "kind", Kind(self.kind))
         self.distribution.validate(self.name)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r}, {self.distribution!r}, {self.kind.value!r})"
 
 
 class Uncertainty:
@@ -257,6 +286,10 @@ class Uncertainty:
         torch.Size([4])
         >>> phi.nominal()["g"].item()
         9.8...
+        >>> phi
+        Uncertainty(
+          g  environmental  TruncatedNormal(mean=9.8, std=0.03, low=9.65, high=9.95),
+        )
     """
 
     def __init__(self, parameters: Iterable[Parameter]) -> None:
@@ -388,11 +421,14 @@ class Uncertainty:
         return axes[0], axes[1], td
 
     def __repr__(self) -> str:
-        lines = [f"{type(self).__name__}("]
-        for p in self.parameters.values():
-            lines.append(f"  {p.name} [{p.kind.value}]: {p.distribution},")
-        lines.append(")")
-        return "\n".join(lines)
+        params = self.parameters.values()
+        name_width = max((len(p.name) for p in params), default=0)
+        kind_width = max((len(p.kind.value) for p in params), default=0)
+        lines = [
+            f"  {p.name:<{name_width}}  {p.kind.value:<{kind_width}}  {p.distribution!r},"
+            for p in params
+        ]
+        return "\n".join([f"{type(self).__name__}(", *lines, ")"])
 
 
 def truncated_relative(mean: float, rel_std: float, lo: float = 0.1, hi: float = 1.9) -> TruncatedNormal:
