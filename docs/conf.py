@@ -1,4 +1,8 @@
-"""Sphinx configuration: API reference from ``__all__``, tutorials run by sphinx-gallery."""
+"""Sphinx configuration: API reference from ``__all__``, tutorials run by sphinx-gallery.
+
+The built site is self-contained: MathJax is served from its ``_static`` folder, so the
+equations render with no network (``tests/test_docs_browser.py`` checks it in Chromium).
+"""
 from __future__ import annotations
 
 import os
@@ -29,6 +33,7 @@ extensions = [
     "sphinx.ext.napoleon",
     "sphinx.ext.intersphinx",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax 3 copied into _static, no CDN
     "sphinx.ext.viewcode",
     "sphinx_gallery.gen_gallery",
     "apigen",
@@ -67,14 +72,24 @@ sphinx_gallery_conf = {
     "reset_modules": (),
     "remove_config_comments": True,
     "show_memory": False,
+    "write_computation_times": False,  # its pages load jQuery from a CDN, and readers need none
 }
 
 # -- output ------------------------------------------------------------------------------------
-html_theme = "alabaster"
-html_static_path: list[str] = []
+html_theme = "pydata_sphinx_theme"  # the theme PyTorch's and TorchRL's documentation build on
+html_title = "torchrl_prorl"
+html_static_path = ["_static"]
+html_css_files = ["prorl.css"]
 html_theme_options = {
-    "description": "PRO-RL as TorchRL components",
-    "fixed_sidebar": True,
-    "page_width": "1100px",
-    "sidebar_width": "240px",
+    "navbar_align": "left",
+    "header_links_before_dropdown": 5,
+    "show_toc_level": 2,
+    "navigation_with_keys": False,
+    # the results page: its wide tables get the width of the page outline
+    "secondary_sidebar_items": {"**": ["page-toc"], "results": []},
+    "footer_start": ["copyright"],
+    "footer_end": ["sphinx-version"],
 }
+# pages without children of their own: no empty section navigation, the text gets the width
+html_sidebars = {page: [] for page in ("index", "concepts", "results")}
+html_show_sourcelink = False
