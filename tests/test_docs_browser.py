@@ -74,11 +74,15 @@ class Chromium:
         os.close(to_browser)
         os.close(from_browser)
         self._buffer, self._events, self._next_id = b"", [], 0
-        target = self.call("Target.createTarget", url="about:blank")["targetId"]
-        self.session = self.call("Target.attachToTarget", targetId=target, flatten=True)[
-            "sessionId"
-        ]
-        self.call("Page.enable", sessionId=self.session)
+        try:
+            target = self.call("Target.createTarget", url="about:blank")["targetId"]
+            self.session = self.call("Target.attachToTarget", targetId=target, flatten=True)[
+                "sessionId"
+            ]
+            self.call("Page.enable", sessionId=self.session)
+        except BaseException:
+            self._stop()
+            raise
 
     def _receive(self) -> dict:
         while b"\0" not in self._buffer:
@@ -120,15 +124,19 @@ class Chromium:
         return value["result"]["value"]
 
     def close(self) -> None:
+        """Asks Chromium to quit; kills it if it has not within 10 s."""
         try:
             self.call("Browser.close")
+            self.process.wait(timeout=10)
         finally:
-            try:
-                self.process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-            os.close(self._in)
-            os.close(self._out)
+            self._stop()
+
+    def _stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+        os.close(self._in)
+        os.close(self._out)
 
 
 @pytest.fixture(scope="module")
@@ -141,12 +149,14 @@ def site() -> Path:
 
 @pytest.fixture(scope="module")
 def pages(site, tmp_path_factory) -> dict[str, dict]:
-    """What the browser shows of every page with math and of the tutorials."""
+    """What the browser shows of every page with math or images."""
     binary = shutil.which("chromium") or shutil.which("chromium-browser")
     if binary is None:
         pytest.fail("no chromium on PATH (Debian: apt-get install chromium)")
-    with_math = [p for p in site.rglob("*.html") if 'class="math' in p.read_text("utf-8")]
-    paths = sorted({*with_math, site / "index.html", *site.glob("auto_tutorials/*.html")})
+    paths = [
+        page for page in sorted(site.rglob("*.html"))
+        if any(mark in page.read_text("utf-8") for mark in ('class="math', "<img "))
+    ]
     browser = Chromium(binary, tmp_path_factory.mktemp("chromium-profile"))
     try:
         return {p.relative_to(site).as_posix(): browser.open(p) for p in paths}
