@@ -82,14 +82,9 @@ html_static_path = ["_static"]
 html_css_files = ["prorl.css"]
 html_theme_options = {
     "navbar_align": "left",
-    "header_links_before_dropdown": 5,
     "show_toc_level": 2,
-    "navigation_with_keys": False,
     # the results page: its wide tables get the width of the page outline
     "secondary_sidebar_items": {"**": ["page-toc"], "results": []},
-    "footer_start": ["copyright"],
-    "footer_end": ["sphinx-version"],
 }
 # pages without children of their own: no empty section navigation, the text gets the width
 html_sidebars = {page: [] for page in ("index", "concepts", "results")}
-html_show_sourcelink = False
