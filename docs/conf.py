@@ -50,6 +50,9 @@ autosummary_imported_members = False
 autodoc_member_order = "bysource"
 autodoc_typehints = "signature"
 autodoc_class_signature = "mixed"
+# page titles and outlines name an object as a reader looks it up: "sample()", not
+# "Uncertainty.sample()" (the title template is _templates/item.rst)
+toc_object_entries_show_parents = "hide"
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_ivar = True  # "Attributes:" as fields: no second description of a documented member
