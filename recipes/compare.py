@@ -3,6 +3,7 @@
     python recipes/compare.py                      # the methods study, 3 seeds, both tasks
     python recipes/compare.py --study ablations    # the ablation sweeps
     python recipes/compare.py --jobs 2 --threads 1 # two runs at a time, one thread each
+    python recipes/compare.py --policies mlp history   # every method with both policy classes
 
 Every run is one recipe invocation (``prorl/``, ``baselines/``) in its own directory under
 ``<root>/runs`` (the studies share PRO-RL's default runs); a run whose ``metrics.json`` exists
@@ -55,11 +56,20 @@ class Row:
     runs: list[dict] = field(default_factory=list)
 
 
+METHODS = ("PRO-RL", "PPO nominal", "PPO DR", "EPOpt-PPO")
+POLICIES = ("mlp", "history")
+
+
 def _methods(task: str) -> list[tuple[str, str, tuple[str, ...], bool]]:
     rows = [("PRO-RL", f"prorl/{task}.py", (), False)]
     rows += [(name, f"baselines/{task}.py", (f"method={m}",), True) for name, m in
              (("PPO nominal", "nominal"), ("PPO DR", "dr"), ("EPOpt-PPO", "epopt"))]
     return rows
+
+
+def _with_policy(name: str, policy: str) -> str:
+    """A method's row name with its policy class (the memoryless MLP keeps the plain name)."""
+    return name if policy == "mlp" else f"{name} ({policy})"
 
 
 def _references(task: str) -> list[tuple[str, tuple[str, ...]]]:
@@ -69,12 +79,15 @@ def _references(task: str) -> list[tuple[str, tuple[str, ...]]]:
             ("swing-up + LQR (oracle)", ("controller=swing_up", "oracle=true"))]
 
 
-def methods_study(tasks, seeds, methods) -> list[Run]:
+def methods_study(tasks, seeds, methods, policies=("mlp",)) -> list[Run]:
     runs = []
     for task in tasks:
         for name, script, overrides, real in _methods(task):
-            if name in methods:
-                runs += [Run(name, task, script, overrides, s, real_frames=real) for s in seeds]
+            if name not in methods:
+                continue
+            for policy in policies:
+                row, kind = _with_policy(name, policy), (f"policy={policy}",)
+                runs += [Run(row, task, script, overrides + kind, s, real_frames=real) for s in seeds]
         if "references" in methods:
             for name, overrides in _references(task):
                 runs.append(Run(name, task, "baselines/reference.py", (f"task={task}", *overrides), 0))
@@ -103,13 +116,25 @@ ABLATIONS = [
     ("next state", "mode (paper)", "pendulum", ("reliability.next_state=mode",)),
     ("estimator", "empirical (default)", "cartpole", ()),
     ("estimator", "kde", "cartpole", ("reliability.estimator=kde",)),
+    ("window", "mlp (no history)", "pendulum", ()),
+    ("window", "H = 4", "pendulum", ("policy=history", "policy.window=4")),
+    ("window", "H = 8", "pendulum", ("policy=history", "policy.window=8")),
+    ("window", "H = 16", "pendulum", ("policy=history", "policy.window=16")),
+    ("realizations", "all of Φ (Eq. 6, default)", "pendulum", ()),
+    ("realizations", "around φ, s = 0.1", "pendulum", ("env.realization_spread=0.1",)),
+    ("realizations", "the episode's φ, s = 0", "pendulum", ("env.realization_spread=0.0",)),
+    ("data", "N = 2000", "pendulum", ("data.n=2000",)),
+    ("data", "N = 5000", "pendulum", ("data.n=5000",)),
+    ("data", "N = 10000", "pendulum", ("data.n=10000",)),
+    ("data", "N = 20000 (default)", "pendulum", ()),
+    ("data", "N = 50000", "pendulum", ("data.n=50000",)),
 ]
 
 
-def ablations_study(tasks, seeds) -> list[Run]:
+def ablations_study(tasks, seeds, groups=None) -> list[Run]:
     runs = []
     for group, row, task, overrides in ABLATIONS:
-        if task in tasks:
+        if task in tasks and (groups is None or group in groups):
             # a default row is the methods study's PRO-RL run, shared by every group that holds it
             name = "PRO-RL" if not overrides else f"{group}: {row}"
             runs += [Run(name, task, f"prorl/{task}.py", overrides, s, group=group, label=row) for s in seeds]
@@ -333,7 +358,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--study", choices=("methods", "ablations"), default="methods")
     parser.add_argument("--tasks", nargs="+", default=["cartpole", "pendulum"], choices=["cartpole", "pendulum"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--methods", nargs="+", default=["PRO-RL", "PPO nominal", "PPO DR", "EPOpt-PPO", "references"])
+    parser.add_argument("--methods", nargs="+", default=[*METHODS, "references"])
+    parser.add_argument("--groups", nargs="+", help="only these ablation groups (ablations study)")
+    parser.add_argument("--policies", nargs="+", default=["mlp"], choices=POLICIES,
+                        help="the policy classes every method is trained with (methods study)")
     parser.add_argument("--root", type=Path, default=Path("outputs/compare"))
     parser.add_argument("--jobs", type=int, default=1, help="runs at a time")
     parser.add_argument("--threads", type=int, default=2, help="torch threads of each run")
@@ -346,9 +374,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown methods {sorted(unknown)}; choose from {sorted(known)}")
     root = args.root
     if args.study == "methods":
-        runs = methods_study(args.tasks, args.seeds, args.methods)
+        runs = methods_study(args.tasks, args.seeds, args.methods, args.policies)
     else:
-        runs = ablations_study(args.tasks, args.seeds)
+        groups = {g for g, *_ in ABLATIONS}
+        if args.groups and (unknown := set(args.groups) - groups):
+            parser.error(f"unknown ablation groups {sorted(unknown)}; choose from {sorted(groups)}")
+        runs = ablations_study(args.tasks, args.seeds, args.groups)
     jobs: dict[tuple, Run] = {}  # a run shared by several rows runs once
     for run in runs:
         jobs.setdefault((run.row, run.task, run.seed), run)

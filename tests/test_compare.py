@@ -51,7 +51,8 @@ def test_methods_study_tabulates_every_seed_of_every_method(tmp_path):
 
 
 def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
-    proc = compare(tmp_path, "--study", "ablations", "--tasks", "pendulum", "--seeds", "0")
+    proc = compare(tmp_path, "--study", "ablations", "--tasks", "pendulum", "--seeds", "0",
+                   "--groups", "threshold", "window", "realizations")
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = json.loads((tmp_path / "ablations.json").read_text())["rows"]
     threshold = [r["row"] for r in rows if r["group"] == "threshold"]
@@ -59,7 +60,9 @@ def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
     sys.path.insert(0, str(RECIPES))
     from compare import ABLATIONS
 
-    default_rows = {(g, row) for g, row, task, overrides in ABLATIONS if task == "pendulum" and not overrides}
+    groups = ("threshold", "window", "realizations")
+    default_rows = {(g, row) for g, row, task, overrides in ABLATIONS
+                    if task == "pendulum" and not overrides and g in groups}
     defaults = [r for r in rows if (r["group"], r["row"]) in default_rows]
     assert len(defaults) == len({g for g, _ in default_rows}) > 1
     assert len({json.dumps(r["static_{n}/success_rate"]) for r in defaults}) == 1  # one shared run
@@ -68,9 +71,24 @@ def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
     config = (tmp_path / "runs/pendulum/threshold__r_th___-0.001/seed0/config.yaml").read_text()
     assert "threshold: -0.001" in config
     assert (tmp_path / "ablations.png").stat().st_size > 0
+    config = (tmp_path / "runs/pendulum/window__H___4/seed0/config.yaml").read_text()
+    assert "kind: history" in config and "window: 4" in config
 
 
-def test_unknown_method_is_refused():
+def test_methods_study_trains_every_method_with_each_policy_class(tmp_path):
+    proc = compare(tmp_path, "--tasks", "pendulum", "--seeds", "0", "--methods", "PRO-RL", "PPO DR",
+                   "--policies", "mlp", "history")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = {r["row"] for r in json.loads((tmp_path / "methods.json").read_text())["rows"]}
+    assert rows == {"PRO-RL", "PRO-RL (history)", "PPO DR", "PPO DR (history)"}
+    for row, kind in (("PRO-RL", "mlp"), ("PPO_DR__history_", "history")):
+        assert f"kind: {kind}" in (tmp_path / f"runs/pendulum/{row}/seed0/config.yaml").read_text()
+
+
+def test_unknown_method_and_group_are_refused():
     proc = subprocess.run([sys.executable, str(RECIPES / "compare.py"), "--methods", "SAC"],
                           capture_output=True, text=True)
     assert proc.returncode != 0 and "unknown methods" in proc.stderr
+    proc = subprocess.run([sys.executable, str(RECIPES / "compare.py"), "--study", "ablations", "--groups", "lr"],
+                          capture_output=True, text=True)
+    assert proc.returncode != 0 and "unknown ablation groups ['lr']" in proc.stderr
