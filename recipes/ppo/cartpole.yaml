@@ -13,7 +13,7 @@ resume: false        # continue the run in the output directory from its checkpo
 overwrite: false     # allow reusing an output directory that holds another run
 
 env:
-  num_envs: 16               # envs stepped in parallel
+  num_envs: 128              # envs stepped in parallel (B x K = 32k surrogate rows a step)
   max_steps: 200
 
 network:
@@ -23,7 +23,7 @@ network:
   critic_params: false       # the critic also reads the episode's true φ (asymmetric actor-critic)
 
 collector:
-  frames_per_batch: 3200     # num_envs x the steps of each env per batch
+  frames_per_batch: 3200     # num_envs x 25 steps of each env per batch; episodes run on
   reset_each_batch: false    # true: every batch starts new episodes (EPOpt ranks whole ones)
   total_frames: 160000
 
@@ -32,7 +32,7 @@ loss:
   gae_lambda: 0.95
   clip_epsilon: 0.2
   ppo_epochs: 10
-  mini_batch_size: 256
+  mini_batch_size: 400      # 8 minibatches an epoch
   entropy_coeff: 0.01
   critic_coeff: 0.5
   loss_critic_type: smooth_l1
