@@ -40,6 +40,14 @@ def deterministic_policy(td: TensorDict) -> TensorDict:
     return td
 
 
+def fixed_action(env: ProbabilisticEnv) -> torch.Tensor:
+    """A constant valid action: zero torque, or a push left (a one-hot zero is no action)."""
+    action = env.action_spec.zero()
+    if env.task.discrete:
+        action[..., 0] = 1
+    return action
+
+
 def run(env: ProbabilisticEnv, steps: int, td: TensorDict | None = None) -> TensorDict:
     """Random actions for ``steps`` steps without resets; the stacked step tensordicts."""
     td = env.reset() if td is None else td
@@ -230,7 +238,7 @@ def test_k_fresh_draws_differ_from_each_other_and_between_steps(task):
     state = torch.zeros(4, env.task.state_dim)
     state[:, 0] = torch.tensor([-0.04, -0.01, 0.02, 0.05])
     td = env.reset(TensorDict(state=state, batch_size=(4,)), set_state=True)
-    td["action"] = env.action_spec.zero()
+    td["action"] = fixed_action(env)
     first = env.step(td.clone())["next", "realizations", "state"]
     second = env.step(td.clone())["next", "realizations", "state"]
     same = (first.unsqueeze(-2) == first.unsqueeze(-3)).all(-1)  # [B, K, K]
@@ -323,10 +331,10 @@ def test_control_noise_has_its_std(task):
     )
     zero = TensorDict(state=torch.zeros(N, t.state_dim, dtype=torch.float64), batch_size=(N,))
     td = env.reset(zero, set_state=True)
-    td["action"] = env.action_spec.zero()
+    td["action"] = fixed_action(env)
     nxt = env.step(td)["next", "state"][:, 1]  # a velocity, linear in the control from rest
     params = env.uncertainty.nominal((1,), dtype=torch.float64)
-    u0 = t.control(env.action_spec.zero()[:1], torch.zeros(1, dtype=torch.float64))
+    u0 = t.control(fixed_action(env)[:1], torch.zeros(1, dtype=torch.float64))
     gain = (t.step(zero["state"][:1], u0 + 1, params) - t.step(zero["state"][:1], u0, params))[0, 1]
     std = env.uncertainty[t.control_noise].distribution.std
     torch.testing.assert_close((nxt.std() / gain.abs()).item(), std, **NOISE_TOLERANCE)
@@ -462,7 +470,7 @@ def test_collector_with_step_counter_and_reward_sum(task, K, random_policy):
             {"variation": "sudden"},
             r"variation must be one of \('static', 'drift', 'abrupt'\), got 'sudden'",
         ),
-        ({"batch_size": (2, 3)}, r"batch_size must be \(\) or \(B,\), got \(2, 3\)"),
+        ({"batch_size": (2, 3)}, r"batch_size must be \(\) or \(B,\) with B >= 1, got \(2, 3\)"),
         (
             {"dtype": torch.float16},
             "dtype must be torch.float32 or torch.float64, got torch.float16",
@@ -545,3 +553,52 @@ def test_a_state_of_the_wrong_size_or_dtype_is_rejected(task):
         match=rf"floating-point tensor, got a torch.int64 tensor of shape \(4, {d}\)",
     ):
         env.step(td.clone().set("state", torch.zeros(4, d, dtype=torch.int64)))
+
+
+# -- bad input at the env's boundaries (issue 13) ---------------------------------------------
+
+
+def test_reset_rejects_negated_or_nonfinite_params():
+    env = make_env("pendulum", batch_size=(3,))
+    params = env.uncertainty.select("physical", "environmental").nominal((3,))
+    params["l"] = -params["l"]
+    with pytest.raises(ValueError, match=r"reset params 'l' of pendulum must be finite and > 0, got \[-1.0"):
+        env.reset(TensorDict(params=params, batch_size=(3,)))
+    params["l"] = torch.tensor([1.0, float("nan"), 1.0])
+    with pytest.raises(ValueError, match=r"'l' of pendulum must be finite and > 0, got \[nan\]"):
+        env.reset(TensorDict(params=params, batch_size=(3,)))
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_reset_rejects_a_nonfinite_state_to_set(task):
+    env = make_env(task, batch_size=(2,))
+    state = torch.zeros(2, env.task.state_dim)
+    state[1, 0] = float("nan")
+    with pytest.raises(ValueError, match=r"state given to reset\(set_state=True\) must be finite, got \[nan\]"):
+        env.reset(TensorDict(state=state, batch_size=(2,)), set_state=True)
+
+
+def test_step_before_reset_says_what_is_missing():
+    env = make_env("cartpole", batch_size=(2,))
+    td = TensorDict(action=fixed_action(env), batch_size=(2,))
+    with pytest.raises(KeyError, match=r"missing \['state', 'params', 't'\]: step the tensordict reset"):
+        env.step(td)
+
+
+@pytest.mark.parametrize("batch_size", [(0,), (-1,)])
+def test_an_empty_or_negative_batch_is_rejected(batch_size):
+    with pytest.raises(ValueError, match=rf"B >= 1, got \({batch_size[0]},\)"):
+        make_env("pendulum", batch_size=batch_size)
+
+
+def test_a_nan_state_is_never_reliable_on_the_exact_env():
+    from torchrl_prorl.transforms import ReliabilityTransform
+
+    env = make_env("cartpole", batch_size=(2,), num_realizations=8)
+    env = TransformedEnv(env, ReliabilityTransform(1.0, next_state="env"))
+    td = env.reset()
+    td["state"][0] = float("nan")  # a state reached by stepping a NaN in (today: reward 1, alive)
+    td["action"] = fixed_action(env)
+    nxt = env.step(td)["next"]
+    assert nxt["terminated"][:, 0].tolist() == [True, False]
+    assert nxt["reward"][0].item() == 0.0 and nxt["task_reward"][0].item() == 0.0

@@ -80,7 +80,7 @@ def test_empirical_reliability_counts_ties_as_reliable():
 @pytest.mark.parametrize(
     "kwargs, error, message",
     [
-        ({"threshold": float("nan")}, ValueError, "threshold must not be NaN"),
+        ({"threshold": float("nan")}, ValueError, "threshold must be finite, got nan"),
         ({"threshold": "1"}, TypeError, "threshold must be a float, got str"),
         ({"estimator": "parzen"}, ValueError, r"estimator must be one of \('empirical', 'kde'\)"),
         (
@@ -327,3 +327,22 @@ def test_bad_realizations_raise():
         transform(td.clone().exclude(("next", "realizations", "terminated")))
     with pytest.raises(KeyError, match="build the env with num_realizations=K"):
         transform(td.clone().exclude(("next", "realizations")))
+
+
+@pytest.mark.parametrize("estimator", ["empirical", "kde"])
+def test_a_nonfinite_reward_is_an_error_not_a_probability(estimator):
+    # today the KDE gives 0.5 for [nan, 0, 0, -1]
+    rewards = torch.tensor([[float("nan"), 0.0, 0.0, -1.0]])
+    with pytest.raises(ValueError, match=r"rewards of the K realizations must be finite, got \[nan\]"):
+        reliability(rewards, -0.01, estimator=estimator)
+
+
+def test_reward_shaping_names_what_it_reads():
+    from torchrl_prorl.transforms import RewardShaping
+
+    shaping = RewardShaping(0.5)
+    with pytest.raises(KeyError, match=r"missing \['task_reward'\]: put it after a ReliabilityTransform"):
+        shaping(TensorDict(reward=torch.ones(2, 1), batch_size=[2]))
+    td = TensorDict(reward=torch.ones(2, 1), task_reward=torch.tensor([[0.0], [float("nan")]]), batch_size=[2])
+    with pytest.raises(ValueError, match=r"'task_reward' must be finite, got \[nan\]"):
+        shaping(td)

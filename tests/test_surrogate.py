@@ -171,3 +171,50 @@ def test_runs_under_a_collector_with_transforms(model, with_policy):
 def test_the_model_must_be_a_dynamics_model():
     with pytest.raises(TypeError, match="model must be a DynamicsModel, got Linear"):
         SurrogateEnv(torch.nn.Linear(2, 2))
+
+
+def _poisoned_model(value: float) -> DynamicsModel:
+    """A Pendulum model whose prediction for env 0 (and realization 0) is ``value``."""
+    torch.manual_seed(0)
+    model = DynamicsModel(Pendulum())
+    forward = model.forward
+
+    def poisoned(state, control, params):
+        out = forward(state, control, params).clone()
+        out[..., 0, :] = value
+        return out
+
+    model.forward = poisoned
+    return model
+
+
+def test_a_finite_but_absurd_prediction_whose_reward_is_infinite_is_flagged():
+    env = SurrogateEnv(_poisoned_model(1e30), batch_size=(3,), num_realizations=4, seed=0)
+    nxt = _rollout(env, steps=1)["next"]
+    # today: reward -inf, neither terminated nor flagged
+    assert nxt["surrogate_nonfinite"][:, 0, 0].all()
+    assert nxt["terminated"][0].all() and nxt["done"][0].all()
+    assert nxt["reward"][0, 0].item() == pytest.approx(Pendulum.threshold - 1)
+    assert nxt["reward"].isfinite().all() and nxt["realizations", "reward"].isfinite().all()
+
+
+def test_a_nan_input_state_gets_the_capped_reward_through_reliability_and_shaping():
+    from torchrl_prorl.transforms import ReliabilityTransform, RewardShaping
+
+    task = Pendulum()
+    env = SurrogateEnv(DynamicsModel(task), batch_size=(2,), num_realizations=4, seed=0)
+    env = TransformedEnv(
+        env,
+        Compose(
+            ReliabilityTransform(task.threshold, next_state="env"),
+            RewardShaping(1.0, scale=task.reward_scale),
+        ),
+    )
+    td = env.reset()
+    td["state"][0] = float("nan")
+    td["action"] = torch.zeros(2, 1)
+    nxt = env.step(td)["next"]
+    # today: flagged, but torch.minimum lets the NaN reward through and RewardShaping carries it
+    assert nxt["surrogate_nonfinite"][0].item() and nxt["done"][0].item()
+    assert nxt["task_reward"][0].item() == pytest.approx(task.threshold - 1)
+    assert nxt["reward"].isfinite().all()

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from torchrl_prorl import CartPole, Pendulum, make_task
-from torchrl_prorl.uncertainty import Fixed, Parameter, Uncertainty
+from torchrl_prorl.uncertainty import Fixed, Parameter, TruncatedNormal, Uncertainty
 
 TASKS = [CartPole(), Pendulum()]
 SHAPES = [(), (5,), (2, 3)]
@@ -392,3 +392,62 @@ def test_a_control_without_its_trailing_dim_is_rejected(task):
 def test_a_bad_action_is_rejected_saying_what_is_expected(task, action, match):
     with pytest.raises((TypeError, ValueError), match=match):
         task.control(action, torch.zeros(3))
+
+
+# -- physically invalid or non-finite input (issue 13) ----------------------------------------
+
+
+@pytest.mark.parametrize(
+    "task, name, distribution, reaches",
+    [
+        (Pendulum(), "m", TruncatedNormal(-1.0, 0.1, -1.9, -0.1), "-1.9"),
+        (Pendulum(), "l", Fixed(0.0), "0.0"),
+        (CartPole(), "pole_length", Fixed(0.0), "0.0"),
+        (CartPole(), "masscart", TruncatedNormal(1.0, 0.333), "-inf"),
+    ],
+    ids=["negative-mass", "zero-length", "zero-pole", "untruncated-mass"],
+)
+def test_a_nonpositive_physical_parameter_is_rejected(task, name, distribution, reaches):
+    phi = task.default_uncertainty().replace(**{name: distribution})
+    with pytest.raises(ValueError, match=rf"{name!r} of {task.name} must be > 0.*reaches {reaches}"):
+        task.check_uncertainty(phi)
+
+
+def test_params_must_be_finite_and_positive():
+    task = Pendulum()
+    params = task.default_uncertainty().nominal((3,))
+    task.check_params(params)
+    params["l"] = -params["l"]
+    with pytest.raises(ValueError, match=r"params 'l' of pendulum must be finite and > 0, got \[-1.0"):
+        task.check_params(params)
+    with pytest.raises(KeyError, match=r"missing \['g'\]"):
+        task.check_params(params.exclude("g"))
+
+
+@pytest.mark.parametrize(
+    "task, action, match",
+    [
+        (Pendulum(), torch.tensor([[float("nan")]]), r"action of pendulum must be finite, got \[nan\]"),
+        (Pendulum(), torch.tensor([[float("inf")]]), r"must be finite, got \[inf\]"),
+        (CartPole(), torch.tensor([[1, 1]]), r"must be one-hot .*, got \[1, 1\]"),
+        (CartPole(), torch.tensor([[0, 0]]), r"must be one-hot .*, got \[0, 0\]"),
+        (CartPole(), torch.full((1, 2), float("nan")), r"must be one-hot .*, got \[nan, nan\]"),
+        (CartPole(), torch.tensor([[0.5, 0.5]]), r"must be one-hot .*, got \[0.5, 0.5\]"),
+    ],
+    ids=["nan-torque", "inf-torque", "both", "none", "nan-onehot", "soft-onehot"],
+)
+def test_an_action_that_is_no_valid_choice_is_rejected(task, action, match):
+    # today's main applies these: NaN torque gives a NaN state, [1, 1] or NaN pushes left
+    with pytest.raises(ValueError, match=match):
+        task.control(action, torch.zeros(1))
+
+
+@pytest.mark.parametrize("task", [CartPole(), Pendulum()], ids=["cartpole", "pendulum"])
+def test_a_nonfinite_state_is_a_failure(task):
+    state = torch.zeros(3, task.state_dim)
+    state[0, -1] = float("nan")
+    state[1, 0] = float("inf")
+    assert task.terminated(state)[:, 0].tolist() == [True, True, False]
+    if task.discrete:  # the paper's reward: 0 for a failure state, not 1
+        u = torch.zeros(3, 1)
+        assert task.reward(state, u)[:, 0].tolist() == [0.0, 0.0, 1.0]

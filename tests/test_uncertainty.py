@@ -346,3 +346,28 @@ def test_bad_parameters_raise():
 def test_unknown_names_raise_and_list_the_known_ones(call):
     with pytest.raises(ValueError, match=r"unknown parameter 'bogus'.*'mass'.*'fixed'"):
         call(make_phi())
+
+
+def test_a_std_much_wider_than_the_interval_samples_the_whole_interval():
+    # the CDF levels of 0.1 and 1.9 under std 1e17 are equal in float64: today every draw is 1.0
+    wide = TruncatedNormal(1.0, 1e17, 0.1, 1.9)
+    x = wide.sample((N,), torch.Generator().manual_seed(0), torch.float64, "cpu")
+    assert 0.1 <= x.min() < 0.11 and 1.89 < x.max() <= 1.9
+    torch.testing.assert_close(x.std().item(), 1.8 / math.sqrt(12), rtol=0.01, atol=0)
+    levels = torch.tensor([0.0, 0.5, 1.0], dtype=torch.float64)
+    torch.testing.assert_close(wide.icdf(levels), torch.tensor([0.1, 1.0, 1.9], dtype=torch.float64))
+
+
+@pytest.mark.parametrize(
+    "distribution, what",
+    [
+        (lambda: TruncatedNormal("1.0", 0.1), "mean"),
+        (lambda: TruncatedNormal(1.0, torch.tensor(0.1)), "std"),
+        (lambda: Uniform(0.0, "2"), "high"),
+        (lambda: Fixed(True), "value"),
+    ],
+    ids=["str-mean", "tensor-std", "str-high", "bool-value"],
+)
+def test_a_value_that_is_no_number_names_the_parameter(distribution, what):
+    with pytest.raises(TypeError, match=rf"{what} of 'p' must be a number, got "):
+        Parameter("p", distribution(), "physical")

@@ -22,6 +22,9 @@ __all__ = ["Kind", "TruncatedNormal", "Uniform", "Fixed", "Parameter", "Uncertai
 
 # Keeps the inverse CDF of an untruncated normal finite at u = 0 or 1.
 _EPS = 1e-12
+# Below this interval width in stds the CDF levels of low and high are too close to resolve in
+# float64; the density there is flat to 1e-12, so the truncated normal is the uniform on it.
+_FLAT_WIDTH = 1e-6
 
 
 class Kind(str, Enum):
@@ -50,6 +53,8 @@ class Kind(str, Enum):
 
 
 def _check_finite(name: str, what: str, value: float, allow_inf: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{what} of {name!r} must be a number, got {value!r}")
     value = float(value)
     if math.isnan(value) or (math.isinf(value) and not allow_inf):
         raise ValueError(f"{what} of {name!r} must be finite, got {value}")
@@ -123,6 +128,8 @@ class TruncatedNormal:
     def icdf(self, u: torch.Tensor) -> torch.Tensor:
         if self.std == 0:
             return torch.full_like(u, self.mean)
+        if (self.high - self.low) < _FLAT_WIDTH * self.std:
+            return (self.low + u.double().clamp(0, 1) * (self.high - self.low)).to(u.dtype)
         a, b = self._cdf_bounds
         p = (a + u.double() * (b - a)).clamp(_EPS, 1 - _EPS)
         x = self.mean + self.std * torch.special.ndtri(p)

@@ -10,6 +10,7 @@ from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from torchrl_prorl.tasks import Task
+from torchrl_prorl.tasks.base import check_finite
 from torchrl_prorl.uncertainty import Kind, Uncertainty
 
 __all__ = ["TaskEnv", "VARIATIONS"]
@@ -98,8 +99,8 @@ class TaskEnv(EnvBase):
         if dtype not in (torch.float32, torch.float64):
             raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
         batch_size = torch.Size(batch_size)
-        if len(batch_size) > 1:
-            raise ValueError(f"batch_size must be () or (B,), got {tuple(batch_size)}")
+        if len(batch_size) > 1 or any(b < 1 for b in batch_size):
+            raise ValueError(f"batch_size must be () or (B,) with B >= 1, got {tuple(batch_size)}")
         super().__init__(device=device, batch_size=batch_size)
         self.task = task
         self.uncertainty = uncertainty
@@ -244,7 +245,16 @@ class TaskEnv(EnvBase):
             batch_size=shape,
         )
 
+    def _check_step_input(self, tensordict: TensorDictBase) -> None:
+        missing = [k for k in ("state", "params", "t", "action") if k not in tensordict.keys()]
+        if missing:
+            raise KeyError(
+                f"{type(self).__name__}.step needs the entries 'state', 'params', 't' (written by "
+                f"reset()) and 'action', missing {missing}: step the tensordict reset() returned"
+            )
+
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self._check_step_input(tensordict)
         state, action = tensordict["state"], tensordict["action"]
         self.task.check_state(state)
         t = tensordict["t"]
@@ -288,12 +298,14 @@ class TaskEnv(EnvBase):
     def _initial(self, given: TensorDictBase, B, set_state: bool) -> TensorDictBase:
         B = torch.Size(B)
         if "params" in given.keys():
+            self.task.check_params(given["params"], "reset params")
             params = given["params"].select(*self.task.physics_parameters).to(self.dtype).clone()
         else:
             params = self.draw_params(B)
         if set_state and "state" in given.keys():
             state = given["state"].to(self.dtype).clone()
             self.task.check_state(state)
+            check_finite(state, "the state given to reset(set_state=True)")
         else:
             state = self.task.initial_state(B, generator=self.rng, dtype=self.dtype, device=self.device)
         out = TensorDict(

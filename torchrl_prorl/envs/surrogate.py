@@ -30,8 +30,9 @@ class SurrogateEnv(TaskEnv):
 
     Non-finite predictions never pass silently. A predicted state with a non-finite
     coordinate is replaced by the state it was predicted from, and that step (or that
-    realization) is marked ``terminated`` (and ``done``) and its reward is capped at
-    ``task.threshold - 1``, so it ends the episode and counts as a failure for reliability
+    realization), like one whose reward is not finite (a finite but absurd state), is marked
+    ``terminated`` (and ``done``) and its reward is capped at ``task.threshold - 1`` (a NaN or
+    infinite reward becomes that cap), so it ends the episode and counts as a failure for reliability
     (for CartPole that is the failure reward 0). The step is flagged in the boolean entry
     ``"surrogate_nonfinite"`` ``[*batch, 1]`` (True when the step's own prediction or any of its
     realizations was non-finite; registered in the observation spec, False at reset), the
@@ -92,13 +93,16 @@ class SurrogateEnv(TaskEnv):
 
     def _fail(self, td: TensorDictBase, finite: torch.Tensor) -> torch.Tensor:
         """Marks the rows of ``td`` whose prediction was non-finite as failures."""
-        bad = ~finite
+        # a finite but absurd prediction (1e30) can still give a reward of -inf
+        bad = ~(finite & td["reward"].isfinite())
         if bad.any():
             for key in ("terminated", "done"):
                 if key in td.keys():
                     td[key] = td[key] | bad
-            cap = torch.full_like(td["reward"], self.task.threshold - 1)
-            td["reward"] = torch.where(bad, torch.minimum(td["reward"], cap), td["reward"])
+            cap = self.task.threshold - 1
+            # nan_to_num first: torch.minimum passes NaN through
+            capped = td["reward"].nan_to_num(cap, cap, cap).clamp_max(cap)
+            td["reward"] = torch.where(bad, capped, td["reward"])
             count = int(bad.sum())
             if self.nonfinite_count == 0:
                 logger.warning(

@@ -11,7 +11,7 @@ from torchrl.data import OneHot, TensorSpec
 
 from torchrl_prorl.uncertainty import Kind, Uncertainty
 
-__all__ = ["Task", "angle_normalize"]
+__all__ = ["Task", "angle_normalize", "check_finite"]
 
 Params = Mapping[str, torch.Tensor]
 
@@ -46,6 +46,8 @@ class Task(ABC):
         angle_dims: state coordinates that are angles living on the circle.
         observation_dim: size of :meth:`observe`'s output.
         physics_parameters: the Φ parameters :meth:`step` reads (physical and environmental).
+        positive_parameters: those of them that are physical only when > 0 (masses, lengths,
+            gravity): Φ must keep them positive and so must parameters given to an env.
         observation_noise: per state coordinate, the Φ parameter of its measurement noise
             (``None`` where the coordinate is observed exactly).
         control_noise: the Φ parameter added to the applied control.
@@ -80,6 +82,7 @@ class Task(ABC):
     angle_dims: tuple[int, ...] = ()
     observation_dim: int
     physics_parameters: tuple[str, ...]
+    positive_parameters: tuple[str, ...] = ()
     observation_noise: tuple[str | None, ...]
     control_noise: str
     state_low: tuple[float, ...]
@@ -186,7 +189,8 @@ class Task(ABC):
         return self.action_spec()
 
     def check_action(self, action: torch.Tensor) -> None:
-        """Raises a clear error for an action of the wrong type or trailing shape."""
+        """Raises a clear error for an action of the wrong type or trailing shape, a one-hot
+        action that is not exactly one-hot, or a continuous action that is not finite."""
         spec = self._unbatched_action_spec
         if not isinstance(action, torch.Tensor):
             raise TypeError(f"action of {self.name} must be a tensor, got {_describe(action)}")
@@ -196,11 +200,20 @@ class Task(ABC):
                     f"action of {self.name} must be one-hot of shape [*batch, {spec.space.n}], "
                     f"got {_describe(action)}"
                 )
+            # one vectorised check: [1, 1], [0, 0] or NaN would otherwise act as a choice
+            valid = ((action == 0) | (action == 1)).all(-1) & (action.sum(-1) == 1)
+            if not bool(valid.all()):
+                bad = action[~valid][0].tolist()
+                raise ValueError(
+                    f"action of {self.name} must be one-hot (a single 1, the rest 0), got {bad}"
+                )
         elif not action.is_floating_point() or action.shape[-1:] != spec.shape[-1:]:
             raise ValueError(
                 f"action of {self.name} must be a float tensor of shape "
                 f"[*batch, {spec.shape[-1]}], got {_describe(action)}"
             )
+        else:
+            check_finite(action, f"action of {self.name}")
 
     def check_uncertainty(self, uncertainty: Uncertainty) -> None:
         """Raises unless Φ holds every parameter this task's physics and noise models read."""
@@ -217,9 +230,46 @@ class Task(ABC):
                     f"parameter {n!r} drives the physics of {self.name} and must be physical "
                     f"or environmental, got {uncertainty[n].kind.value}"
                 )
+        for n in self.positive_parameters:
+            d = uncertainty[n].distribution
+            if not d.low > 0:
+                raise ValueError(
+                    f"parameter {n!r} of {self.name} must be > 0 (a mass, length or gravity); "
+                    f"its distribution {d} reaches {d.low}"
+                )
+
+    def check_params(self, params: Params, what: str = "params") -> None:
+        """Raises unless every physics parameter in ``params`` is finite, and > 0 where
+        :attr:`positive_parameters` says so (one vectorised check, then a search on failure)."""
+        missing = [n for n in self.physics_parameters if n not in params.keys()]
+        if missing:
+            raise KeyError(
+                f"{what} of {self.name} must hold {list(self.physics_parameters)}, missing {missing}"
+            )
+        values = {n: params[n] for n in self.physics_parameters}
+        valid = {
+            n: v.isfinite() & (v > 0) if n in self.positive_parameters else v.isfinite()
+            for n, v in values.items()
+        }
+        if bool(torch.stack([ok.all() for ok in valid.values()]).all()):
+            return
+        for n, ok in valid.items():
+            if not bool(ok.all()):
+                allowed = "finite and > 0" if n in self.positive_parameters else "finite"
+                raise ValueError(
+                    f"{what} {n!r} of {self.name} must be {allowed}, got "
+                    f"{values[n][~ok].flatten()[:4].tolist()}"
+                )
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
+
+
+def check_finite(x: torch.Tensor, what: str) -> None:
+    """Raises a ``ValueError`` naming ``what`` and an offending value unless ``x`` is finite."""
+    finite = x.isfinite()
+    if not bool(finite.all()):
+        raise ValueError(f"{what} must be finite, got {x[~finite].flatten()[:4].tolist()}")
 
 
 def _describe(x: object) -> str:

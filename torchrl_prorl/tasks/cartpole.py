@@ -21,7 +21,7 @@ class CartPole(Task):
 
     State ``(x, x_dot, theta, theta_dot)``; the observation is the state plus measurement noise.
     The reward is the paper's: 1 when the state reached survives, 0 for a failure state
-    (``|x| > 2.4`` m or ``|theta| > 12°``); the threshold is 1, so a step's reliability is the
+    (``|x| > 2.4`` m or ``|theta| > 12°``, or a non-finite coordinate); the threshold is 1, so a step's reliability is the
     probability that the next state survives. p0 draws every coordinate from U(-0.05, 0.05).
 
     The LHS box is the survival region in position and angle, ``|x_dot| <= 3`` m/s and
@@ -50,6 +50,7 @@ class CartPole(Task):
     state_names = ("x", "x_dot", "theta", "theta_dot")
     observation_dim = 4
     physics_parameters = ("masscart", "masspole", "pole_length", "gravity")
+    positive_parameters = physics_parameters
     observation_noise = ("noise_x", "noise_x_dot", "noise_theta", "noise_theta_dot")
     control_noise = "noise_force"
     state_low = (-_X_LIMIT, -3.0, -_THETA_LIMIT, -3.5)
@@ -128,7 +129,9 @@ class CartPole(Task):
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
         x, theta = state[..., 0], state[..., 2]
-        return ((x.abs() > _X_LIMIT) | (theta.abs() > _THETA_LIMIT)).unsqueeze(-1)
+        # written as "not inside" so that a NaN coordinate is a failure too
+        inside = (x.abs() <= _X_LIMIT) & (theta.abs() <= _THETA_LIMIT) & state.isfinite().all(-1)
+        return (~inside).unsqueeze(-1)
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         self.check_state(state)

@@ -20,7 +20,7 @@ class Pendulum(Task):
     observation is ``(cos theta, sin theta, theta_dot)`` of the noisy measured state. The reward
     is gymnasium's cost ``-(theta² + 0.1 theta_dot² + 0.001 u²)``, in [-16.2736, 0], applied by
     the paper to the state *reached* (gymnasium applies it to the state left); the threshold is
-    -0.01. There is no failure state. p0 covers the whole state space, U(-π, π) × U(-8, 8).
+    -0.01. The only failure state is a non-finite one. p0 covers the whole state space, U(-π, π) × U(-8, 8).
     The LHS box is that same whole state space, so no bound has to be guessed.
 
     Args:
@@ -43,6 +43,7 @@ class Pendulum(Task):
     angle_dims = (0,)
     observation_dim = 3
     physics_parameters = ("m", "l", "g")
+    positive_parameters = physics_parameters
     observation_noise = ("noise_theta", "noise_theta_dot")
     control_noise = "noise_torque"
     threshold = -0.01
@@ -104,7 +105,7 @@ class Pendulum(Task):
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
-        return torch.zeros(*state.shape[:-1], 1, dtype=torch.bool, device=state.device)
+        return ~state.isfinite().all(-1, keepdim=True)
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         self.check_state(state)

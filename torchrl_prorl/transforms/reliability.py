@@ -8,6 +8,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Composite, TensorSpec, Unbounded
 from torchrl.envs.transforms import Transform
 
+from torchrl_prorl.tasks.base import check_finite
 from torchrl_prorl.transforms.kde import check_bandwidth, kde_exceedance, kde_mode, standardize
 
 __all__ = ["ESTIMATORS", "INTERVALS", "NEXT_STATE_RULES", "ReliabilityTransform", "reliability"]
@@ -50,7 +51,8 @@ def reliability(
         bandwidth: the KDE bandwidth rule or factor.
 
     Returns:
-        ``[*batch]``.
+        ``[*batch]``. A non-finite reward raises a ``ValueError``: it would count as a miss
+        for one estimator and spread over the kernel for the other.
 
     Examples:
         >>> import torch
@@ -58,6 +60,7 @@ def reliability(
         tensor([0.5000])
     """
     _check_choice("estimator", estimator, ESTIMATORS)
+    check_finite(rewards, "the rewards of the K realizations")
     if estimator == "kde":
         return kde_exceedance(rewards, threshold, bandwidth)
     return (rewards >= threshold).to(rewards.dtype).mean(-1)
@@ -157,8 +160,8 @@ class ReliabilityTransform(Transform):
     ) -> None:
         if isinstance(threshold, bool) or not isinstance(threshold, (int, float)):
             raise TypeError(f"threshold must be a float, got {type(threshold).__name__}")
-        if math.isnan(threshold):
-            raise ValueError(f"threshold must not be NaN, got {threshold}")
+        if not math.isfinite(threshold):
+            raise ValueError(f"threshold must be finite, got {threshold}")
         _check_choice("estimator", estimator, ESTIMATORS)
         _check_choice("next_state", next_state, NEXT_STATE_RULES)
         _check_choice("interval", interval, INTERVALS)

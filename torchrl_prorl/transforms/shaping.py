@@ -6,6 +6,8 @@ import math
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
+from torchrl_prorl.tasks.base import check_finite
+
 __all__ = ["RewardShaping"]
 
 
@@ -62,7 +64,14 @@ class RewardShaping(Transform):
         self.base_weight = float(base_weight)
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        missing = [k for k in self.in_keys if k not in next_tensordict.keys()]
+        if missing:
+            raise KeyError(
+                f"{type(self).__name__} reads {self.in_keys}, missing {missing}: put it after "
+                "a ReliabilityTransform, which writes 'task_reward'"
+            )
         task_reward, reward = (next_tensordict.get(k) for k in self.in_keys)
+        check_finite(task_reward, f"{type(self).__name__}'s {self.in_keys[0]!r}")
         next_tensordict.set(self.out_keys[0], self.base_weight * reward + self.weight * task_reward / self.scale)
         return next_tensordict
 
