@@ -307,3 +307,10 @@ def test_command_line(tmp_path, capsys):
                  "--source", "random"]) == 0
     assert read_metadata(out)["source"] == "random_rollout"
     assert load_dataset(out).batch_size == (40,)
+
+
+def test_a_dataset_of_another_task_is_refused(tmp_path):
+    LatinHypercubeSource(CartPole(), seed=0).make_buffer(20, tmp_path / "lhs")
+    assert len(load_buffer(tmp_path / "lhs", task="cartpole")) == 20
+    with pytest.raises(DatasetError, match=r"lhs holds transitions of task 'cartpole', not of 'pendulum'"):
+        load_buffer(tmp_path / "lhs", task="pendulum")

@@ -190,3 +190,27 @@ def test_reward_model_learns_the_pendulum_reward():
     truth = test["next", "reward"]
     assert (predicted - truth).pow(2).mean() < 0.1 * (truth - truth.mean()).pow(2).mean()
     assert predicted.max() <= 0  # clamped to the rewards seen in training
+
+
+@pytest.mark.parametrize("key", [("state",), ("next", "state"), ("control",)])
+def test_fit_refuses_a_nonfinite_transition_naming_it(key):
+    # today one NaN row trains the whole network to NaN weights without an error
+    td = LatinHypercubeSource(Pendulum(), seed=0).sample(64)
+    td[key][17, 0] = float("nan")
+    with pytest.raises(ValueError, match=r"1 transitions with non-finite (features|targets) \[.*\] \(rows \[17\]\)"):
+        DynamicsModel(Pendulum()).fit(_buffer(td), epochs=1, progress=False)
+
+
+def test_fit_stops_when_training_diverges():
+    buffer = LatinHypercubeSource(Pendulum(), seed=0).make_buffer(64)
+    with pytest.raises(FloatingPointError, match=r"diverged: the loss of epoch 1 is (nan|inf); lower lr \(got 1e\+30\)"):
+        DynamicsModel(Pendulum()).fit(buffer, epochs=3, lr=1e30, progress=False)
+
+
+def test_a_model_with_nonfinite_weights_does_not_load(tmp_path):
+    model = DynamicsModel(Pendulum())
+    with torch.no_grad():
+        model.net[0].weight[0, 0] = float("nan")
+    model.save(tmp_path / "surrogate.pt")
+    with pytest.raises(ValueError, match=r"surrogate.pt holds a DynamicsModel with non-finite weights \['net.0.weight'\]"):
+        DynamicsModel.load(tmp_path / "surrogate.pt")

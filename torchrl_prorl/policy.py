@@ -15,7 +15,7 @@ from torch import nn
 from torchrl.envs import ExplorationType
 from torchrl.modules import MLP, OneHotCategorical, ProbabilisticActor, TanhNormal, ValueOperator
 
-from torchrl_prorl._io import atomic_torch_save
+from torchrl_prorl._io import atomic_torch_save, checked_torch_load
 from torchrl_prorl.tasks import Task, make_task
 
 __all__ = ["make_actor_critic", "save_policy", "load_policy"]
@@ -181,13 +181,7 @@ def load_policy(path: str | os.PathLike) -> ProbabilisticActor:
         >>> GymEnv("CartPole-v1").rollout(10, load_policy(path))["action"].shape[-1]
         2
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no policy file at {str(path)!r}")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # a truncated or foreign file
-        raise ValueError(f"{str(path)!r} is not a readable policy file: {err}") from err
+    payload = checked_torch_load(path, "policy file", map_location="cpu")
     if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
         raise ValueError(f"{str(path)!r} is not a torchrl_prorl policy file (format {_FORMAT})")
     actor, _ = make_actor_critic(make_task(payload["task"]), deterministic=True, **payload["network"])

@@ -14,7 +14,7 @@ from torch import nn
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from torchrl_prorl._io import atomic_torch_save
+from torchrl_prorl._io import atomic_torch_save, checked_torch_load
 
 __all__ = ["PPO", "worst_episodes", "save_checkpoint", "load_checkpoint", "rng_state", "set_rng_state"]
 
@@ -248,6 +248,8 @@ def set_rng_state(state: dict[str, Any], *generators: torch.Generator) -> None:
 def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
     """Writes ``payload`` with ``torch.save`` atomically: a crash leaves the previous file intact.
 
+    The file keeps a checksum of its content, which :func:`load_checkpoint` verifies.
+
     Examples:
         >>> import os, tempfile, torch
         >>> path = os.path.join(tempfile.mkdtemp(), "checkpoint.pt")
@@ -260,7 +262,8 @@ def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
 
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
-    """Reads a checkpoint written by :func:`save_checkpoint`, with a clear error if it is bad.
+    """Reads a checkpoint written by :func:`save_checkpoint`, with a clear error if it is bad
+    (missing, truncated, or changed since it was written).
 
     Examples:
         >>> import os, tempfile
@@ -272,7 +275,4 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {str(path)!r}; nothing to resume")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as err:
-        raise ValueError(f"checkpoint {str(path)!r} is corrupt or unreadable: {err}") from err
+    return checked_torch_load(path, "checkpoint", weights_only=False, map_location="cpu")

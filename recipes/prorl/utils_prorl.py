@@ -33,7 +33,7 @@ def make_dataset(cfg: DictConfig, task, run_dir: Path):
     """Stage 1: the real-simulator transitions, saved in the run directory (reused on resume)."""
     path = run_dir / "data"
     if cfg.resume and path.exists():
-        return load_buffer(path)
+        return load_buffer(path, task=task.name)
     if cfg.data.source not in SOURCES:
         raise ValueError(f"data.source must be one of {sorted(SOURCES)}, got {cfg.data.source!r}")
     source = SOURCES[cfg.data.source](task, seed=cfg.seed)

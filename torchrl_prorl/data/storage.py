@@ -451,7 +451,9 @@ def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
     return record
 
 
-def load_dataset(path: str | os.PathLike, *, verify: bool = True) -> TensorDict:
+def load_dataset(
+    path: str | os.PathLike, *, verify: bool = True, task: str | None = None
+) -> TensorDict:
     """Loads the dataset saved at ``path`` as a memory-mapped TensorDict.
 
     The files are mapped copy-on-write: writing into the result never changes the dataset.
@@ -461,10 +463,12 @@ def load_dataset(path: str | os.PathLike, *, verify: bool = True) -> TensorDict:
 
     Keyword Args:
         verify: recompute the checksum of the data (reads every byte once).
+        task: the name of the task the data must have been recorded for; ``None`` accepts any.
 
     Raises:
         FileNotFoundError: if ``path`` does not exist.
-        DatasetError: if the dataset is incomplete, corrupt or of another format.
+        DatasetError: if the dataset is incomplete, corrupt, of another format or of another
+            task than ``task``.
 
     Examples:
         >>> import tempfile
@@ -479,6 +483,10 @@ def load_dataset(path: str | os.PathLike, *, verify: bool = True) -> TensorDict:
     """
     record = read_metadata(path)
     path = Path(path)
+    if task is not None and record.get("task") != task:
+        raise DatasetError(
+            f"{path} holds transitions of task {record.get('task')!r}, not of {task!r}"
+        )
     try:
         td = TensorDict.load_memmap(path / _DATA, mode="r")
     except Exception as err:
@@ -493,7 +501,9 @@ def load_dataset(path: str | os.PathLike, *, verify: bool = True) -> TensorDict:
     return td
 
 
-def load_buffer(path: str | os.PathLike, *, verify: bool = True, **buffer_kwargs) -> ReplayBuffer:
+def load_buffer(
+    path: str | os.PathLike, *, verify: bool = True, task: str | None = None, **buffer_kwargs
+) -> ReplayBuffer:
     """A replay buffer over the memory-mapped dataset saved at ``path``.
 
     Args:
@@ -501,6 +511,7 @@ def load_buffer(path: str | os.PathLike, *, verify: bool = True, **buffer_kwargs
 
     Keyword Args:
         verify: check the data's checksum (see :func:`load_dataset`).
+        task: the task the data must be of (see :func:`load_dataset`).
         **buffer_kwargs: passed to :class:`~torchrl.data.ReplayBuffer`.
 
     Examples:
@@ -513,4 +524,5 @@ def load_buffer(path: str | os.PathLike, *, verify: bool = True, **buffer_kwargs
         ...     len(buffer), buffer.sample()["action"].shape
         (40, torch.Size([8, 2]))
     """
-    return ReplayBuffer(storage=TensorStorage(load_dataset(path, verify=verify)), **buffer_kwargs)
+    td = load_dataset(path, verify=verify, task=task)
+    return ReplayBuffer(storage=TensorStorage(td), **buffer_kwargs)

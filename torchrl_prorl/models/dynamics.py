@@ -16,7 +16,7 @@ from torchrl.data import ReplayBuffer
 from torchrl.modules import MLP
 from tqdm.auto import tqdm
 
-from torchrl_prorl._io import atomic_torch_save
+from torchrl_prorl._io import atomic_torch_save, checked_torch_load
 from torchrl_prorl.tasks import Task, angle_normalize, make_task
 
 __all__ = ["DynamicsModel", "RewardModel", "FitReport"]
@@ -196,6 +196,18 @@ class _TaskRegressor(nn.Module):
         self.out_low[periodic] = -math.inf
         self.out_high[periodic] = math.inf
 
+    def _check_examples(self, x: torch.Tensor, y: torch.Tensor) -> None:
+        """Raises, naming the rows and columns, unless every feature and target is finite."""
+        for what, values, names in (("features", x, self.input_names), ("targets", y, self.output_names)):
+            bad = ~values.isfinite()
+            if bad.any():
+                rows = bad.any(-1).nonzero()[:, 0]
+                columns = [n for n, b in zip(names, bad.any(0).tolist()) if b]
+                raise ValueError(
+                    f"the buffer holds {rows.numel()} transitions with non-finite {what} "
+                    f"{columns} (rows {rows[:5].tolist()}); remove them before fitting"
+                )
+
     def fit(
         self,
         buffer: ReplayBuffer,
@@ -240,6 +252,10 @@ class _TaskRegressor(nn.Module):
 
         Returns:
             a :class:`FitReport`, with the held-out normalised RMSE of every target.
+
+        Raises:
+            ValueError: if a transition has a non-finite feature or target.
+            FloatingPointError: if the training loss becomes non-finite.
         """
         for name, value in (("epochs", epochs), ("batch_size", batch_size)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -263,6 +279,7 @@ class _TaskRegressor(nn.Module):
                 raise ValueError(f"buffer must hold at least 3 transitions to split, got {n}")
             start = time.perf_counter()
             x, y, offset = (v.to(self.in_loc) for v in self._examples(buffer[:]))
+            self._check_examples(x, y)
             generator = torch.Generator().manual_seed(seed)
             order = torch.randperm(n, generator=generator)
             train, held = order[n_holdout:], order[:n_holdout]
@@ -300,6 +317,11 @@ class _TaskRegressor(nn.Module):
                 with torch.no_grad():
                     held_curve.append(batch_loss(held).item())
                 curve.append(total.item() / len(train))
+                if not math.isfinite(curve[-1]):
+                    raise FloatingPointError(
+                        f"fitting {type(self).__name__} diverged: the loss of epoch {len(curve)} "
+                        f"is {curve[-1]}; lower lr (got {lr})"
+                    )
                 bar.set_postfix(loss=curve[-1], holdout=held_curve[-1])
             with torch.no_grad():
                 error = self._regress(x[held], offset[held]) - y[held]
@@ -337,7 +359,7 @@ class _TaskRegressor(nn.Module):
                 default arguments. A task other than the one the model was trained for raises.
             map_location: as in :func:`torch.load`.
         """
-        blob = torch.load(path, map_location=map_location, weights_only=True)
+        blob = checked_torch_load(path, f"{cls.__name__} file", map_location=map_location)
         if not isinstance(blob, dict) or blob.get("class") != cls.__name__:
             found = blob.get("class") if isinstance(blob, dict) else type(blob).__name__
             raise ValueError(f"{path} holds a {found}, not a {cls.__name__}")
@@ -351,6 +373,13 @@ class _TaskRegressor(nn.Module):
             )
         model.to(blob["state_dict"]["in_loc"].dtype)
         model.load_state_dict(blob["state_dict"])
+        bad = [n for n, v in model.named_parameters() if not v.isfinite().all()]
+        bad += [n for n in ("in_loc", "in_scale", "out_loc", "out_scale") if not getattr(model, n).isfinite().all()]
+        if bad:
+            raise ValueError(
+                f"{path} holds a {cls.__name__} with non-finite weights {bad}: it was trained on "
+                "non-finite data or diverged; train it again"
+            )
         return model
 
     def extra_repr(self) -> str:
@@ -463,13 +492,13 @@ class DynamicsModel(_TaskRegressor):
 
     def _examples(self, data: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         state = data["state"]
+        if self.log_params:
+            small = {n: float(data["params", n].min()) for n in self.task.physics_parameters}
+            if not all(v > 0 for v in small.values()):
+                raise ValueError(
+                    f"with log_params every physics parameter must be > 0, got smallest values {small}"
+                )
         x = self._features(state, data["control"], data["params"])
-        if not x.isfinite().all():
-            bad = {n: float(data["params", n].min()) for n in self.task.physics_parameters}
-            raise ValueError(
-                f"the transitions give non-finite features; with log_params every physics "
-                f"parameter must be > 0 (smallest values: {bad})"
-            )
         return x, self.delta(state, data["next", "state"]), state
 
     def forward(
