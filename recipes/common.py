@@ -7,12 +7,15 @@ in which frames of a batch an update uses; both hand those to :func:`train_ppo` 
 from __future__ import annotations
 
 import copy
+import fcntl
 import json
 import logging
 import math
+import os
+import shutil
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import IO, Any, Callable
 
 import torch
 import tqdm
@@ -25,6 +28,8 @@ from torchrl.envs import TransformedEnv
 from torchrl.record.loggers import generate_exp_name, get_logger
 
 from torchrl_prorl import make_task
+from torchrl_prorl.tasks import TASKS
+from torchrl_prorl.data import SOURCES
 from torchrl_prorl.evaluation import (
     default_maps,
     plot_returns,
@@ -35,15 +40,24 @@ from torchrl_prorl.evaluation import (
     summarize,
     validate,
 )
-from torchrl_prorl.policy import make_actor_critic, save_policy
+from torchrl_prorl.models.dynamics import ACTIVATIONS as SURROGATE_ACTIVATIONS
+from torchrl_prorl.models.dynamics import SCHEDULES
+from torchrl_prorl.policy import ACTIVATIONS, make_actor_critic, save_policy
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.training import PPO, load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from torchrl_prorl.transforms.kde import BANDWIDTH_RULES
+from torchrl_prorl.transforms.reliability import ESTIMATORS, NEXT_STATE_RULES
 
 log = logging.getLogger("recipes")
 
 RUN_MARKERS = ("checkpoint.pt", "metrics.json", "policy.pt")
+# what overwrite=true removes: the markers and everything resume=true would read back
+RUN_OUTPUTS = (*RUN_MARKERS, "eval_history.json", "surrogate.pt", "surrogate.json", "data")
 # settings a resumed run may change: they do not alter the result
 RESUMABLE = {"resume", "overwrite", "checkpoint.stop_after", "logger.backend"}
+# This process's run: the lock on its directory (held until the process exits) and its clock,
+# which counts the time of the invocations a resumed run continues (time/train_s).
+_RUN: dict[str, Any] = {}
 
 
 # -- configuration --------------------------------------------------------------------------
@@ -83,6 +97,124 @@ def check_config(cfg: DictConfig, defaults: DictConfig, prefix: str = "") -> Non
             raise TypeError(f"config {name!r} must be a string, got {value!r}")
 
 
+def _at_least(low: float) -> tuple[Callable[[Any], bool], str]:
+    return (lambda v: v >= low), f">= {low}"
+
+
+def _above(low: float) -> tuple[Callable[[Any], bool], str]:
+    return (lambda v: math.isfinite(v) and v > low), f"finite and > {low}"
+
+
+def _within(low: float, high: float, *, open_low: bool = False) -> tuple[Callable[[Any], bool], str]:
+    if open_low:
+        return (lambda v: low < v <= high), f"in ({low}, {high}]"
+    return (lambda v: low <= v <= high), f"in [{low}, {high}]"
+
+
+def _one_of(choices) -> tuple[Callable[[Any], bool], str]:
+    choices = tuple(choices)
+    return (lambda v: v in choices), f"one of {list(choices)}"
+
+
+_FINITE = ((lambda v: math.isfinite(v)), "finite")
+_WIDTHS = ((lambda v: len(v) >= 1 and all(w >= 1 for w in v)), "a non-empty list of layer widths >= 1")
+
+#: What each recipe setting allows; a rule applies where the recipe's config has the key.
+SETTINGS = {
+    "task": _one_of(sorted(TASKS)),
+    "seed": _at_least(0),
+    "threads": _at_least(1),
+    "env.num_envs": _at_least(1),
+    "env.max_steps": _at_least(1),
+    "env.num_realizations": _at_least(1),
+    "data.n": _at_least(3),
+    "data.source": _one_of(sorted(SOURCES)),
+    "surrogate.hidden": _WIDTHS,
+    "surrogate.activation": _one_of(SURROGATE_ACTIVATIONS),
+    "surrogate.epochs": _at_least(1),
+    "surrogate.batch_size": _at_least(1),
+    "surrogate.lr": _above(0),
+    "surrogate.weight_decay": _at_least(0),
+    "surrogate.schedule": _one_of(SCHEDULES),
+    "surrogate.holdout": ((lambda v: 0 < v < 1), "in (0, 1)"),
+    "reliability.threshold": _FINITE,
+    "reliability.estimator": _one_of(ESTIMATORS),
+    "reliability.next_state": _one_of(NEXT_STATE_RULES),
+    "reliability.bandwidth": _one_of(BANDWIDTH_RULES),
+    "reliability.shaping": _FINITE,
+    "reliability.weight": _FINITE,
+    "network.hidden": _WIDTHS,
+    "network.activation": _one_of(ACTIVATIONS),
+    "collector.frames_per_batch": _at_least(1),
+    "collector.total_frames": _at_least(1),
+    "collector.init_random_frames": _at_least(0),
+    "buffer.size": _at_least(1),
+    "loss.gamma": _within(0, 1, open_low=True),
+    "loss.gae_lambda": _within(0, 1),
+    "loss.clip_epsilon": _above(0),
+    "loss.ppo_epochs": _at_least(1),
+    "loss.mini_batch_size": _at_least(1),
+    "loss.entropy_coeff": _at_least(0),
+    "loss.critic_coeff": _at_least(0),
+    "loss.loss_critic_type": _one_of(("l1", "l2", "smooth_l1")),
+    "loss.loss_function": _one_of(("l1", "l2", "smooth_l1")),
+    "loss.num_qvalue_nets": _at_least(1),
+    "loss.alpha_init": _above(0),
+    "optim.lr": _above(0),
+    "optim.max_grad_norm": _above(0),
+    "optim.batch_size": _at_least(1),
+    "optim.updates_per_batch": _at_least(1),
+    "target_update.tau": _within(0, 1, open_low=True),
+    "checkpoint.every": _at_least(1),
+    "checkpoint.stop_after": _at_least(0),
+    "evaluation.every": _at_least(1),
+    "evaluation.episodes": _at_least(1),
+    "evaluation.final_episodes": _at_least(1),
+    "evaluation.gym_episodes": _at_least(0),
+    "evaluation.map_size": _at_least(2),
+    "evaluation.map_episodes_per_cell": _at_least(1),
+    "logger.backend": _one_of(("", "csv", "tensorboard", "wandb")),
+}
+
+
+def check_settings(cfg: DictConfig) -> None:
+    """Raises at start, before any data is drawn, for a setting that makes no valid run.
+
+    Each value must satisfy its rule in :data:`SETTINGS`, and the settings must agree with
+    each other: whole batches, minibatches within a batch, a final validation distinct from
+    the periodic one, an available device.
+    """
+    for key, (allowed, text) in SETTINGS.items():
+        value = OmegaConf.select(cfg, key)
+        if value is not None and not allowed(value):
+            raise ValueError(f"config {key!r} must be {text}, got {value!r}")
+    collector = cfg.get("collector")
+    if collector is not None and collector.total_frames % collector.frames_per_batch:
+        raise ValueError(
+            f"config 'collector.total_frames' must be a multiple of 'collector.frames_per_batch' "
+            f"({collector.frames_per_batch}): a run collects whole batches, got {collector.total_frames}"
+        )
+    mini = OmegaConf.select(cfg, "loss.mini_batch_size")
+    if mini is not None and mini > collector.frames_per_batch:
+        raise ValueError(
+            f"config 'loss.mini_batch_size' must be <= 'collector.frames_per_batch' "
+            f"({collector.frames_per_batch}), got {mini}"
+        )
+    evaluation = cfg.get("evaluation")
+    if evaluation is not None and evaluation.final_episodes == evaluation.episodes:
+        raise ValueError(
+            f"config 'evaluation.final_episodes' must differ from 'evaluation.episodes' "
+            f"({evaluation.episodes}): both name a static check, got {evaluation.final_episodes}"
+        )
+    if "device" in cfg:
+        try:
+            device = torch.device(cfg.device)
+        except RuntimeError as err:
+            raise ValueError(f"config 'device' must be a torch device, got {cfg.device!r}") from err
+        if device.type == "cuda" and not torch.cuda.is_available():
+            raise ValueError(f"config 'device' is {cfg.device!r} but this machine has no CUDA device")
+
+
 def _flat(cfg: DictConfig, prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in cfg.items():
@@ -95,8 +227,27 @@ def _flat(cfg: DictConfig, prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def lock_run_dir(run_dir: Path) -> IO:
+    """Takes the exclusive lock of ``run_dir`` (``.lock``), held until the file is closed or
+    the process ends (a killed process releases it); raises if another run holds it."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    lock = open(run_dir / ".lock", "a")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError as err:
+        lock.close()
+        raise RuntimeError(
+            f"another run is using {str(run_dir)!r} (it holds {str(run_dir / '.lock')!r}); wait "
+            "for it to end or choose another hydra.run.dir"
+        ) from err
+    return lock
+
+
 def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
-    """Refuses to reuse a directory that holds another run, unless resuming or overwriting."""
+    """Refuses to reuse a directory that holds another run, unless resuming or overwriting;
+    overwriting removes the other run's outputs first, so that nothing of it is resumed."""
+    if not os.access(run_dir, os.W_OK):
+        raise PermissionError(f"the run directory {str(run_dir)!r} is not writable")
     existing = [m for m in RUN_MARKERS if (run_dir / m).exists()]
     if cfg.resume:
         if not (run_dir / "checkpoint.pt").is_file():
@@ -113,16 +264,36 @@ def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
             f"{str(run_dir)!r} already holds a run ({', '.join(existing)}); pass resume=true to "
             "continue it, overwrite=true to replace it, or choose another hydra.run.dir"
         )
+    if existing:
+        for name in RUN_OUTPUTS:
+            path = run_dir / name
+            if (path / "metadata.json").is_file():  # a dataset directory
+                shutil.rmtree(path)
+            elif path.is_file():
+                path.unlink()
 
 
 def start_run(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> tuple[Task, torch.device]:
-    """Checks the config and the run directory, saves the config, seeds; returns the task."""
+    """Checks the config and the run directory, locks and prepares it, saves the config,
+    seeds; returns the task."""
     check_config(cfg, defaults)
+    if cfg.task != defaults.task:
+        raise ValueError(
+            f"task={cfg.task!r} given to the {defaults.task} recipe, whose settings (threshold, "
+            f"PPO, network) are {defaults.task}'s: run the {cfg.task} recipe instead"
+        )
+    check_settings(cfg)
+    _RUN.update(lock=lock_run_dir(run_dir), t_start=time.perf_counter(), resumed_s=0.0)
     prepare_run_dir(run_dir, cfg)
     OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     return make_task(cfg.task), torch.device(cfg.device)
+
+
+def elapsed_s() -> float:
+    """Seconds since the run started, its earlier invocations included when it was resumed."""
+    return _RUN["resumed_s"] + time.perf_counter() - _RUN["t_start"]
 
 
 def _on_cpu(module: torch.nn.Module) -> torch.nn.Module:
@@ -220,6 +391,7 @@ def train_ppo(
         ppo.load_state_dict(ckpt["ppo"])
         set_rng_state(ckpt["rng"], *generators)
         start_iter = ckpt["iteration"]
+        _RUN["resumed_s"] = ckpt.get("elapsed_s", 0.0)
         log.info("resumed from iteration %d", start_iter)
 
     exp_name = generate_exp_name(name, cfg.logger.exp_name)
@@ -268,6 +440,7 @@ def train_ppo(
                     "critic": critic.state_dict(),
                     "ppo": ppo.state_dict(),
                     "rng": rng_state(*generators),
+                    "elapsed_s": elapsed_s(),
                 },
             )
     pbar.close()
@@ -308,15 +481,17 @@ def finish_run(
 ) -> dict[str, float]:
     """Saves the policy, validates it, writes ``metrics.json``; returns the metrics.
 
-    ``extra`` adds the recipe's own figures: its real-simulator transitions, its frames.
+    ``extra`` adds the recipe's own figures: its real-simulator transitions, its frames. The
+    times of a resumed run include those of the invocations it continues.
     """
-    train_time = time.perf_counter() - t_start
+    resumed = _RUN.get("resumed_s", 0.0)  # the invocations before a resume
+    train_time = resumed + time.perf_counter() - t_start
     log.info("validation on the exact simulator and on gymnasium")
     save_policy(run_dir / "policy.pt", actor, task, **network_settings(cfg))
     metrics = final_validation(_on_cpu(actor), task, cfg, run_dir)
     metrics.update(extra)
     metrics["time/train_s"] = train_time
-    metrics["time/total_s"] = time.perf_counter() - t_start
+    metrics["time/total_s"] = resumed + time.perf_counter() - t_start
     metrics = _scalars("", metrics)
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
     return metrics

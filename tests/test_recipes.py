@@ -3,12 +3,15 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 from torchrl.envs import GymEnv
 
 from torchrl_prorl import load_policy
@@ -113,6 +116,8 @@ def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path):
     proc = run_recipe("cartpole", split, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert not (split / "policy.pt").exists()
+    first_s = torch.load(split / "checkpoint.pt", weights_only=False)["elapsed_s"]
+    assert first_s > 0
     proc = run_recipe("cartpole", split, "resume=true", "seed=1")
     assert proc.returncode != 0 and "seed" in proc.stderr  # a resumed run keeps its settings
     proc = run_recipe("cartpole", split, "resume=true")
@@ -122,6 +127,10 @@ def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path):
     assert a.keys() == b.keys()
     for key in a:
         assert torch.equal(a[key], b[key]), key
+    # the resumed run's time counts the first invocation too (today: only the last one)
+    metrics = json.loads((split / "metrics.json").read_text())
+    assert metrics["time/train_s"] > first_s
+    assert metrics["time/total_s"] >= metrics["time/train_s"]
 
 
 @pytest.mark.slow
@@ -138,3 +147,115 @@ def test_default_recipe_learns_a_controller(tmp_path, task, floor):
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["static_1000/success_rate"] >= floor
     assert metrics["transitions/lhs"] == 20000
+
+
+# -- settings that make no run, run directories (issue 13) ------------------------------------
+
+
+@pytest.fixture(scope="module")
+def common():
+    sys.path.insert(0, str(RECIPES.parent))
+    import common
+
+    return common
+
+
+def _config(name: str, *overrides: str):
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(str(RECIPES.parent), version_base="1.3"):
+        return compose(name, overrides=list(overrides)), compose(name)
+
+
+@pytest.mark.parametrize(
+    "override, match",
+    [
+        ("task=pendulum", "task='pendulum' given to the cartpole recipe"),
+        ("env.num_realizations=0", "'env.num_realizations' must be >= 1, got 0"),
+        ("collector.total_frames=-3200", "'collector.total_frames' must be >= 1, got -3200"),
+        ("evaluation.final_episodes=8", r"'evaluation.final_episodes' must differ .*\(8\).* got 8"),
+    ],
+)
+def test_a_setting_that_makes_no_run_fails_before_any_data(tmp_path, override, match):
+    # today these exit 0 (task, frames) or fail after data and surrogate training
+    proc = run_recipe("cartpole", tmp_path / "run", override)
+    assert proc.returncode != 0
+    assert re.search(match, proc.stderr), proc.stderr[-2000:]
+    assert not (tmp_path / "run" / "data").exists() and not (tmp_path / "run" / "config.yaml").exists()
+
+
+def test_start_run_checks_every_setting_before_touching_the_directory(common, tmp_path):
+    cfg, defaults = _config("prorl/config_pendulum", "collector.total_frames=3000")
+    with pytest.raises(ValueError, match=r"'collector.total_frames' must be a multiple of 'collector.frames_per_batch' \(6400\).* got 3000"):
+        common.start_run(cfg, tmp_path / "run", defaults)
+    assert not (tmp_path / "run").exists()
+
+
+def test_cuda_on_a_machine_without_it_fails_at_start(common, monkeypatch):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    cfg, _ = _config("prorl/config_cartpole", "device=cuda")
+    with pytest.raises(ValueError, match=r"'device' is 'cuda' but this machine has no CUDA device"):
+        common.check_settings(cfg)
+
+
+def test_a_second_run_in_the_same_directory_is_refused_while_the_first_holds_it(common, tmp_path):
+    first = common.lock_run_dir(tmp_path)
+    try:
+        with pytest.raises(RuntimeError, match=rf"another run is using '{tmp_path}'"):
+            common.lock_run_dir(tmp_path)
+    finally:
+        first.close()
+    common.lock_run_dir(tmp_path).close()  # released with its holder
+
+
+def test_two_runs_started_in_one_directory_do_not_mix(tmp_path):
+    # today both exit 0, leaving one run's config and data beside the other's policy
+    run_dir = tmp_path / "run"
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
+    first = subprocess.Popen(
+        [sys.executable, str(RECIPES / "cartpole.py"), f"hydra.run.dir={run_dir}", *TINY, "surrogate.epochs=40"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )
+    try:
+        for _ in range(600):
+            if (run_dir / "config.yaml").exists() or first.poll() is not None:
+                break
+            time.sleep(0.05)
+        second = run_recipe("cartpole", run_dir, "seed=1")
+        assert second.returncode != 0
+        assert "another run is using" in second.stderr, second.stderr[-2000:]
+    finally:
+        out, err = first.communicate(timeout=600)
+    assert first.returncode == 0, err[-3000:]
+    assert OmegaConf.load(run_dir / "config.yaml").seed == 0
+
+
+def _fake_run(run_dir: Path, cfg) -> None:
+    run_dir.mkdir(parents=True)
+    for name in ("checkpoint.pt", "metrics.json", "policy.pt", "eval_history.json", "surrogate.pt"):
+        (run_dir / name).write_text("old")
+    (run_dir / "data").mkdir()
+    (run_dir / "data" / "metadata.json").write_text("{}")
+    OmegaConf.save(cfg, run_dir / "config.yaml")
+
+
+def test_overwrite_removes_what_resume_would_read_back(common, tmp_path):
+    # today: overwrite=true, killed before its first checkpoint, then resume=true continues
+    # the old run's checkpoint (and data) under the new settings
+    cfg, _ = _config("prorl/config_cartpole", "overwrite=true")
+    run_dir = tmp_path / "run"
+    _fake_run(run_dir, cfg)
+    (run_dir / "notes.txt").write_text("mine")
+    common.prepare_run_dir(run_dir, cfg)
+    assert sorted(p.name for p in run_dir.iterdir()) == ["config.yaml", "notes.txt"]
+    cfg.resume = True
+    with pytest.raises(FileNotFoundError, match="holds no checkpoint.pt; nothing to resume"):
+        common.prepare_run_dir(run_dir, cfg)
+
+
+def test_a_read_only_run_directory_fails_at_start(common, tmp_path, monkeypatch):
+    cfg, _ = _config("prorl/config_cartpole", "resume=true")
+    _fake_run(tmp_path / "run", cfg)
+    monkeypatch.setattr(os, "access", lambda path, mode: False)
+    with pytest.raises(PermissionError, match=rf"the run directory '{tmp_path}/run' is not writable"):
+        common.prepare_run_dir(tmp_path / "run", cfg)

@@ -21,7 +21,8 @@ from torchrl_prorl.tasks import Task, make_task
 __all__ = ["make_actor_critic", "save_policy", "load_policy"]
 
 _FORMAT = "torchrl_prorl.policy/1"
-_ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
+#: The activations of the actor and critic networks, by name.
+ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
 
 class _Scale(nn.Module):
@@ -36,13 +37,13 @@ class _Scale(nn.Module):
 
 
 def _mlp(in_features: int, out_features: int, hidden: Sequence[int], activation: str) -> MLP:
-    if activation not in _ACTIVATIONS:
-        raise ValueError(f"activation must be one of {sorted(_ACTIVATIONS)}, got {activation!r}")
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
     return MLP(
         in_features=in_features,
         out_features=out_features,
         num_cells=list(hidden),
-        activation_class=_ACTIVATIONS[activation],
+        activation_class=ACTIVATIONS[activation],
     )
 
 
@@ -84,7 +85,7 @@ def make_actor_critic(
     spec = task.action_spec()
     n_out = spec.space.n if task.discrete else 2 * spec.shape[-1]
     if shared:
-        trunk = nn.Sequential(scale, _mlp(obs_dim, hidden[-1], hidden[:-1], activation), _ACTIVATIONS[activation]())
+        trunk = nn.Sequential(scale, _mlp(obs_dim, hidden[-1], hidden[:-1], activation), ACTIVATIONS[activation]())
         actor_net = TensorDictSequential(
             TensorDictModule(trunk, ["observation"], ["hidden"]),
             TensorDictModule(nn.Linear(hidden[-1], n_out), ["hidden"], ["actor_out"]),

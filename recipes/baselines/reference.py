@@ -18,7 +18,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import _scalars, check_config, default_config, final_validation, print_report  # noqa: E402
+from common import _scalars, check_config, check_settings, default_config, final_validation, print_report  # noqa: E402
 
 from torchrl_prorl import make_task  # noqa: E402
 from torchrl_prorl.controllers import lqr_policy, swing_up_policy  # noqa: E402
@@ -30,6 +30,7 @@ CONTROLLERS = {"lqr": lqr_policy, "swing_up": swing_up_policy}
 def main(cfg: DictConfig) -> None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     check_config(cfg, default_config())
+    check_settings(cfg)
     if cfg.controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {sorted(CONTROLLERS)}, got {cfg.controller!r}")
     if (run_dir / "metrics.json").exists() and not cfg.overwrite:

@@ -21,9 +21,11 @@ from torchrl_prorl.tasks import Task, angle_normalize, make_task
 
 __all__ = ["DynamicsModel", "RewardModel", "FitReport"]
 
-_ACTIVATIONS = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU, "silu": nn.SiLU}
+#: The hidden-layer activations of the dynamics and reward networks, by name.
+ACTIVATIONS = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU, "silu": nn.SiLU}
 _LOSSES = {"huber": nn.functional.huber_loss, "mse": nn.functional.mse_loss}
-_SCHEDULES = ("constant", "cosine")
+#: The learning-rate schedules of :meth:`DynamicsModel.fit`.
+SCHEDULES = ("constant", "cosine")
 # Rows per network call: larger calls fault fresh activation pages every time (TORCHRL_NOTES).
 _CHUNK = 65536
 
@@ -113,9 +115,9 @@ class _TaskRegressor(nn.Module):
         super().__init__()
         if not isinstance(task, Task):
             raise TypeError(f"task must be a Task, got {type(task).__name__}")
-        if activation not in _ACTIVATIONS:
+        if activation not in ACTIVATIONS:
             raise ValueError(
-                f"activation must be one of {sorted(_ACTIVATIONS)}, got {activation!r}"
+                f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}"
             )
         hidden = tuple(hidden)
         if not all(isinstance(h, int) and h >= 1 for h in hidden):
@@ -130,7 +132,7 @@ class _TaskRegressor(nn.Module):
             out_features=n_out,
             num_cells=list(hidden),
             depth=len(hidden),
-            activation_class=_ACTIVATIONS[activation],
+            activation_class=ACTIVATIONS[activation],
         )
         self.register_buffer("in_loc", torch.zeros(n_in))
         self.register_buffer("in_scale", torch.ones(n_in))
@@ -262,8 +264,8 @@ class _TaskRegressor(nn.Module):
                 raise ValueError(f"{name} must be an int >= 1, got {value!r}")
         if loss not in _LOSSES:
             raise ValueError(f"loss must be one of {sorted(_LOSSES)}, got {loss!r}")
-        if schedule not in _SCHEDULES:
-            raise ValueError(f"schedule must be one of {_SCHEDULES}, got {schedule!r}")
+        if schedule not in SCHEDULES:
+            raise ValueError(f"schedule must be one of {SCHEDULES}, got {schedule!r}")
         if not 0 < holdout < 1:
             raise ValueError(f"holdout must lie in (0, 1), got {holdout}")
         if not lr > 0 or not weight_decay >= 0:
