@@ -26,13 +26,20 @@ ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
 
 class _Scale(nn.Module):
-    """Divides the observation by a fixed per-coordinate scale."""
+    """Divides the observation by a fixed per-coordinate scale; an observation of another
+    size (a policy driving another task's env) is refused by name, not deep in a matmul."""
 
-    def __init__(self, scale: Sequence[float]) -> None:
+    def __init__(self, scale: Sequence[float], task_name: str) -> None:
         super().__init__()
         self.register_buffer("scale", torch.tensor(scale, dtype=torch.float32))
+        self.task_name = task_name
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.shape[-1:] != self.scale.shape:
+            raise ValueError(
+                f"this policy was trained on {self.task_name} and reads observations of size "
+                f"{self.scale.shape[0]}, got shape {tuple(x.shape)}"
+            )
         return x / self.scale.to(x.dtype)
 
 
@@ -81,7 +88,7 @@ def make_actor_critic(
         (torch.Size([5, 2]), torch.Size([5, 1]))
     """
     obs_dim = task.observation_dim
-    scale = _Scale(task.observation_scale)
+    scale = _Scale(task.observation_scale, task.name)
     spec = task.action_spec()
     n_out = spec.space.n if task.discrete else 2 * spec.shape[-1]
     if shared:
@@ -99,7 +106,7 @@ def make_actor_critic(
             nn.Sequential(scale, _mlp(obs_dim, n_out, hidden, activation)), ["observation"], ["actor_out"]
         )
         critic_net = TensorDictModule(
-            nn.Sequential(_Scale(task.observation_scale), _mlp(obs_dim, 1, hidden, activation)),
+            nn.Sequential(_Scale(task.observation_scale, task.name), _mlp(obs_dim, 1, hidden, activation)),
             ["observation"],
             ["state_value"],
         )
@@ -186,5 +193,11 @@ def load_policy(path: str | os.PathLike) -> ProbabilisticActor:
     if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
         raise ValueError(f"{str(path)!r} is not a torchrl_prorl policy file (format {_FORMAT})")
     actor, _ = make_actor_critic(make_task(payload["task"]), deterministic=True, **payload["network"])
-    actor.load_state_dict(payload["state_dict"])
+    try:
+        actor.load_state_dict(payload["state_dict"])
+    except RuntimeError as err:
+        raise ValueError(
+            f"{str(path)!r} records a {payload['task']} policy with network {payload['network']} "
+            f"but holds weights of another network: {err}"
+        ) from err
     return actor.eval()

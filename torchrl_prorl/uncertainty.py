@@ -18,7 +18,9 @@ import torch
 from scipy import special
 from tensordict import TensorDict
 
-__all__ = ["Kind", "TruncatedNormal", "Uniform", "Fixed", "Parameter", "Uncertainty"]
+__all__ = [
+    "Kind", "TruncatedNormal", "Uniform", "Fixed", "Parameter", "Uncertainty", "check_float_dtype"
+]
 
 # Keeps the inverse CDF of an untruncated normal finite at u = 0 or 1.
 _EPS = 1e-12
@@ -59,6 +61,12 @@ def _check_finite(name: str, what: str, value: float, allow_inf: bool = False) -
     if math.isnan(value) or (math.isinf(value) and not allow_inf):
         raise ValueError(f"{what} of {name!r} must be finite, got {value}")
     return value
+
+
+def check_float_dtype(dtype: torch.dtype) -> None:
+    """Raises a ``TypeError`` unless ``dtype`` is a floating-point dtype (parameters, states)."""
+    if not (isinstance(dtype, torch.dtype) and dtype.is_floating_point):
+        raise TypeError(f"dtype must be a floating-point torch dtype, got {dtype}")
 
 
 @dataclass(frozen=True)
@@ -315,6 +323,7 @@ class Uncertainty:
         self, shape: Sequence[int] = (), dtype: torch.dtype = torch.float32, device=None
     ) -> TensorDict:
         """The nominal value of every parameter, expanded to ``shape``."""
+        check_float_dtype(dtype)
         shape = torch.Size(shape)
         return TensorDict(
             {
@@ -349,6 +358,7 @@ class Uncertainty:
         device=None,
     ) -> TensorDict:
         """Independent draws of every parameter, each a tensor of ``shape``."""
+        check_float_dtype(dtype)
         shape = torch.Size(shape)
         device = device if device is not None else (generator.device if generator else None)
         return TensorDict(
@@ -374,6 +384,7 @@ class Uncertainty:
         ``x`` and ``y`` and a TensorDict of shape ``[n, n]`` indexed ``[i_x, i_y]``.
         """
         self._check_names([x, y])
+        check_float_dtype(dtype)
         if x == y:
             raise ValueError(f"grid needs two different parameters, got {x!r} twice")
         if n < 2:

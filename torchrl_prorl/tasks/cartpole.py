@@ -8,7 +8,7 @@ import torch
 from torchrl.data import OneHot, TensorSpec
 
 from torchrl_prorl.tasks.base import Params, Task
-from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, noise
+from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, check_float_dtype, noise
 
 __all__ = ["CartPole"]
 
@@ -149,5 +149,6 @@ class CartPole(Task):
         dtype: torch.dtype = torch.float32,
         device=None,
     ) -> torch.Tensor:
+        check_float_dtype(dtype)
         u = torch.rand(*shape, 4, generator=generator, dtype=dtype, device=device)
         return u * 0.1 - 0.05

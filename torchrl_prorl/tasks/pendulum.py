@@ -8,7 +8,7 @@ import torch
 from torchrl.data import Bounded, TensorSpec
 
 from torchrl_prorl.tasks.base import Params, Task, angle_normalize
-from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, noise
+from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, check_float_dtype, noise
 
 __all__ = ["Pendulum"]
 
@@ -127,6 +127,7 @@ class Pendulum(Task):
         dtype: torch.dtype = torch.float32,
         device=None,
     ) -> torch.Tensor:
+        check_float_dtype(dtype)
         u = torch.rand(*shape, 2, generator=generator, dtype=dtype, device=device)
         low, high = (t.to(device) for t in self.state_box(dtype))
         return low + u * (high - low)

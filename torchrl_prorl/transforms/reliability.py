@@ -60,6 +60,9 @@ def reliability(
         tensor([0.5000])
     """
     _check_choice("estimator", estimator, ESTIMATORS)
+    if not (isinstance(rewards, torch.Tensor) and rewards.is_floating_point()):
+        got = rewards.dtype if isinstance(rewards, torch.Tensor) else type(rewards).__name__
+        raise TypeError(f"rewards must be a floating-point tensor [*batch, K], got {got}")
     check_finite(rewards, "the rewards of the K realizations")
     if estimator == "kde":
         return kde_exceedance(rewards, threshold, bandwidth)

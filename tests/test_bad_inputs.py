@@ -1,0 +1,235 @@
+"""Bad input over the public API and the recipes' settings, one table (issue 13).
+
+Each row gives a call, the error it must raise, and a piece of text the message must hold: the
+offending value as given (or the key it lacks), so that the user sees what to change.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+
+from torchrl_prorl import (
+    DynamicsModel,
+    Fixed,
+    LatinHypercubeSource,
+    Parameter,
+    ProbabilisticEnv,
+    ReliabilityTransform,
+    SurrogateEnv,
+    TruncatedNormal,
+    Uncertainty,
+    Uniform,
+    load_policy,
+    make_task,
+)
+from torchrl_prorl.data import DatasetError, load_buffer
+from torchrl_prorl.policy import make_actor_critic, save_policy
+from torchrl_prorl.tasks import CartPole, Pendulum
+from torchrl_prorl.training import load_checkpoint, save_checkpoint
+from torchrl_prorl.transforms import RewardShaping, reliability
+
+RECIPES = Path(__file__).resolve().parents[1] / "recipes"
+NAN, INF = math.nan, math.inf
+
+PENDULUM, CARTPOLE = Pendulum(), CartPole()
+PHI = PENDULUM.default_uncertainty()
+
+
+def _phi(**distributions):
+    return PENDULUM.default_uncertainty().replace(**distributions)
+
+
+def _params(**values):
+    params = PHI.select("physical", "environmental").nominal((2,))
+    for name, value in values.items():
+        params[name] = torch.tensor([1.0, value])
+    return TensorDict(params=params, batch_size=(2,))
+
+
+def _state(value):
+    state = torch.zeros(2, 2)
+    state[1, 1] = value
+    return TensorDict(state=state, batch_size=(2,))
+
+
+def _buffer(td):
+    buffer = ReplayBuffer(storage=LazyTensorStorage(td.shape[0]))
+    buffer.extend(td)
+    return buffer
+
+
+def _nan_row_buffer():
+    td = LatinHypercubeSource(PENDULUM, seed=0).sample(32)
+    td["next", "state"][5, 1] = NAN
+    return _buffer(td)
+
+
+def _write(path: Path, data: bytes) -> Path:
+    path.write_bytes(data)
+    return path
+
+
+def _truncated(save, path: Path) -> Path:
+    save(path)
+    return _write(path, path.read_bytes()[:100])
+
+
+def _policy_file(path: Path) -> Path:
+    actor, _ = make_actor_critic(CARTPOLE, hidden=(4,))
+    return save_policy(path, actor, CARTPOLE, hidden=(4,))
+
+
+def _other_task_dataset(path: Path) -> Path:
+    LatinHypercubeSource(CARTPOLE, seed=0).make_buffer(10, path)
+    return path
+
+
+def _settings(recipe: str, override: str):
+    """``common.start_run`` on a recipe's config with one override, in a fresh directory."""
+    from hydra import compose, initialize_config_dir
+
+    sys.path.insert(0, str(RECIPES))
+    import common
+
+    # the SAC config is the root config of its own folder, the others compose from recipes/
+    folder, recipe = (RECIPES / "beyond_ppo", recipe.split("/")[1]) if "sac" in recipe else (RECIPES, recipe)
+    with initialize_config_dir(str(folder), version_base="1.3"):
+        cfg, defaults = compose(recipe, overrides=[override]), compose(recipe)
+    return lambda tmp: common.start_run(cfg, tmp / "run", defaults)
+
+
+# (id, call of tmp_path, error type, text the message must contain)
+CASES = [
+    # -- Φ ----------------------------------------------------------------------------------
+    ("std-negative", lambda t: TruncatedNormal(1.0, -0.1).validate("m"), ValueError, "-0.1"),
+    ("mean-nan", lambda t: TruncatedNormal(NAN, 0.1).validate("m"), ValueError, "nan"),
+    ("mean-str", lambda t: TruncatedNormal("1.0", 0.1).validate("m"), TypeError, "'1.0'"),
+    ("std-tensor", lambda t: TruncatedNormal(1.0, torch.tensor(0.5)).validate("m"), TypeError, "tensor(0.5"),
+    ("uniform-reversed", lambda t: Uniform(2.0, 1.0).validate("m"), ValueError, "[2.0, 1.0]"),
+    ("fixed-inf", lambda t: Fixed(INF).validate("m"), ValueError, "inf"),
+    ("kind-unknown", lambda t: Parameter("m", Fixed(1.0), "bogus"), ValueError, "'bogus'"),
+    ("parameter-twice", lambda t: Uncertainty([PHI["m"], PHI["m"]]), ValueError, "'m'"),
+    ("parameter-unknown", lambda t: PHI["mass"], ValueError, "'mass'"),
+    ("sample-int-dtype", lambda t: PHI.sample((2,), dtype=torch.int64), TypeError, "torch.int64"),
+    ("grid-one-point", lambda t: PHI.grid("m", "l", n=1), ValueError, "got 1"),
+    ("grid-same-axis", lambda t: PHI.grid("m", "m"), ValueError, "'m' twice"),
+    ("icdf-columns", lambda t: PHI.icdf(torch.rand(4, 2)), ValueError, "(4, 2)"),
+    # -- tasks ------------------------------------------------------------------------------
+    ("torque-limit", lambda t: Pendulum(max_torque=-1.0), ValueError, "-1.0"),
+    ("force-zero", lambda t: CartPole(force_mag=0), ValueError, "got 0"),
+    ("task-unknown", lambda t: make_task("acrobot"), ValueError, "'acrobot'"),
+    ("mass-negative", lambda t: PENDULUM.check_uncertainty(_phi(m=TruncatedNormal(-1, 0.1, -1.9, -0.1))), ValueError, "-1.9"),
+    ("length-zero", lambda t: PENDULUM.check_uncertainty(_phi(l=Fixed(0.0))), ValueError, "reaches 0.0"),
+    ("mass-untruncated", lambda t: PENDULUM.check_uncertainty(_phi(m=TruncatedNormal(1.0, 0.3))), ValueError, "-inf"),
+    ("phi-lacks-g", lambda t: PENDULUM.check_uncertainty(PHI.select("physical")), ValueError, "'g'"),
+    ("torque-nan", lambda t: PENDULUM.control(torch.tensor([[NAN]]), torch.zeros(1)), ValueError, "[nan]"),
+    ("onehot-both", lambda t: CARTPOLE.control(torch.tensor([[1, 1]]), torch.zeros(1)), ValueError, "[1, 1]"),
+    ("onehot-nan", lambda t: CARTPOLE.control(torch.full((1, 2), NAN), torch.zeros(1)), ValueError, "[nan, nan]"),
+    ("state-width", lambda t: PENDULUM.observe(torch.zeros(3, 3)), ValueError, "(3, 3)"),
+    ("state-int", lambda t: PENDULUM.observe(torch.zeros(3, 2, dtype=torch.int64)), TypeError, "torch.int64"),
+    ("p0-int-dtype", lambda t: CARTPOLE.initial_state((2,), dtype=torch.int32), TypeError, "torch.int32"),
+    ("params-negative", lambda t: PENDULUM.check_params({"m": torch.tensor([-2.0]), "l": torch.ones(1), "g": torch.ones(1)}), ValueError, "-2.0"),
+    # -- envs -------------------------------------------------------------------------------
+    ("batch-zero", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(0,)), ValueError, "(0,)"),
+    ("batch-negative", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(-1,)), ValueError, "(-1,)"),
+    ("batch-2d", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(2, 3)), ValueError, "(2, 3)"),
+    ("realizations-zero", lambda t: ProbabilisticEnv(PENDULUM, num_realizations=0), ValueError, "got 0"),
+    ("realizations-float", lambda t: ProbabilisticEnv(PENDULUM, num_realizations=2.0), ValueError, "2.0"),
+    ("variation-unknown", lambda t: ProbabilisticEnv(PENDULUM, variation="wobble"), ValueError, "'wobble'"),
+    ("env-int-dtype", lambda t: ProbabilisticEnv(PENDULUM, dtype=torch.int64), ValueError, "torch.int64"),
+    ("drift-negative", lambda t: ProbabilisticEnv(PENDULUM, drift_std=-1.0), ValueError, "-1.0"),
+    ("env-negative-mass", lambda t: ProbabilisticEnv(PENDULUM, _phi(m=TruncatedNormal(-1, 0.1, -1.9, -0.1))), ValueError, "-1.9"),
+    ("reset-length-negated", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(2,)).reset(_params(l=-1.0)), ValueError, "-1.0"),
+    ("reset-gravity-nan", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(2,)).reset(_params(g=NAN)), ValueError, "nan"),
+    ("set-state-nan", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(2,)).reset(_state(NAN), set_state=True), ValueError, "nan"),
+    ("set-state-inf", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(2,)).reset(_state(INF), set_state=True), ValueError, "inf"),
+    ("step-before-reset", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(2,)).step(TensorDict(action=torch.zeros(2, 1), batch_size=(2,))), KeyError, "'params'"),
+    ("surrogate-no-model", lambda t: SurrogateEnv("model.pt"), TypeError, "str"),
+    # -- transforms -------------------------------------------------------------------------
+    ("threshold-inf", lambda t: ReliabilityTransform(INF), ValueError, "inf"),
+    ("threshold-nan", lambda t: ReliabilityTransform(NAN), ValueError, "nan"),
+    ("threshold-str", lambda t: ReliabilityTransform("1"), TypeError, "str"),
+    ("estimator-unknown", lambda t: ReliabilityTransform(1.0, estimator="bayes"), ValueError, "'bayes'"),
+    ("next-state-unknown", lambda t: ReliabilityTransform(1.0, next_state="middle"), ValueError, "'middle'"),
+    ("bandwidth-negative", lambda t: ReliabilityTransform(1.0, bandwidth=-1.0), ValueError, "-1.0"),
+    ("reliability-nan", lambda t: reliability(torch.tensor([[NAN, 0.0]]), 0.0, estimator="kde"), ValueError, "[nan]"),
+    ("reliability-int", lambda t: reliability(torch.ones(2, 4, dtype=torch.int64), 1.0), TypeError, "torch.int64"),
+    ("shaping-weight-nan", lambda t: RewardShaping(NAN), ValueError, "nan"),
+    ("shaping-scale-zero", lambda t: RewardShaping(1.0, scale=0.0), ValueError, "0.0"),
+    ("shaping-no-task-reward", lambda t: RewardShaping(1.0)(TensorDict(reward=torch.ones(2, 1), batch_size=[2])), KeyError, "'task_reward'"),
+    ("shaping-nan", lambda t: RewardShaping(1.0)(TensorDict(reward=torch.ones(1, 1), task_reward=torch.full((1, 1), NAN), batch_size=[1])), ValueError, "[nan]"),
+    # -- models and files -------------------------------------------------------------------
+    ("activation-unknown", lambda t: DynamicsModel(PENDULUM, activation="gelu"), ValueError, "'gelu'"),
+    ("hidden-zero", lambda t: DynamicsModel(PENDULUM, hidden=(0,)), ValueError, "(0,)"),
+    ("fit-epochs-zero", lambda t: DynamicsModel(PENDULUM).fit(_nan_row_buffer(), epochs=0), ValueError, "0"),
+    ("fit-holdout", lambda t: DynamicsModel(PENDULUM).fit(_nan_row_buffer(), holdout=1.5), ValueError, "1.5"),
+    ("fit-nan-row", lambda t: DynamicsModel(PENDULUM).fit(_nan_row_buffer(), progress=False), ValueError, "rows [5]"),
+    ("surrogate-missing", lambda t: DynamicsModel.load(t / "none.pt"), FileNotFoundError, "none.pt"),
+    ("surrogate-truncated", lambda t: DynamicsModel.load(_truncated(DynamicsModel(PENDULUM).save, t / "s.pt")), ValueError, "s.pt"),
+    ("policy-missing", lambda t: load_policy(t / "none.pt"), FileNotFoundError, "none.pt"),
+    ("policy-garbage", lambda t: load_policy(_write(t / "p.pt", b"not a policy")), ValueError, "p.pt"),
+    ("policy-truncated", lambda t: load_policy(_truncated(_policy_file, t / "p.pt")), ValueError, "p.pt"),
+    ("policy-other-task", lambda t: load_policy(_policy_file(t / "p.pt"))(TensorDict(observation=torch.zeros(2, 3), batch_size=[2])), ValueError, "(2, 3)"),
+    ("checkpoint-truncated", lambda t: load_checkpoint(_truncated(lambda p: save_checkpoint(p, {"w": torch.ones(99)}), t / "c.pt")), ValueError, "c.pt"),
+    ("dataset-other-task", lambda t: load_buffer(_other_task_dataset(t / "d"), task="pendulum"), DatasetError, "'cartpole'"),
+]
+
+# (id, recipe config, override, error type, text the message must contain)
+SETTINGS = [
+    ("num-realizations-zero", "prorl/config_cartpole", "env.num_realizations=0", ValueError, "got 0"),
+    ("next-state-unknown", "prorl/config_cartpole", "reliability.next_state=middle", ValueError, "'middle'"),
+    ("threshold-nan", "prorl/config_pendulum", "reliability.threshold=nan", ValueError, "nan"),
+    ("estimator-unknown", "prorl/config_pendulum", "reliability.estimator=bayes", ValueError, "'bayes'"),
+    ("device-unknown", "prorl/config_cartpole", "device=tpu9", ValueError, "'tpu9'"),
+    ("mini-batch-above-batch", "prorl/config_cartpole", "loss.mini_batch_size=4000", ValueError, "4000"),
+    ("max-steps-zero", "prorl/config_cartpole", "env.max_steps=0", ValueError, "got 0"),
+    ("evaluation-every-zero", "prorl/config_pendulum", "evaluation.every=0", ValueError, "got 0"),
+    ("checkpoint-every-zero", "prorl/config_pendulum", "checkpoint.every=0", ValueError, "got 0"),
+    ("final-episodes-zero", "prorl/config_cartpole", "evaluation.final_episodes=0", ValueError, "got 0"),
+    ("final-equals-periodic", "prorl/config_cartpole", "evaluation.final_episodes=100", ValueError, "got 100"),
+    ("map-size-one", "prorl/config_cartpole", "evaluation.map_size=1", ValueError, "got 1"),
+    ("gym-episodes-negative", "prorl/config_cartpole", "evaluation.gym_episodes=-1", ValueError, "got -1"),
+    ("total-frames-negative", "prorl/config_cartpole", "collector.total_frames=-1", ValueError, "got -1"),
+    ("total-frames-below-batch", "prorl/config_cartpole", "collector.total_frames=1600", ValueError, "got 1600"),
+    ("task-of-another-recipe", "prorl/config_cartpole", "task=pendulum", ValueError, "'pendulum'"),
+    ("data-source-unknown", "prorl/config_cartpole", "data.source=grid", ValueError, "'grid'"),
+    ("surrogate-schedule", "prorl/config_cartpole", "surrogate.schedule=step", ValueError, "'step'"),
+    ("surrogate-holdout-one", "prorl/config_pendulum", "surrogate.holdout=1.0", ValueError, "1.0"),
+    ("gamma-above-one", "prorl/config_cartpole", "loss.gamma=1.5", ValueError, "1.5"),
+    ("logger-unknown", "prorl/config_cartpole", "logger.backend=mlflow", ValueError, "'mlflow'"),
+    ("lr-zero", "prorl/config_cartpole", "optim.lr=0.0", ValueError, "0.0"),
+    ("network-activation", "prorl/config_pendulum", "network.activation=gelu", ValueError, "'gelu'"),
+    ("baseline-max-steps", "baselines/config_pendulum", "env.max_steps=-5", ValueError, "got -5"),
+    ("baseline-frames", "baselines/config_cartpole", "collector.total_frames=100", ValueError, "got 100"),
+    ("sac-map-size", "beyond_ppo/config_sac_pendulum", "evaluation.map_size=0", ValueError, "got 0"),
+    ("sac-tau", "beyond_ppo/config_sac_pendulum", "target_update.tau=2.0", ValueError, "2.0"),
+]
+
+
+def test_the_table_is_large_enough():
+    assert len(CASES) + len(SETTINGS) >= 60
+
+
+@pytest.mark.parametrize("call, error, needle", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
+def test_bad_library_input_raises_naming_the_value(tmp_path, call, error, needle):
+    with pytest.raises(error) as info:
+        call(tmp_path)
+    assert needle in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize(
+    "recipe, override, error, needle", [c[1:] for c in SETTINGS], ids=[c[0] for c in SETTINGS]
+)
+def test_bad_recipe_setting_raises_at_start_naming_the_value(tmp_path, recipe, override, error, needle):
+    start = _settings(recipe, override)
+    with pytest.raises(error) as info:
+        start(tmp_path)
+    message = str(info.value)
+    assert needle in message, message
+    assert not (tmp_path / "run").exists()  # nothing written, nothing drawn
