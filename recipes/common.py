@@ -28,7 +28,6 @@ from torchrl.envs import TransformedEnv
 from torchrl.record.loggers import generate_exp_name, get_logger
 
 from torchrl_prorl import make_task
-from torchrl_prorl.tasks import TASKS
 from torchrl_prorl.data import SOURCES
 from torchrl_prorl.evaluation import (
     default_maps,
@@ -43,7 +42,7 @@ from torchrl_prorl.evaluation import (
 from torchrl_prorl.models.dynamics import ACTIVATIONS as SURROGATE_ACTIVATIONS
 from torchrl_prorl.models.dynamics import SCHEDULES
 from torchrl_prorl.policy import ACTIVATIONS, make_actor_critic, save_policy
-from torchrl_prorl.tasks import Task
+from torchrl_prorl.tasks import TASKS, Task
 from torchrl_prorl.training import PPO, load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from torchrl_prorl.transforms.kde import BANDWIDTH_RULES
 from torchrl_prorl.transforms.reliability import ESTIMATORS, NEXT_STATE_RULES
@@ -105,7 +104,9 @@ def _above(low: float) -> tuple[Callable[[Any], bool], str]:
     return (lambda v: math.isfinite(v) and v > low), f"finite and > {low}"
 
 
-def _within(low: float, high: float, *, open_low: bool = False) -> tuple[Callable[[Any], bool], str]:
+def _within(
+    low: float, high: float, *, open_low: bool = False
+) -> tuple[Callable[[Any], bool], str]:
     if open_low:
         return (lambda v: low < v <= high), f"in ({low}, {high}]"
     return (lambda v: low <= v <= high), f"in [{low}, {high}]"
@@ -117,7 +118,10 @@ def _one_of(choices) -> tuple[Callable[[Any], bool], str]:
 
 
 _FINITE = ((lambda v: math.isfinite(v)), "finite")
-_WIDTHS = ((lambda v: len(v) >= 1 and all(w >= 1 for w in v)), "a non-empty list of layer widths >= 1")
+_WIDTHS = (
+    (lambda v: len(v) >= 1 and all(w >= 1 for w in v)),
+    "a non-empty list of layer widths >= 1",
+)
 
 #: What each recipe setting allows; a rule applies where the recipe's config has the key.
 SETTINGS = {
@@ -192,7 +196,8 @@ def check_settings(cfg: DictConfig) -> None:
     if collector is not None and collector.total_frames % collector.frames_per_batch:
         raise ValueError(
             f"config 'collector.total_frames' must be a multiple of 'collector.frames_per_batch' "
-            f"({collector.frames_per_batch}): a run collects whole batches, got {collector.total_frames}"
+            f"({collector.frames_per_batch}): a run collects whole batches, "
+            f"got {collector.total_frames}"
         )
     mini = OmegaConf.select(cfg, "loss.mini_batch_size")
     if mini is not None and mini > collector.frames_per_batch:
@@ -212,7 +217,9 @@ def check_settings(cfg: DictConfig) -> None:
         except RuntimeError as err:
             raise ValueError(f"config 'device' must be a torch device, got {cfg.device!r}") from err
         if device.type == "cuda" and not torch.cuda.is_available():
-            raise ValueError(f"config 'device' is {cfg.device!r} but this machine has no CUDA device")
+            raise ValueError(
+                f"config 'device' is {cfg.device!r} but this machine has no CUDA device"
+            )
 
 
 def _flat(cfg: DictConfig, prefix: str = "") -> dict[str, Any]:

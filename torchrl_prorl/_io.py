@@ -85,7 +85,9 @@ def checked_torch_load(
     try:
         payload = torch.load(path, map_location=map_location, weights_only=weights_only)
     except Exception as err:  # truncated (EOFError, RuntimeError), foreign (UnpicklingError)
-        raise ValueError(f"{what} {str(path)!r} is truncated, corrupt or unreadable: {err}") from err
+        raise ValueError(
+            f"{what} {str(path)!r} is truncated, corrupt or unreadable: {err}"
+        ) from err
     if isinstance(payload, dict) and CHECKSUM_KEY in payload:
         expected = payload.pop(CHECKSUM_KEY)
         if checksum(payload) != expected:

@@ -106,7 +106,9 @@ def make_actor_critic(
             nn.Sequential(scale, _mlp(obs_dim, n_out, hidden, activation)), ["observation"], ["actor_out"]
         )
         critic_net = TensorDictModule(
-            nn.Sequential(_Scale(task.observation_scale, task.name), _mlp(obs_dim, 1, hidden, activation)),
+            nn.Sequential(
+                _Scale(task.observation_scale, task.name), _mlp(obs_dim, 1, hidden, activation)
+            ),
             ["observation"],
             ["state_value"],
         )

@@ -32,11 +32,11 @@ class SurrogateEnv(TaskEnv):
     coordinate is replaced by the state it was predicted from, and that step (or that
     realization), like one whose reward is not finite (a finite but absurd state), is marked
     ``terminated`` (and ``done``) and its reward is capped at ``task.threshold - 1`` (a NaN or
-    infinite reward becomes that cap), so it ends the episode and counts as a failure for reliability
-    (for CartPole that is the failure reward 0). The step is flagged in the boolean entry
-    ``"surrogate_nonfinite"`` ``[*batch, 1]`` (True when the step's own prediction or any of its
-    realizations was non-finite; registered in the observation spec, False at reset), the
-    number of non-finite rows is added to :attr:`nonfinite_count`, and the first occurrence is
+    infinite reward becomes that cap), so it ends the episode and counts as a failure for
+    reliability (for CartPole that is the failure reward 0). The step is flagged in the boolean
+    entry ``"surrogate_nonfinite"`` ``[*batch, 1]`` (True when the step's own prediction or any
+    of its realizations was non-finite; registered in the observation spec, False at reset),
+    the number of non-finite rows is added to :attr:`nonfinite_count`, and the first occurrence is
     logged as a warning.
 
     Args:

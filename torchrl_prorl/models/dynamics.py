@@ -26,6 +26,8 @@ ACTIVATIONS = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU, "silu": nn.SiLU}
 _LOSSES = {"huber": nn.functional.huber_loss, "mse": nn.functional.mse_loss}
 #: The learning-rate schedules of :meth:`DynamicsModel.fit`.
 SCHEDULES = ("constant", "cosine")
+# The normalisation buffers that are finite in every trained model (the clamp range may be inf).
+_FINITE_BUFFERS = ("in_loc", "in_scale", "out_loc", "out_scale")
 # Rows per network call: larger calls fault fresh activation pages every time (TORCHRL_NOTES).
 _CHUNK = 65536
 
@@ -200,7 +202,8 @@ class _TaskRegressor(nn.Module):
 
     def _check_examples(self, x: torch.Tensor, y: torch.Tensor) -> None:
         """Raises, naming the rows and columns, unless every feature and target is finite."""
-        for what, values, names in (("features", x, self.input_names), ("targets", y, self.output_names)):
+        checks = (("features", x, self.input_names), ("targets", y, self.output_names))
+        for what, values, names in checks:
             bad = ~values.isfinite()
             if bad.any():
                 rows = bad.any(-1).nonzero()[:, 0]
@@ -375,8 +378,8 @@ class _TaskRegressor(nn.Module):
             )
         model.to(blob["state_dict"]["in_loc"].dtype)
         model.load_state_dict(blob["state_dict"])
-        bad = [n for n, v in model.named_parameters() if not v.isfinite().all()]
-        bad += [n for n in ("in_loc", "in_scale", "out_loc", "out_scale") if not getattr(model, n).isfinite().all()]
+        tensors = [*model.named_parameters(), *((n, getattr(model, n)) for n in _FINITE_BUFFERS)]
+        bad = [n for n, v in tensors if not v.isfinite().all()]
         if bad:
             raise ValueError(
                 f"{path} holds a {cls.__name__} with non-finite weights {bad}: it was trained on "
@@ -498,7 +501,8 @@ class DynamicsModel(_TaskRegressor):
             small = {n: float(data["params", n].min()) for n in self.task.physics_parameters}
             if not all(v > 0 for v in small.values()):
                 raise ValueError(
-                    f"with log_params every physics parameter must be > 0, got smallest values {small}"
+                    "with log_params every physics parameter must be > 0, got smallest values "
+                    f"{small}"
                 )
         x = self._features(state, data["control"], data["params"])
         return x, self.delta(state, data["next", "state"]), state

@@ -244,7 +244,8 @@ class Task(ABC):
         missing = [n for n in self.physics_parameters if n not in params.keys()]
         if missing:
             raise KeyError(
-                f"{what} of {self.name} must hold {list(self.physics_parameters)}, missing {missing}"
+                f"{what} of {self.name} must hold {list(self.physics_parameters)}, "
+                f"missing {missing}"
             )
         values = {n: params[n] for n in self.physics_parameters}
         valid = {

@@ -8,7 +8,13 @@ import torch
 from torchrl.data import OneHot, TensorSpec
 
 from torchrl_prorl.tasks.base import Params, Task
-from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, check_float_dtype, noise
+from torchrl_prorl.uncertainty import (
+    Parameter,
+    TruncatedNormal,
+    Uncertainty,
+    check_float_dtype,
+    noise,
+)
 
 __all__ = ["CartPole"]
 
@@ -21,8 +27,9 @@ class CartPole(Task):
 
     State ``(x, x_dot, theta, theta_dot)``; the observation is the state plus measurement noise.
     The reward is the paper's: 1 when the state reached survives, 0 for a failure state
-    (``|x| > 2.4`` m or ``|theta| > 12°``, or a non-finite coordinate); the threshold is 1, so a step's reliability is the
-    probability that the next state survives. p0 draws every coordinate from U(-0.05, 0.05).
+    (``|x| > 2.4`` m or ``|theta| > 12°``, or a non-finite coordinate); the threshold is 1, so a
+    step's reliability is the probability that the next state survives. p0 draws every
+    coordinate from U(-0.05, 0.05).
 
     The LHS box is the survival region in position and angle, ``|x_dot| <= 3`` m/s and
     ``|theta_dot| <= 3.5`` rad/s in velocity: what a 200-step episode that survives reaches.

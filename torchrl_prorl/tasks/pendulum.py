@@ -8,7 +8,13 @@ import torch
 from torchrl.data import Bounded, TensorSpec
 
 from torchrl_prorl.tasks.base import Params, Task, angle_normalize
-from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, check_float_dtype, noise
+from torchrl_prorl.uncertainty import (
+    Parameter,
+    TruncatedNormal,
+    Uncertainty,
+    check_float_dtype,
+    noise,
+)
 
 __all__ = ["Pendulum"]
 
@@ -20,7 +26,8 @@ class Pendulum(Task):
     observation is ``(cos theta, sin theta, theta_dot)`` of the noisy measured state. The reward
     is gymnasium's cost ``-(theta² + 0.1 theta_dot² + 0.001 u²)``, in [-16.2736, 0], applied by
     the paper to the state *reached* (gymnasium applies it to the state left); the threshold is
-    -0.01. The only failure state is a non-finite one. p0 covers the whole state space, U(-π, π) × U(-8, 8).
+    -0.01. The only failure state is a non-finite one. p0 covers the whole state space,
+    U(-π, π) × U(-8, 8).
     The LHS box is that same whole state space, so no bound has to be guessed.
 
     Args:
