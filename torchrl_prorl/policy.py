@@ -43,6 +43,22 @@ class _Scale(nn.Module):
         return x / self.scale.to(x.dtype)
 
 
+class _OneHotCategorical(OneHotCategorical):
+    """torchrl's one-hot categorical whose mode is the first most probable choice.
+
+    torchrl's mode marks every choice tied for the maximum, and normalised logits that differ
+    by less than their rounding tie: ``[1, 1]`` is no action (CartPole rejects it).
+    """
+
+    @property
+    def mode(self) -> torch.Tensor:
+        return nn.functional.one_hot(self.logits.argmax(-1), self.logits.shape[-1])
+
+    @property
+    def deterministic_sample(self) -> torch.Tensor:
+        return self.mode
+
+
 def _mlp(in_features: int, out_features: int, hidden: Sequence[int], activation: str) -> MLP:
     if activation not in ACTIVATIONS:
         raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
@@ -115,7 +131,7 @@ def make_actor_critic(
     interaction = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
     if task.discrete:
         head = TensorDictModule(nn.Identity(), ["actor_out"], ["logits"])
-        dist_keys, dist_class, dist_kwargs = ["logits"], OneHotCategorical, {}
+        dist_keys, dist_class, dist_kwargs = ["logits"], _OneHotCategorical, {}
     else:
         head = TensorDictModule(NormalParamExtractor(), ["actor_out"], ["loc", "scale"])
         dist_keys, dist_class = ["loc", "scale"], TanhNormal

@@ -1,0 +1,27 @@
+"""Tests of the actor-critic networks and the exported policy (torchrl_prorl.policy)."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict
+from torchrl.envs import ExplorationType, set_exploration_type
+
+from torchrl_prorl.envs import ProbabilisticEnv
+from torchrl_prorl.policy import make_actor_critic
+from torchrl_prorl.tasks import CartPole
+
+
+def test_a_deterministic_discrete_policy_with_tied_logits_still_makes_one_choice():
+    # torchrl's mode marks both tied choices: [1, 1], which CartPole rejects (and main applied
+    # silently as a push left); the first most probable choice keeps that behaviour, one-hot
+    actor, _ = make_actor_critic(CartPole(), hidden=(4,), deterministic=True)
+    last = actor.module[0].module[0].module[-1][-1]  # the logits layer
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.fill_(0.3)
+    td = TensorDict(observation=torch.randn(5, 4), batch_size=[5])
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        action = actor(td)["action"]
+    assert action.tolist() == [[1, 0]] * 5
+    env = ProbabilisticEnv(CartPole(), batch_size=(5,), seed=0)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        assert env.rollout(3, actor)["action"].sum(-1).eq(1).all()
