@@ -64,7 +64,20 @@ def _check_finite(name: str, what: str, value: float, allow_inf: bool = False) -
 
 
 def check_float_dtype(dtype: torch.dtype) -> None:
-    """Raises a ``TypeError`` unless ``dtype`` is a floating-point dtype (parameters, states)."""
+    """Raises a ``TypeError`` unless ``dtype`` is a floating-point dtype (parameters, states).
+
+    Args:
+        dtype: the dtype asked for.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.uncertainty import check_float_dtype
+        >>> check_float_dtype(torch.float64)
+        >>> check_float_dtype(torch.int64)
+        Traceback (most recent call last):
+        ...
+        TypeError: dtype must be a floating-point torch dtype, got torch.int64
+    """
     if not (isinstance(dtype, torch.dtype) and dtype.is_floating_point):
         raise TypeError(f"dtype must be a floating-point torch dtype, got {dtype}")
 

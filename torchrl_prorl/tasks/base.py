@@ -267,7 +267,20 @@ class Task(ABC):
 
 
 def check_finite(x: torch.Tensor, what: str) -> None:
-    """Raises a ``ValueError`` naming ``what`` and an offending value unless ``x`` is finite."""
+    """Raises a ``ValueError`` naming ``what`` and an offending value unless ``x`` is finite.
+
+    Args:
+        x: a floating-point tensor.
+        what: what ``x`` is, for the message.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.tasks.base import check_finite
+        >>> check_finite(torch.tensor([1.0, float("nan")]), "the state")
+        Traceback (most recent call last):
+        ...
+        ValueError: the state must be finite, got [nan]
+    """
     finite = x.isfinite()
     if not bool(finite.all()):
         raise ValueError(f"{what} must be finite, got {x[~finite].flatten()[:4].tolist()}")
