@@ -445,7 +445,7 @@ def test_an_action_that_is_no_valid_choice_is_rejected(task, action, match):
 @pytest.mark.parametrize("task", [CartPole(), Pendulum()], ids=["cartpole", "pendulum"])
 def test_a_nonfinite_state_is_a_failure(task):
     state = torch.zeros(3, task.state_dim)
-    state[0, -1] = float("nan")
+    state[0, -1] = float("nan")  # a velocity: its NaN reaches no limit test
     state[1, 0] = float("inf")
     assert task.terminated(state)[:, 0].tolist() == [True, True, False]
     if task.discrete:  # the paper's reward: 0 for a failure state, not 1

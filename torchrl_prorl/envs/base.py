@@ -234,7 +234,8 @@ class TaskEnv(EnvBase):
         if params is None:
             params = self.draw_params(shape)
         noise = self.draw_control_noise(shape)
-        control = self.task.control(action.unsqueeze(-2).expand(*shape, action.shape[-1]), noise)
+        # the action broadcasts against the K noises: its checks run once, not K times
+        control = self.task.control(action.unsqueeze(-2), noise)
         states = self._transition(state.unsqueeze(-2).expand(*shape, state.shape[-1]), control, params)
         noise_k = None if observation_noise is None else observation_noise.unsqueeze(-1)
         return TensorDict(

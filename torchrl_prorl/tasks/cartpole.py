@@ -135,10 +135,11 @@ class CartPole(Task):
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
-        x, theta = state[..., 0], state[..., 2]
-        # written as "not inside" so that a NaN coordinate is a failure too
-        inside = (x.abs() <= _X_LIMIT) & (theta.abs() <= _THETA_LIMIT) & state.isfinite().all(-1)
-        return (~inside).unsqueeze(-1)
+        x, x_dot, theta, theta_dot = state.unbind(-1)
+        # "not inside", so that a NaN is a failure too; the velocities' sum is NaN or inf
+        # exactly when one of them is not finite, and cheaper than isfinite().all(-1)
+        inside = (x.abs() <= _X_LIMIT) & (theta.abs() <= _THETA_LIMIT)
+        return (~(inside & (x_dot + theta_dot).isfinite())).unsqueeze(-1)
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         self.check_state(state)

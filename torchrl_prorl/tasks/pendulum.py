@@ -112,7 +112,8 @@ class Pendulum(Task):
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
-        return ~state.isfinite().all(-1, keepdim=True)
+        # the sum is NaN or inf exactly when a coordinate is not finite (cheaper than all(-1))
+        return ~(state[..., 0] + state[..., 1]).isfinite().unsqueeze(-1)
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
