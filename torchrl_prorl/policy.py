@@ -22,7 +22,7 @@ from torchrl.envs import ExplorationType, Transform
 from torchrl.modules import MLP, OneHotCategorical, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.modules.utils import get_env_transforms_from_module, get_primers_from_module
 
-from torchrl_prorl._io import atomic_torch_save
+from torchrl_prorl._io import atomic_torch_save, checked_torch_load
 from torchrl_prorl.history import HISTORY_KEY, HistoryPush, HistoryStart, check_window
 from torchrl_prorl.tasks import Task, make_task
 
@@ -39,38 +39,64 @@ __all__ = [
 POLICIES = ("mlp", "history")
 
 _FORMAT = "torchrl_prorl.policy/1"
-_ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
+#: The activations of the actor and critic networks, by name.
+ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
 
 class _Scale(nn.Module):
-    """Divides the observation by a fixed per-coordinate scale."""
+    """Divides the observation by a fixed per-coordinate scale; an observation of another
+    size (a policy driving another task's env) is refused by name, not deep in a matmul."""
 
-    def __init__(self, scale: Sequence[float]) -> None:
+    def __init__(self, scale: Sequence[float], task_name: str) -> None:
         super().__init__()
         self.register_buffer("scale", torch.tensor(scale, dtype=torch.float32))
+        self.task_name = task_name
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.shape[-1:] != self.scale.shape:
+            raise ValueError(
+                f"this policy was trained on {self.task_name} and reads observations of size "
+                f"{self.scale.shape[0]}, got shape {tuple(x.shape)}"
+            )
         return x / self.scale.to(x.dtype)
 
 
+class _OneHotCategorical(OneHotCategorical):
+    """torchrl's one-hot categorical whose mode is the first most probable choice.
+
+    torchrl's mode marks every choice tied for the maximum, and normalised logits that differ
+    by less than their rounding tie: ``[1, 1]`` is no action (CartPole rejects it).
+    """
+
+    @property
+    def mode(self) -> torch.Tensor:
+        return nn.functional.one_hot(self.logits.argmax(-1), self.logits.shape[-1])
+
+    @property
+    def deterministic_sample(self) -> torch.Tensor:
+        return self.mode
+
+
 def _mlp(in_features: int, out_features: int, hidden: Sequence[int], activation: str) -> MLP:
-    if activation not in _ACTIVATIONS:
-        raise ValueError(f"activation must be one of {sorted(_ACTIVATIONS)}, got {activation!r}")
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
     return MLP(
         in_features=in_features,
         out_features=out_features,
         num_cells=list(hidden),
-        activation_class=_ACTIVATIONS[activation],
+        activation_class=ACTIVATIONS[activation],
     )
 
 
 class _WindowFeatures(nn.Module):
     """The scaled observation beside the scaled, flattened window of past steps."""
 
-    def __init__(self, observation_scale: Sequence[float], action_scale: Sequence[float]) -> None:
+    def __init__(
+        self, observation_scale: Sequence[float], action_scale: Sequence[float], task_name: str
+    ) -> None:
         super().__init__()
-        self.observation = _Scale(observation_scale)
-        self.row = _Scale([*observation_scale, *action_scale])
+        self.observation = _Scale(observation_scale, task_name)
+        self.row = _Scale([*observation_scale, *action_scale], task_name)
 
     def forward(self, observation: torch.Tensor, history: torch.Tensor) -> torch.Tensor:
         return torch.cat([self.observation(observation), self.row(history).flatten(-2)], -1)
@@ -169,17 +195,17 @@ def make_actor_critic(
         in_features = obs_dim + window * (obs_dim + action_dim)
 
         def features() -> nn.Module:
-            return _WindowFeatures(task.observation_scale, _action_scale(task))
+            return _WindowFeatures(task.observation_scale, _action_scale(task), task.name)
     else:
         in_keys, in_features = ["observation"], obs_dim
 
         def features() -> nn.Module:
-            return _Scale(task.observation_scale)
+            return _Scale(task.observation_scale, task.name)
 
     if shared and critic_params:
         raise ValueError("critic_params=True needs separate networks (shared=False)")
     if shared:
-        trunk = _Net(features(), nn.Sequential(_mlp(in_features, hidden[-1], hidden[:-1], activation), _ACTIVATIONS[activation]()))
+        trunk = _Net(features(), nn.Sequential(_mlp(in_features, hidden[-1], hidden[:-1], activation), ACTIVATIONS[activation]()))
         actor_net = TensorDictSequential(
             TensorDictModule(trunk, in_keys, ["hidden"]),
             TensorDictModule(nn.Linear(hidden[-1], n_out), ["hidden"], ["actor_out"]),
@@ -199,7 +225,7 @@ def make_actor_critic(
     interaction = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
     if task.discrete:
         head = TensorDictModule(nn.Identity(), ["actor_out"], ["logits"])
-        dist_keys, dist_class, dist_kwargs = ["logits"], OneHotCategorical, {}
+        dist_keys, dist_class, dist_kwargs = ["logits"], _OneHotCategorical, {}
     else:
         head = TensorDictModule(NormalParamExtractor(), ["actor_out"], ["loc", "scale"])
         dist_keys, dist_class = ["loc", "scale"], TanhNormal
@@ -335,13 +361,7 @@ def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDi
     """
     if kind is not None and kind not in POLICIES:
         raise ValueError(f"kind must be one of {POLICIES} or None, got {kind!r}")
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no policy file at {str(path)!r}")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # a truncated or foreign file
-        raise ValueError(f"{str(path)!r} is not a readable policy file: {err}") from err
+    payload = checked_torch_load(path, "policy file", map_location="cpu")
     if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
         raise ValueError(f"{str(path)!r} is not a torchrl_prorl policy file (format {_FORMAT})")
     network = dict(payload["network"])
@@ -353,6 +373,7 @@ def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDi
         actor.load_state_dict(payload["state_dict"])
     except RuntimeError as err:
         raise ValueError(
-            f"{str(path)!r}: the weights do not fit the network it records ({network}): {err}"
+            f"{str(path)!r} records a {payload['task']} policy with network {payload['network']} "
+            f"but holds weights of another network: {err}"
         ) from err
     return actor.eval()

@@ -18,10 +18,15 @@ import torch
 from scipy import special
 from tensordict import TensorDict
 
-__all__ = ["Kind", "TruncatedNormal", "Uniform", "Fixed", "Parameter", "Uncertainty"]
+__all__ = [
+    "Kind", "TruncatedNormal", "Uniform", "Fixed", "Parameter", "Uncertainty", "check_float_dtype"
+]
 
 # Keeps the inverse CDF of an untruncated normal finite at u = 0 or 1.
 _EPS = 1e-12
+# Below this interval width in stds the CDF levels of low and high are too close to resolve in
+# float64; the density there is flat to 1e-12, so the truncated normal is the uniform on it.
+_FLAT_WIDTH = 1e-6
 
 
 class Kind(str, Enum):
@@ -50,6 +55,8 @@ class Kind(str, Enum):
 
 
 def _check_finite(name: str, what: str, value: float, allow_inf: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{what} of {name!r} must be a number, got {value!r}")
     value = float(value)
     if math.isnan(value) or (math.isinf(value) and not allow_inf):
         raise ValueError(f"{what} of {name!r} must be finite, got {value}")
@@ -59,6 +66,25 @@ def _check_finite(name: str, what: str, value: float, allow_inf: bool = False) -
 def _number(value: float) -> str:
     # 12 significant digits drop float noise (0.1 * 0.1 -> 0.01) and keep any digit a user typed
     return f"{value:.12g}"
+
+
+def check_float_dtype(dtype: torch.dtype) -> None:
+    """Raises a ``TypeError`` unless ``dtype`` is a floating-point dtype (parameters, states).
+
+    Args:
+        dtype: the dtype asked for.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.uncertainty import check_float_dtype
+        >>> check_float_dtype(torch.float64)
+        >>> check_float_dtype(torch.int64)
+        Traceback (most recent call last):
+        ...
+        TypeError: dtype must be a floating-point torch dtype, got torch.int64
+    """
+    if not (isinstance(dtype, torch.dtype) and dtype.is_floating_point):
+        raise TypeError(f"dtype must be a floating-point torch dtype, got {dtype}")
 
 
 @dataclass(frozen=True)
@@ -136,6 +162,8 @@ class TruncatedNormal:
     def icdf(self, u: torch.Tensor) -> torch.Tensor:
         if self.std == 0:
             return torch.full_like(u, self.mean)
+        if (self.high - self.low) < _FLAT_WIDTH * self.std:
+            return (self.low + u.double().clamp(0, 1) * (self.high - self.low)).to(u.dtype)
         a, b = self._cdf_bounds
         p = (a + u.double() * (b - a)).clamp(_EPS, 1 - _EPS)
         x = self.mean + self.std * torch.special.ndtri(p)
@@ -341,6 +369,7 @@ class Uncertainty:
         self, shape: Sequence[int] = (), dtype: torch.dtype = torch.float32, device=None
     ) -> TensorDict:
         """The nominal value of every parameter, expanded to ``shape``."""
+        check_float_dtype(dtype)
         shape = torch.Size(shape)
         return TensorDict(
             {
@@ -375,6 +404,7 @@ class Uncertainty:
         device=None,
     ) -> TensorDict:
         """Independent draws of every parameter, each a tensor of ``shape``."""
+        check_float_dtype(dtype)
         shape = torch.Size(shape)
         device = device if device is not None else (generator.device if generator else None)
         return TensorDict(
@@ -400,6 +430,7 @@ class Uncertainty:
         ``x`` and ``y`` and a TensorDict of shape ``[n, n]`` indexed ``[i_x, i_y]``.
         """
         self._check_names([x, y])
+        check_float_dtype(dtype)
         if x == y:
             raise ValueError(f"grid needs two different parameters, got {x!r} twice")
         if n < 2:

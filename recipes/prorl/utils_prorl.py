@@ -17,7 +17,7 @@ from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import Stopwatch, check_ppo_settings, finish_run, start_run, train_ppo, training_frames  # noqa: E402
+from common import Stopwatch, finish_run, start_run, train_ppo, training_frames  # noqa: E402
 
 from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv  # noqa: E402
 from torchrl_prorl.data import SOURCES, load_buffer  # noqa: E402
@@ -33,7 +33,7 @@ def make_dataset(cfg: DictConfig, task, run_dir: Path):
     """Stage 1: the real-simulator transitions, saved in the run directory (reused on resume)."""
     path = run_dir / "data"
     if cfg.resume and path.exists():
-        return load_buffer(path)
+        return load_buffer(path, task=task.name)
     if cfg.data.source not in SOURCES:
         raise ValueError(f"data.source must be one of {sorted(SOURCES)}, got {cfg.data.source!r}")
     source = SOURCES[cfg.data.source](task, seed=cfg.seed)
@@ -99,7 +99,7 @@ def _generators(env: TransformedEnv) -> tuple[torch.Generator, ...]:
 
 def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, float]:
     """Runs the whole PRO-RL recipe in ``run_dir``; returns the final metrics."""
-    task, device = start_run(cfg, run_dir, defaults, check=check_ppo_settings)
+    task, device = start_run(cfg, run_dir, defaults)
     t_start, clock = time.perf_counter(), Stopwatch()
     log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
     with clock("data"):

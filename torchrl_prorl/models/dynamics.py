@@ -14,15 +14,19 @@ from tensordict import TensorDictBase
 from torch import nn
 from torchrl.data import ReplayBuffer
 from torchrl.modules import MLP
-from torchrl_prorl._io import atomic_torch_save
+from torchrl_prorl._io import atomic_torch_save, checked_torch_load
 from torchrl_prorl._progress import progress_bar
 from torchrl_prorl.tasks import Task, angle_normalize, make_task
 
 __all__ = ["DynamicsModel", "RewardModel", "FitReport"]
 
-_ACTIVATIONS = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU, "silu": nn.SiLU}
+#: The hidden-layer activations of the dynamics and reward networks, by name.
+ACTIVATIONS = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU, "silu": nn.SiLU}
 _LOSSES = {"huber": nn.functional.huber_loss, "mse": nn.functional.mse_loss}
-_SCHEDULES = ("constant", "cosine")
+#: The learning-rate schedules of :meth:`DynamicsModel.fit`.
+SCHEDULES = ("constant", "cosine")
+# The normalisation buffers that are finite in every trained model (the clamp range may be inf).
+_FINITE_BUFFERS = ("in_loc", "in_scale", "out_loc", "out_scale")
 # Rows per network call: larger calls fault fresh activation pages every time (TORCHRL_NOTES).
 _CHUNK = 65536
 
@@ -112,9 +116,9 @@ class _TaskRegressor(nn.Module):
         super().__init__()
         if not isinstance(task, Task):
             raise TypeError(f"task must be a Task, got {type(task).__name__}")
-        if activation not in _ACTIVATIONS:
+        if activation not in ACTIVATIONS:
             raise ValueError(
-                f"activation must be one of {sorted(_ACTIVATIONS)}, got {activation!r}"
+                f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}"
             )
         hidden = tuple(hidden)
         if not all(isinstance(h, int) and h >= 1 for h in hidden):
@@ -129,7 +133,7 @@ class _TaskRegressor(nn.Module):
             out_features=n_out,
             num_cells=list(hidden),
             depth=len(hidden),
-            activation_class=_ACTIVATIONS[activation],
+            activation_class=ACTIVATIONS[activation],
         )
         self.register_buffer("in_loc", torch.zeros(n_in))
         self.register_buffer("in_scale", torch.ones(n_in))
@@ -195,6 +199,19 @@ class _TaskRegressor(nn.Module):
         self.out_low[periodic] = -math.inf
         self.out_high[periodic] = math.inf
 
+    def _check_examples(self, x: torch.Tensor, y: torch.Tensor) -> None:
+        """Raises, naming the rows and columns, unless every feature and target is finite."""
+        checks = (("features", x, self.input_names), ("targets", y, self.output_names))
+        for what, values, names in checks:
+            bad = ~values.isfinite()
+            if bad.any():
+                rows = bad.any(-1).nonzero()[:, 0]
+                columns = [n for n, b in zip(names, bad.any(0).tolist()) if b]
+                raise ValueError(
+                    f"the buffer holds {rows.numel()} transitions with non-finite {what} "
+                    f"{columns} (rows {rows[:5].tolist()}); remove them before fitting"
+                )
+
     def fit(
         self,
         buffer: ReplayBuffer,
@@ -239,14 +256,18 @@ class _TaskRegressor(nn.Module):
 
         Returns:
             a :class:`FitReport`, with the held-out normalised RMSE of every target.
+
+        Raises:
+            ValueError: if a transition has a non-finite feature or target.
+            FloatingPointError: if the training loss becomes non-finite.
         """
         for name, value in (("epochs", epochs), ("batch_size", batch_size)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {value!r}")
         if loss not in _LOSSES:
             raise ValueError(f"loss must be one of {sorted(_LOSSES)}, got {loss!r}")
-        if schedule not in _SCHEDULES:
-            raise ValueError(f"schedule must be one of {_SCHEDULES}, got {schedule!r}")
+        if schedule not in SCHEDULES:
+            raise ValueError(f"schedule must be one of {SCHEDULES}, got {schedule!r}")
         if not 0 < holdout < 1:
             raise ValueError(f"holdout must lie in (0, 1), got {holdout}")
         if not lr > 0 or not weight_decay >= 0:
@@ -262,6 +283,7 @@ class _TaskRegressor(nn.Module):
                 raise ValueError(f"buffer must hold at least 3 transitions to split, got {n}")
             start = time.perf_counter()
             x, y, offset = (v.to(self.in_loc) for v in self._examples(buffer[:]))
+            self._check_examples(x, y)
             generator = torch.Generator().manual_seed(seed)
             order = torch.randperm(n, generator=generator)
             train, held = order[n_holdout:], order[:n_holdout]
@@ -299,6 +321,11 @@ class _TaskRegressor(nn.Module):
                 with torch.no_grad():
                     held_curve.append(batch_loss(held).item())
                 curve.append(total.item() / len(train))
+                if not math.isfinite(curve[-1]):
+                    raise FloatingPointError(
+                        f"fitting {type(self).__name__} diverged: the loss of epoch {len(curve)} "
+                        f"is {curve[-1]}; lower lr (got {lr})"
+                    )
                 bar.set_postfix(loss=curve[-1], holdout=held_curve[-1])
             with torch.no_grad():
                 error = self._regress(x[held], offset[held]) - y[held]
@@ -336,7 +363,7 @@ class _TaskRegressor(nn.Module):
                 default arguments. A task other than the one the model was trained for raises.
             map_location: as in :func:`torch.load`.
         """
-        blob = torch.load(path, map_location=map_location, weights_only=True)
+        blob = checked_torch_load(path, f"{cls.__name__} file", map_location=map_location)
         if not isinstance(blob, dict) or blob.get("class") != cls.__name__:
             found = blob.get("class") if isinstance(blob, dict) else type(blob).__name__
             raise ValueError(f"{path} holds a {found}, not a {cls.__name__}")
@@ -350,6 +377,13 @@ class _TaskRegressor(nn.Module):
             )
         model.to(blob["state_dict"]["in_loc"].dtype)
         model.load_state_dict(blob["state_dict"])
+        tensors = [*model.named_parameters(), *((n, getattr(model, n)) for n in _FINITE_BUFFERS)]
+        bad = [n for n, v in tensors if not v.isfinite().all()]
+        if bad:
+            raise ValueError(
+                f"{path} holds a {cls.__name__} with non-finite weights {bad}: it was trained on "
+                "non-finite data or diverged; train it again"
+            )
         return model
 
     def extra_repr(self) -> str:
@@ -462,13 +496,14 @@ class DynamicsModel(_TaskRegressor):
 
     def _examples(self, data: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         state = data["state"]
+        if self.log_params:
+            small = {n: float(data["params", n].min()) for n in self.task.physics_parameters}
+            if not all(v > 0 for v in small.values()):
+                raise ValueError(
+                    "with log_params every physics parameter must be > 0, got smallest values "
+                    f"{small}"
+                )
         x = self._features(state, data["control"], data["params"])
-        if not x.isfinite().all():
-            bad = {n: float(data["params", n].min()) for n in self.task.physics_parameters}
-            raise ValueError(
-                f"the transitions give non-finite features; with log_params every physics "
-                f"parameter must be > 0 (smallest values: {bad})"
-            )
         return x, self.delta(state, data["next", "state"]), state
 
     def forward(

@@ -8,7 +8,13 @@ import torch
 from torchrl.data import OneHot, TensorSpec
 
 from torchrl_prorl.tasks.base import Params, Task
-from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, noise
+from torchrl_prorl.uncertainty import (
+    Parameter,
+    TruncatedNormal,
+    Uncertainty,
+    check_float_dtype,
+    noise,
+)
 
 __all__ = ["CartPole"]
 
@@ -21,8 +27,9 @@ class CartPole(Task):
 
     State ``(x, x_dot, theta, theta_dot)``; the observation is the state plus measurement noise.
     The reward is the paper's: 1 when the state reached survives, 0 for a failure state
-    (``|x| > 2.4`` m or ``|theta| > 12°``); the threshold is 1, so a step's reliability is the
-    probability that the next state survives. p0 draws every coordinate from U(-0.05, 0.05).
+    (``|x| > 2.4`` m or ``|theta| > 12°``, or a non-finite coordinate); the threshold is 1, so a
+    step's reliability is the probability that the next state survives. p0 draws every
+    coordinate from U(-0.05, 0.05).
 
     The LHS box is the survival region in position and angle, ``|x_dot| <= 3`` m/s and
     ``|theta_dot| <= 3.5`` rad/s in velocity: what a 200-step episode that survives reaches.
@@ -50,6 +57,7 @@ class CartPole(Task):
     state_names = ("x", "x_dot", "theta", "theta_dot")
     observation_dim = 4
     physics_parameters = ("masscart", "masspole", "pole_length", "gravity")
+    positive_parameters = physics_parameters
     observation_noise = ("noise_x", "noise_x_dot", "noise_theta", "noise_theta_dot")
     control_noise = "noise_force"
     state_low = (-_X_LIMIT, -3.0, -_THETA_LIMIT, -3.5)
@@ -127,8 +135,11 @@ class CartPole(Task):
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
-        x, theta = state[..., 0], state[..., 2]
-        return ((x.abs() > _X_LIMIT) | (theta.abs() > _THETA_LIMIT)).unsqueeze(-1)
+        x, x_dot, theta, theta_dot = state.unbind(-1)
+        # "not inside", so that a NaN is a failure too; the velocities' sum is NaN or inf
+        # exactly when one of them is not finite, and cheaper than isfinite().all(-1)
+        inside = (x.abs() <= _X_LIMIT) & (theta.abs() <= _THETA_LIMIT)
+        return (~(inside & (x_dot + theta_dot).isfinite())).unsqueeze(-1)
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
@@ -146,5 +157,6 @@ class CartPole(Task):
         dtype: torch.dtype = torch.float32,
         device=None,
     ) -> torch.Tensor:
+        check_float_dtype(dtype)
         u = torch.rand(*shape, 4, generator=generator, dtype=dtype, device=device)
         return u * 0.1 - 0.05

@@ -8,7 +8,13 @@ import torch
 from torchrl.data import Bounded, TensorSpec
 
 from torchrl_prorl.tasks.base import Params, Task, angle_normalize
-from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, noise
+from torchrl_prorl.uncertainty import (
+    Parameter,
+    TruncatedNormal,
+    Uncertainty,
+    check_float_dtype,
+    noise,
+)
 
 __all__ = ["Pendulum"]
 
@@ -20,7 +26,8 @@ class Pendulum(Task):
     observation is ``(cos theta, sin theta, theta_dot)`` of the noisy measured state. The reward
     is gymnasium's cost ``-(theta² + 0.1 theta_dot² + 0.001 u²)``, in [-16.2736, 0], applied by
     the paper to the state *reached* (gymnasium applies it to the state left); the threshold is
-    -0.01. There is no failure state. p0 covers the whole state space, U(-π, π) × U(-8, 8).
+    -0.01. The only failure state is a non-finite one. p0 covers the whole state space,
+    U(-π, π) × U(-8, 8).
     The LHS box is that same whole state space, so no bound has to be guessed.
 
     Args:
@@ -43,6 +50,7 @@ class Pendulum(Task):
     angle_dims = (0,)
     observation_dim = 3
     physics_parameters = ("m", "l", "g")
+    positive_parameters = physics_parameters
     observation_noise = ("noise_theta", "noise_theta_dot")
     control_noise = "noise_torque"
     threshold = -0.01
@@ -104,7 +112,8 @@ class Pendulum(Task):
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
-        return torch.zeros(*state.shape[:-1], 1, dtype=torch.bool, device=state.device)
+        # the sum is NaN or inf exactly when a coordinate is not finite (cheaper than all(-1))
+        return ~(state[..., 0] + state[..., 1]).isfinite().unsqueeze(-1)
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
@@ -126,6 +135,7 @@ class Pendulum(Task):
         dtype: torch.dtype = torch.float32,
         device=None,
     ) -> torch.Tensor:
+        check_float_dtype(dtype)
         u = torch.rand(*shape, 2, generator=generator, dtype=dtype, device=device)
         low, high = (t.to(device) for t in self.state_box(dtype))
         return low + u * (high - low)
