@@ -335,14 +335,11 @@ def _scalars(prefix: str, metrics: dict[str, Any]) -> dict[str, float]:
 
 
 def network_settings(cfg: DictConfig) -> dict[str, Any]:
-    return {
-        "hidden": list(cfg.network.hidden),
-        "activation": cfg.network.activation,
-        "shared": cfg.network.shared,
-        "critic_params": cfg.network.critic_params,
-        "policy": cfg.policy.kind,
-        "window": cfg.policy.window,
-    }
+    """The keyword arguments of ``make_actor_critic`` (and ``save_policy``) the config sets."""
+    settings = {"hidden": list(cfg.network.hidden), "activation": cfg.network.activation, "shared": cfg.network.shared}
+    if "policy" in cfg:  # the PPO recipes' policy class and critic (SAC builds its own critics)
+        settings.update(critic_params=cfg.network.critic_params, policy=cfg.policy.kind, window=cfg.policy.window)
+    return settings
 
 
 def iterations(cfg: DictConfig) -> int:

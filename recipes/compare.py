@@ -142,7 +142,7 @@ def ablations_study(tasks, seeds, groups=None) -> list[Run]:
 
 
 def _slug(text: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)  # Hydra-safe
+    return "".join(c if (c.isascii() and c.isalnum()) or c in "-_." else "_" for c in text)  # Hydra-safe
 
 
 # the settings of the PRO-RL recipe that the other recipes lack: an --override of one is not theirs

@@ -209,6 +209,12 @@ SETTINGS = [
     ("baseline-frames", "baselines/config_cartpole", "collector.total_frames=100", ValueError, "got 100"),
     ("sac-map-size", "beyond_ppo/config_sac_pendulum", "evaluation.map_size=0", ValueError, "got 0"),
     ("sac-tau", "beyond_ppo/config_sac_pendulum", "target_update.tau=2.0", ValueError, "2.0"),
+    ("policy-kind-unknown", "prorl/config_pendulum", "policy.kind=lstm", ValueError, "'lstm'"),
+    ("window-zero", "prorl/config_pendulum", "policy.window=0", ValueError, "'policy.window' must be >= 1, got 0"),
+    ("baseline-window-negative", "baselines/config_pendulum", "policy.window=-2", ValueError, "got -2"),
+    ("spread-negative", "prorl/config_pendulum", "env.realization_spread=-0.5", ValueError, "got -0.5"),
+    ("batch-not-whole-steps", "prorl/config_cartpole", "collector.frames_per_batch=3300", ValueError,
+     "multiple of 'env.num_envs' (128)"),
 ]
 
 

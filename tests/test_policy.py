@@ -14,7 +14,7 @@ def test_a_deterministic_discrete_policy_with_tied_logits_still_makes_one_choice
     # torchrl's mode marks both tied choices: [1, 1], which CartPole rejects (and main applied
     # silently as a push left); the first most probable choice keeps that behaviour, one-hot
     actor, _ = make_actor_critic(CartPole(), hidden=(4,), deterministic=True)
-    last = actor.module[0].module[0].module[-1][-1]  # the logits layer
+    last = actor.module[0].module[0].module.net[-1]  # the logits layer
     with torch.no_grad():
         last.weight.zero_()
         last.bias.fill_(0.3)

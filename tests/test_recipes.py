@@ -204,7 +204,7 @@ def test_a_setting_that_makes_no_run_fails_before_any_data(tmp_path, override, m
 
 def test_start_run_checks_every_setting_before_touching_the_directory(common, tmp_path):
     cfg, defaults = _config("prorl/config_pendulum", "collector.total_frames=3000")
-    with pytest.raises(ValueError, match=r"'collector.total_frames' must be a multiple of 'collector.frames_per_batch' \(6400\).* got 3000"):
+    with pytest.raises(ValueError, match=r"'collector.total_frames' must be a multiple of 'collector.frames_per_batch' \(12800\).* got 3000"):
         common.start_run(cfg, tmp_path / "run", defaults)
     assert not (tmp_path / "run").exists()
 
