@@ -8,7 +8,7 @@ defaults:
 task: pendulum
 seed: 0
 device: cpu          # "cuda" moves the networks and the losses (and any surrogate) to the GPU
-threads: 2           # torch intra-op threads (re-set after collection, see TORCHRL_NOTES)
+threads: 2           # torch intra-op threads
 resume: false        # continue the run in the output directory from its checkpoint
 overwrite: false     # allow reusing an output directory that holds another run
 
