@@ -426,6 +426,7 @@ def train_ppo(
     ppo = make_ppo(cfg, actor, critic, device)
     steps = cfg.collector.frames_per_batch // cfg.env.num_envs
     start_iter, carry = 0, None
+    exp_name = generate_exp_name(name, cfg.logger.exp_name)
     checkpoint_path = run_dir / "checkpoint.pt"
     if cfg.resume:
         ckpt = load_checkpoint(checkpoint_path)
@@ -435,9 +436,9 @@ def train_ppo(
         set_rng_state(ckpt["rng"], *generators)
         start_iter, carry = ckpt["iteration"], ckpt["carry"]
         _RUN["resumed_s"] = ckpt.get("elapsed_s", 0.0)
+        exp_name = ckpt.get("exp_name", exp_name)  # log into the experiment the run continues
         log.info("resumed from iteration %d", start_iter)
 
-    exp_name = generate_exp_name(name, cfg.logger.exp_name)
     logger = get_logger(cfg.logger.backend, logger_name=str(run_dir / "logs"), experiment_name=exp_name) if cfg.logger.backend else None
     history_path = run_dir / "eval_history.json"
     history: list[dict[str, float]] = []
@@ -448,6 +449,9 @@ def train_ppo(
     if cfg.checkpoint.stop_after > 0:
         stop = min(total, start_iter + cfg.checkpoint.stop_after)
     surrogate = hasattr(train_env.base_env, "nonfinite_count")
+    # logged when the checkpoint that holds them is written: after a crash the iterations since
+    # the last checkpoint run again on resume, and each is logged once
+    pending: list[tuple[dict[str, float], int]] = []
     for it in range(start_iter, stop):
         with clock("collect"):
             data, carry = collect(train_env, actor, steps, None if cfg.collector.reset_each_batch else carry)
@@ -470,9 +474,7 @@ def train_ppo(
             stats.update(_scalars("eval/", evaluation))
             history.append({"iteration": it + 1, "frames": frames, **_scalars("", evaluation)})
             history_path.write_text(json.dumps(history, indent=1))
-        if logger is not None:
-            for key, value in stats.items():
-                logger.log_scalar(key, value, step=frames)
+        pending.append((stats, frames))
         pbar.update(1)
         pbar.set_postfix({k: round(v, 3) for k, v in stats.items() if k.startswith(("train/episode", "eval/static"))})
         if (it + 1) % cfg.checkpoint.every == 0 or it + 1 in (stop, total):
@@ -486,8 +488,13 @@ def train_ppo(
                     "rng": rng_state(*generators),
                     "carry": carry,
                     "elapsed_s": elapsed_s(),
+                    "exp_name": exp_name,
                 },
             )
+            for logged, step in pending if logger is not None else ():
+                for key, value in logged.items():
+                    logger.log_scalar(key, value, step=step)
+            pending.clear()
     pbar.close()
     if stop < total:
         log.info("stopped after iteration %d of %d (checkpoint.stop_after); resume=true continues", stop, total)

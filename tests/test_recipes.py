@@ -151,6 +151,29 @@ def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy
     assert metrics["time/total_s"] >= metrics["time/train_s"]
 
 
+def test_a_run_killed_between_checkpoints_logs_each_iteration_once(tmp_path):
+    """Iterations after the last checkpoint run again on resume; the log holds each once."""
+    run_dir, budget = tmp_path / "run", ["collector.total_frames=8000"]  # 20 iterations
+    command = [sys.executable, str(RECIPES / "cartpole.py"), f"hydra.run.dir={run_dir}", *TINY, *budget]
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        logged = list(run_dir.glob("logs/*/scalars/loss_objective.csv"))
+        if logged and len(logged[0].read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.02)
+    proc.kill()
+    proc.wait()
+    assert not (run_dir / "metrics.json").exists(), "the run ended before it was killed"
+    proc = run_recipe("cartpole", run_dir, *budget, "resume=true")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    logged = list(run_dir.glob("logs/*/scalars/loss_objective.csv"))
+    assert len(logged) == 1  # the resumed run logs into the experiment it continues
+    steps = [int(line.split(",")[0]) for line in logged[0].read_text().splitlines()]
+    assert steps == [400 * i for i in range(1, 21)]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("task, floor", [("cartpole", 0.9), ("pendulum", 0.5)])
 def test_default_recipe_learns_a_controller(tmp_path, task, floor):
