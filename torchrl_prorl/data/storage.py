@@ -15,6 +15,7 @@ complete, so an interrupted save never leaves a directory that loads.
 """
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import logging
@@ -32,6 +33,8 @@ from torchrl.data import LazyTensorStorage, ReplayBuffer, TensorStorage
 
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
+
+_SPACE_MARGIN = 1 << 20  # bytes beyond the tensors: metadata, file-system blocks
 
 __all__ = [
     "FORMAT_VERSION",
@@ -382,13 +385,25 @@ def save_dataset(
     }
     json.dumps(record)  # fail on unserialisable metadata before writing anything
     target.parent.mkdir(parents=True, exist_ok=True)
+    # memory-mapped writes to a full disk die of SIGBUS, not an exception: check the room first
+    needed = td.bytes() + _SPACE_MARGIN
+    free = shutil.disk_usage(target.parent).free
+    if free < needed:
+        raise OSError(
+            errno.ENOSPC,
+            f"no space left on device for the dataset {str(path)!r}: it needs {needed:,} bytes, "
+            f"{free:,} are free",
+        )
     # A sibling is on the same file system, so a rename moves it into place at once.
     work = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
     new, old = work / "new", work / "old"
     try:
         new.mkdir()
-        td.memmap(new / _DATA, copy_existing=True)
-        _write_metadata(new, record)
+        try:
+            td.memmap(new / _DATA, copy_existing=True)
+            _write_metadata(new, record)
+        except (OSError, RuntimeError) as err:  # named by the target, not the temporary file
+            raise OSError(f"could not write the dataset {str(path)!r}: {err}") from err
         if target.exists():
             os.rename(target, old)
             try:
