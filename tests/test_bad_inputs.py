@@ -6,7 +6,6 @@ offending value as given (or the key it lacks), so that the user sees what to ch
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import pytest
@@ -91,17 +90,15 @@ def _other_task_dataset(path: Path) -> Path:
 
 
 def _settings(recipe: str, override: str):
-    """``common.start_run`` on a recipe's config with one override, in a fresh directory."""
+    """``start_run`` on a recipe's config with one override, in a fresh directory."""
     from hydra import compose, initialize_config_dir
 
-    sys.path.insert(0, str(RECIPES))
-    import common
+    from prorl_recipes.run import start_run
 
-    # the SAC config is the root config of its own folder, the others compose from recipes/
-    folder, recipe = (RECIPES / "beyond_ppo", recipe.split("/")[1]) if "sac" in recipe else (RECIPES, recipe)
-    with initialize_config_dir(str(folder), version_base="1.3"):
-        cfg, defaults = compose(recipe, overrides=[override]), compose(recipe)
-    return lambda tmp: common.start_run(cfg, tmp / "run", defaults)
+    with initialize_config_dir(str(RECIPES), version_base="1.3"):
+        cfg = compose(recipe, overrides=[override])
+    recipe_task = recipe.rsplit("_", 1)[1]  # the task whose settings the recipe holds
+    return lambda tmp: start_run(cfg, tmp / "run", recipe_task)
 
 
 # (id, call of tmp_path, error type, text the message must contain)

@@ -13,6 +13,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from tensordict import TensorDict
 
+import prorl_recipes  # noqa: F401  (registers the recipes' config schemas with Hydra)
 from torchrl_prorl import load_policy
 from torchrl_prorl.tasks import make_task
 
@@ -90,8 +91,7 @@ def test_baseline_rejects_an_unknown_method_and_key(tmp_path):
 
 
 def test_nominal_env_holds_the_mean_physics_and_dr_draws_them():
-    sys.path.insert(0, str(RECIPES / "baselines"))
-    from utils_baselines import make_exact_env
+    from prorl_recipes.baselines import make_exact_env
 
     task = make_task("pendulum")
     cfg = OmegaConf.create({"method": "nominal", "env": {"num_envs": 64, "max_steps": 10}, "seed": 0})

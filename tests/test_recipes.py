@@ -14,6 +14,7 @@ import torch
 from omegaconf import OmegaConf
 from torchrl.envs import GymEnv
 
+import prorl_recipes  # noqa: F401  (registers the recipes' config schemas with Hydra)
 from torchrl_prorl import load_policy
 
 RECIPES = Path(__file__).resolve().parents[1] / "recipes" / "prorl"
@@ -91,7 +92,7 @@ def test_unknown_key_and_wrong_type_fail_before_any_work(tmp_path):
     assert not (tmp_path / "a" / "data").exists()
     proc = run_recipe("cartpole", tmp_path / "b", "data.n=many")
     assert proc.returncode != 0
-    assert "data.n" in proc.stderr and "integer" in proc.stderr
+    assert "data.n" in proc.stderr and "integer" in proc.stderr.lower()
     assert not (tmp_path / "b" / "data").exists()
 
 
@@ -195,10 +196,10 @@ def test_default_recipe_learns_a_controller(tmp_path, task, floor):
 
 @pytest.fixture(scope="module")
 def common():
-    sys.path.insert(0, str(RECIPES.parent))
-    import common
+    """The recipes' run directories and checks (``prorl_recipes.run``)."""
+    from prorl_recipes import run
 
-    return common
+    return run
 
 
 def _config(name: str, *overrides: str):
@@ -228,7 +229,7 @@ def test_a_setting_that_makes_no_run_fails_before_any_data(tmp_path, override, m
 def test_start_run_checks_every_setting_before_touching_the_directory(common, tmp_path):
     cfg, defaults = _config("prorl/config_pendulum", "collector.total_frames=3000")
     with pytest.raises(ValueError, match=r"'collector.total_frames' must be a multiple of 'collector.frames_per_batch' \(12800\).* got 3000"):
-        common.start_run(cfg, tmp_path / "run", defaults)
+        common.start_run(cfg, tmp_path / "run", "pendulum")
     assert not (tmp_path / "run").exists()
 
 
@@ -236,7 +237,7 @@ def test_cuda_on_a_machine_without_it_fails_at_start(common, monkeypatch):
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     cfg, _ = _config("prorl/config_cartpole", "device=cuda")
     with pytest.raises(ValueError, match=r"'device' is 'cuda' but this machine has no CUDA device"):
-        common.check_settings(cfg)
+        common.check_settings(cfg, "cartpole")
 
 
 def test_a_second_run_in_the_same_directory_is_refused_while_the_first_holds_it(common, tmp_path):

@@ -6,15 +6,18 @@ from pathlib import Path
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-from utils_baselines import run_baseline
 
-from common import default_config, print_report
+from prorl_recipes.config import check_settings
 
 
 @hydra.main(config_path="..", config_name="baselines/config_cartpole", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    check_settings(cfg, "cartpole")  # before torchrl is imported: a bad setting fails in seconds
+    from prorl_recipes.baselines import run_baseline
+    from prorl_recipes.run import print_report
+
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    metrics = run_baseline(cfg, run_dir, defaults=default_config())
+    metrics = run_baseline(cfg, run_dir, "cartpole")
     print_report(metrics, f"PPO baseline '{cfg.method}' cartpole", run_dir)
 
 

@@ -4,6 +4,7 @@
 # and evaluation setting with PRO-RL (../ppo/cartpole.yaml); collector.total_frames is their budget
 # of real-simulator transitions.
 defaults:
+  - /baseline_schema       # the settings and their types (prorl_recipes.config)
   - /ppo/cartpole@_here_
   - _self_
   - /method: dr              # nominal | dr | epopt (../method/*.yaml: each method's settings)

@@ -2,7 +2,8 @@
 # Classical reference controllers, validated like the learned ones (no learning):
 # `python recipes/baselines/reference.py task=pendulum controller=swing_up oracle=true`.
 defaults:
-  - /ppo/evaluation@evaluation
+  - /reference_schema      # the settings and their types (prorl_recipes.config)
+  - /shared/evaluation@evaluation
   - _self_
 
 task: cartpole
@@ -15,3 +16,6 @@ overwrite: false     # allow reusing an output directory that holds another run
 hydra:
   run:
     dir: outputs/baselines/reference_${controller}${oracle}_${task}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/baselines/reference_${controller}${oracle}_${task}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}

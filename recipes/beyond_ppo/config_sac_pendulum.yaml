@@ -1,7 +1,16 @@
+# @package _global_
 # SAC on the PRO-RL training env (Pendulum): every setting can be overridden (key=value).
-# The shared groups (data, surrogate, env, reliability, network, evaluation, logger) mean what
-# they mean in recipes/prorl/config_pendulum.yaml; collector, buffer, loss, optim and
-# target_update are SAC's own.
+# The data, surrogate, reliability and evaluation settings are PRO-RL's (../shared/); env,
+# network and logger mean what they mean in ../prorl/config_pendulum.yaml; collector, buffer,
+# loss, optim and target_update are SAC's own.
+defaults:
+  - /sac_schema            # the settings and their types (prorl_recipes.config)
+  - /shared/data@data
+  - /shared/surrogate@surrogate
+  - /shared/reliability_pendulum@reliability
+  - /shared/evaluation@evaluation
+  - _self_
+
 task: pendulum
 seed: 0
 device: cpu          # "cuda" moves the surrogate, the networks and the loss to the GPU
@@ -9,34 +18,12 @@ threads: 1           # torch intra-op threads (re-set after collection, see TORC
 resume: false        # not supported by this recipe: true raises
 overwrite: false     # allow reusing an output directory that holds another run
 
-data:
-  n: 20000           # real-simulator transitions of the Latin hypercube
-  source: lhs        # lhs | random (random-policy rollouts, the paper's contrast)
-
-surrogate:
-  hidden: [32, 32]
-  activation: elu
-  epochs: 600
-  batch_size: 512
-  lr: 3.0e-3
-  weight_decay: 0.0
-  schedule: cosine           # constant | cosine
-  holdout: 0.1
-
 env:
   num_envs: 8                # surrogate envs stepped in parallel
   num_realizations: 64       # K, realizations of Φ per step
   hold_realizations: false   # true: K realizations held per episode (false: fresh each step, Eq. 6)
   realization_spread: null   # null: the K realizations from all of Φ (Eq. 6); s: around the episode's φ, s·σ
   max_steps: 200
-
-reliability:
-  threshold: -0.01           # r_threshold: the step is reliable where r_t >= this (the paper's)
-  estimator: empirical       # empirical | kde
-  next_state: env            # mode (the paper) | mean | median | sample | env (the episode's φ)
-  bandwidth: scott           # scott | silverman
-  shaping: 1.0               # weight of the normalised task reward added to the reliability
-  weight: 1.0                # of the reliability in the reward
 
 network:                     # the actor's (the PRO-RL TanhNormal actor) and each Q network's
   hidden: [128, 128]
@@ -66,14 +53,6 @@ optim:
 
 target_update:
   tau: 0.005                 # SoftUpdate: target <- (1 - tau) target + tau online
-
-evaluation:
-  every: 10                  # collector batches between evaluations on the exact env
-  episodes: 100
-  final_episodes: 1000
-  gym_episodes: 100
-  map_size: 21
-  map_episodes_per_cell: 4
 
 logger:
   backend: csv               # csv | tensorboard | wandb | "" (none)

@@ -1,204 +1,26 @@
 """SAC on the PRO-RL training env: `python recipes/beyond_ppo/sac_pendulum.py [key=value ...]`.
 
-The paper's claim that the reliability reward can drive any optimizer, shown on Pendulum: the
-same LHS data, surrogate and ``SurrogateEnv + ReliabilityTransform (+ RewardShaping)`` env as
-``recipes/prorl/pendulum.py``, but TorchRL's off-policy ``SACLoss`` (twin Q networks, tuned
-entropy temperature, ``SoftUpdate`` targets, a ``ReplayBuffer`` over a ``LazyTensorStorage``)
-in place of PPO. The actor is PRO-RL's TanhNormal actor, so the saved ``policy.pt`` is read by
-``torchrl_prorl.load_policy`` and the validation is the PRO-RL recipe's, figure for figure.
-
-The stages, configuration checks, run directory and validation come from
-``recipes/prorl/utils_prorl.py``. Unlike the PRO-RL recipes this one keeps no checkpoint and
-cannot resume: ``resume=true`` raises, and an output directory that holds another run is
-refused unless ``overwrite=true``. Settings: ``config_sac_pendulum.yaml``.
+The recipe is :mod:`prorl_recipes.sac`; its settings are ``config_sac_pendulum.yaml``.
 """
 from __future__ import annotations
 
-import json
-import logging
-import sys
-import time
 from pathlib import Path
-from typing import Sequence
 
 import hydra
-import torch
-import tqdm
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-from torch import nn
-from torchrl.collectors import Collector
-from torchrl.data import LazyTensorStorage, ReplayBuffer
-from torchrl.modules import MLP, ValueOperator
-from torchrl.objectives import SACLoss, SoftUpdate
-from torchrl.record.loggers import generate_exp_name, get_logger
 
-from torchrl_prorl.evaluation import run_episodes, summarize
-from torchrl_prorl.policy import make_actor_critic
-from torchrl_prorl.tasks import Task
-
-RECIPES = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(RECIPES / "prorl"), str(RECIPES)]
-from common import Stopwatch, _on_cpu, _scalars, default_config, finish_run, print_report, start_run  # noqa: E402
-from utils_prorl import make_dataset, make_surrogate, make_train_env  # noqa: E402
-
-# what SACLoss reads: the replay buffer keeps only these (sampling cost grows with the keys)
-SAC_KEYS = (
-    "observation", "action", *(("next", k) for k in ("observation", "reward", "done", "terminated"))
-)
-ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
-
-log = logging.getLogger("sac_pendulum")
+from prorl_recipes.config import check_settings
 
 
-class QValueNet(nn.Module):
-    """Q(s, a): an MLP over the observation and action, each scaled to unit range."""
-
-    def __init__(self, task: Task, hidden: Sequence[int], activation: str) -> None:
-        super().__init__()
-        if activation not in ACTIVATIONS:
-            raise ValueError(
-                f"network.activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}"
-            )
-        spec = task.action_spec()
-        scale = [*task.observation_scale, *spec.space.high.abs().tolist()]
-        self.register_buffer("scale", torch.tensor(scale, dtype=torch.float32))
-        self.mlp = MLP(
-            in_features=len(scale),
-            out_features=1,
-            num_cells=list(hidden),
-            activation_class=ACTIVATIONS[activation],
-        )
-
-    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return self.mlp(torch.cat([observation, action], -1) / self.scale)
-
-
-def make_sac(cfg: DictConfig, task: Task, device) -> tuple[nn.Module, SACLoss, SoftUpdate]:
-    """The PRO-RL actor, SAC's Q networks and loss, and the target-network updater."""
-    if task.discrete:
-        raise ValueError(f"task must have continuous actions for SAC (pendulum), got {task.name!r}")
-    if cfg.network.shared:
-        raise ValueError(
-            "network.shared must be false for SAC (the actor and Q networks read different "
-            "inputs), got true"
-        )
-    hidden, activation = list(cfg.network.hidden), cfg.network.activation
-    actor, _ = make_actor_critic(task, hidden=hidden, activation=activation)
-    qvalue = ValueOperator(QValueNet(task, hidden, activation), in_keys=["observation", "action"])
-    loss = SACLoss(
-        actor.to(device),
-        qvalue.to(device),
-        num_qvalue_nets=cfg.loss.num_qvalue_nets,
-        loss_function=cfg.loss.loss_function,
-        alpha_init=cfg.loss.alpha_init,
-        fixed_alpha=cfg.loss.fixed_alpha,
-        target_entropy=cfg.loss.target_entropy,
-        action_spec=task.action_spec(),
-    )
-    loss.make_value_estimator(gamma=cfg.loss.gamma)
-    return actor, loss, SoftUpdate(loss, tau=cfg.target_update.tau)
-
-
-def run_sac(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, float]:
-    """Runs the whole recipe in ``run_dir``; returns the final metrics."""
-    if cfg.resume:
-        raise ValueError(
-            "resume=true: the SAC recipe keeps no checkpoint and does not support resume"
-        )
-    task, device = start_run(cfg, run_dir, defaults)
-    t_start, clock = time.perf_counter(), Stopwatch()
-
-    log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
-    with clock("data"):
-        buffer = make_dataset(cfg, task, run_dir)
-    log.info(
-        "stage 2/4: surrogate training (%d epochs, batch %d)",
-        cfg.surrogate.epochs, cfg.surrogate.batch_size,
-    )
-    with clock("fit"):
-        model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
-
-    log.info(
-        "stage 3/4: SAC on the surrogate, K=%d realizations per step", cfg.env.num_realizations
-    )
-    actor, loss, target_update = make_sac(cfg, task, device)
-    optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.optim.lr)
-    replay = ReplayBuffer(
-        storage=LazyTensorStorage(cfg.buffer.size, device=device), batch_size=cfg.optim.batch_size
-    )
-    train_env = make_train_env(cfg, task, model, device)
-    collector = Collector(
-        train_env,
-        actor,
-        frames_per_batch=cfg.collector.frames_per_batch,
-        total_frames=cfg.collector.total_frames,
-        init_random_frames=cfg.collector.init_random_frames,
-        device=device,
-        auto_register_policy_transforms=False,
-    )
-    logger = None
-    if cfg.logger.backend:
-        exp_name = generate_exp_name("SAC", cfg.logger.exp_name)
-        logger = get_logger(
-            cfg.logger.backend, logger_name=str(run_dir / "logs"), experiment_name=exp_name
-        )
-    history: list[dict[str, float]] = []
-    iterations = -(-cfg.collector.total_frames // cfg.collector.frames_per_batch)
-    frames = updates = 0
-    pbar = tqdm.tqdm(total=iterations, desc="SAC batches", disable=None)  # silent off a terminal
-    for it, data in enumerate(collector):
-        torch.set_num_threads(cfg.threads)  # the collector's env close resets it
-        replay.extend(data.select(*SAC_KEYS).reshape(-1))
-        frames += data.numel()
-        stats: dict[str, float] = {}
-        if frames >= cfg.collector.init_random_frames:
-            for _ in range(cfg.optim.updates_per_batch):
-                losses = loss(replay.sample())
-                (losses["loss_actor"] + losses["loss_qvalue"] + losses["loss_alpha"]).backward()
-                optimizer.step()
-                optimizer.zero_grad(set_to_none=True)
-                target_update.step()
-            updates += cfg.optim.updates_per_batch
-            keys = ("loss_actor", "loss_qvalue", "alpha", "entropy")
-            stats.update({f"train/{k}": losses[k].item() for k in keys})
-        done = data["next", "done"]
-        episode_reward = data["next", "episode_reward"][done]
-        if episode_reward.numel():
-            stats["train/episode_reward"] = episode_reward.mean().item()
-        stats["train/reliability"] = data["next", "reward"].mean().item()
-        stats["train/task_reward"] = data["next", "task_reward"].mean().item()
-        if (it + 1) % cfg.evaluation.every == 0 or it + 1 == iterations:
-            episodes = run_episodes(
-                _on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1
-            )
-            evaluation = summarize(episodes, task)
-            stats.update(_scalars("eval/", evaluation))
-            history.append({"iteration": it + 1, "frames": frames, **_scalars("", evaluation)})
-            (run_dir / "eval_history.json").write_text(json.dumps(history, indent=1))
-        if logger is not None:
-            for key, value in stats.items():
-                logger.log_scalar(key, value, step=frames)
-        pbar.update(1)
-        shown = ("train/episode", "train/alpha", "eval/success")
-        pbar.set_postfix({k: round(v, 3) for k, v in stats.items() if k.startswith(shown)})
-    pbar.close()
-    collector.shutdown()
-    torch.set_num_threads(cfg.threads)
-    log.info("stage 4/4: validation")
-    extra = {
-        **surrogate_stats,
-        "transitions/lhs": float(cfg.data.n),
-        "train/frames": float(frames),
-        "train/updates": float(updates),
-    }
-    return finish_run(cfg, task, actor, run_dir, t_start, extra, clock)
-
-
-@hydra.main(config_path=".", config_name="config_sac_pendulum", version_base="1.3")
+@hydra.main(config_path="..", config_name="beyond_ppo/config_sac_pendulum", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    check_settings(cfg, "pendulum")  # before torchrl is imported: a bad setting fails in seconds
+    from prorl_recipes.sac import run_sac
+    from prorl_recipes.run import print_report
+
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    metrics = run_sac(cfg, run_dir, defaults=default_config())
+    metrics = run_sac(cfg, run_dir)
     print_report(metrics, "SAC pendulum", run_dir)
 
 

@@ -1,7 +1,7 @@
 # The PPO settings every Pendulum recipe shares (PRO-RL and the baselines compose this file),
 # so that methods differ only in the env, the reward and the episode selection.
 defaults:
-  - /ppo/evaluation@evaluation
+  - /shared/evaluation@evaluation
   - /policy@policy: mlp        # mlp | history (policy=history on the command line)
   - _self_
 

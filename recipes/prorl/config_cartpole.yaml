@@ -1,23 +1,13 @@
 # @package _global_
 # PRO-RL on CartPole: every setting can be overridden on the command line (key=value).
-# The PPO, network and evaluation settings come from ../ppo/cartpole.yaml, shared with the baselines.
+# The PPO, network and evaluation settings come from ../ppo/cartpole.yaml, shared with the baselines;
+# the data and surrogate settings from ../shared/, shared with SAC.
 defaults:
+  - /prorl_schema          # the settings and their types (prorl_recipes.config)
   - /ppo/cartpole@_here_
+  - /shared/data@data
+  - /shared/surrogate@surrogate
   - _self_
-
-data:
-  n: 20000           # real-simulator transitions of the Latin hypercube
-  source: lhs        # lhs | random (random-policy rollouts, the paper's contrast)
-
-surrogate:                   # the paper's training: epochs 50, batch_size 32, lr 1e-3,
-  hidden: [32, 32]           # weight_decay 1e-4, schedule constant (held-out error misses 0.05)
-  activation: elu
-  epochs: 600
-  batch_size: 512
-  lr: 3.0e-3
-  weight_decay: 0.0
-  schedule: cosine           # constant | cosine
-  holdout: 0.1
 
 env:
   num_realizations: 256      # K, realizations of Φ per step

@@ -6,15 +6,18 @@ from pathlib import Path
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-from utils_prorl import run_prorl
 
-from common import default_config, print_report
+from prorl_recipes.config import check_settings
 
 
 @hydra.main(config_path="..", config_name="prorl/config_pendulum", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    check_settings(cfg, "pendulum")  # before torchrl is imported: a bad setting fails in seconds
+    from prorl_recipes.prorl import run_prorl
+    from prorl_recipes.run import print_report
+
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    metrics = run_prorl(cfg, run_dir, defaults=default_config())
+    metrics = run_prorl(cfg, run_dir, "pendulum")
     print_report(metrics, "PRO-RL pendulum", run_dir)
 
 

@@ -1,14 +1,14 @@
 """The PRO-RL recipe: LHS data → surrogate → PPO on the reliability reward → validation.
 
-``cartpole.py`` and ``pendulum.py`` are its Hydra entry points; ``config_<task>.yaml`` holds
-PRO-RL's own settings and composes ``../ppo/<task>.yaml``, the PPO settings the baselines share.
-The training loop and the validation are ``../common.py``'s, shared with the baselines.
+``recipes/prorl/cartpole.py`` and ``pendulum.py`` are its Hydra entry points;
+``recipes/prorl/config_<task>.yaml`` sets PRO-RL's own values and composes ``ppo/<task>.yaml``,
+the PPO settings the baselines share. The training loop is :mod:`.ppo`'s; the stages of data and
+surrogate are shared with the SAC recipe.
 """
 from __future__ import annotations
 
 import json
 import logging
-import sys
 import time
 from pathlib import Path
 
@@ -16,12 +16,12 @@ import torch
 from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import Stopwatch, finish_run, start_run, train_ppo, training_frames  # noqa: E402
+from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv
+from torchrl_prorl.data import SOURCES, load_buffer
+from torchrl_prorl.transforms import RewardShaping
 
-from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv  # noqa: E402
-from torchrl_prorl.data import SOURCES, load_buffer  # noqa: E402
-from torchrl_prorl.transforms import RewardShaping  # noqa: E402
+from .ppo import train_ppo, training_frames
+from .run import Stopwatch, finish_run, start_run
 
 log = logging.getLogger("prorl")
 
@@ -34,8 +34,6 @@ def make_dataset(cfg: DictConfig, task, run_dir: Path):
     path = run_dir / "data"
     if cfg.resume and path.exists():
         return load_buffer(path, task=task.name)
-    if cfg.data.source not in SOURCES:
-        raise ValueError(f"data.source must be one of {sorted(SOURCES)}, got {cfg.data.source!r}")
     source = SOURCES[cfg.data.source](task, seed=cfg.seed)
     return source.make_buffer(cfg.data.n, path, overwrite=True, progress=True)
 
@@ -97,9 +95,9 @@ def _generators(env: TransformedEnv) -> tuple[torch.Generator, ...]:
     return env.base_env.rng, env.transform[0].generator
 
 
-def run_prorl(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, float]:
-    """Runs the whole PRO-RL recipe in ``run_dir``; returns the final metrics."""
-    task, device = start_run(cfg, run_dir, defaults)
+def run_prorl(cfg: DictConfig, run_dir: Path, recipe_task: str) -> dict[str, float]:
+    """Runs the whole PRO-RL recipe for ``recipe_task`` in ``run_dir``; returns the final metrics."""
+    task, device = start_run(cfg, run_dir, recipe_task)
     t_start, clock = time.perf_counter(), Stopwatch()
     log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
     with clock("data"):

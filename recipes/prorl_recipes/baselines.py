@@ -3,7 +3,7 @@
 Each differs from PRO-RL only in the parts it swaps (DESIGN.md): the training env is the exact
 simulator instead of the surrogate, the reward is the task's (scaled to unit range) instead of
 the reliability, and EPOpt selects the episodes an update trains on. The loop, the networks,
-the hyperparameters and the validation are ``../common.py``'s.
+the hyperparameters and the validation are :mod:`.ppo`'s and :mod:`.run`'s.
 
 - ``nominal``: φ fixed at Φ's mean, no noise; what most users train on.
 - ``dr``: domain randomization, φ ~ Φ at every episode, observation and control noise on.
@@ -13,23 +13,20 @@ the hyperparameters and the validation are ``../common.py``'s.
 from __future__ import annotations
 
 import logging
-import sys
 import time
 from pathlib import Path
 
 from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from common import Stopwatch, finish_run, start_run, train_ppo, training_frames  # noqa: E402
+from torchrl_prorl import ProbabilisticEnv
+from torchrl_prorl.tasks import Task
+from torchrl_prorl.training import worst_episodes
 
-from torchrl_prorl import ProbabilisticEnv  # noqa: E402
-from torchrl_prorl.tasks import Task  # noqa: E402
-from torchrl_prorl.training import worst_episodes  # noqa: E402
+from .ppo import train_ppo, training_frames
+from .run import Stopwatch, finish_run, start_run
 
 log = logging.getLogger("baselines")
-
-METHODS = ("nominal", "dr", "epopt")
 
 
 def make_exact_env(cfg: DictConfig, task: Task, device) -> TransformedEnv:
@@ -46,15 +43,9 @@ def make_exact_env(cfg: DictConfig, task: Task, device) -> TransformedEnv:
     return TransformedEnv(env, transforms)
 
 
-def run_baseline(cfg: DictConfig, run_dir: Path, defaults: DictConfig) -> dict[str, float]:
-    """Runs one PPO baseline in ``run_dir``; returns the final metrics."""
-    if cfg.method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {cfg.method!r}")
-    if not 0 < cfg.epopt.epsilon <= 1 or cfg.epopt.warmup < 0:
-        raise ValueError(
-            f"epopt.epsilon must be in (0, 1] and epopt.warmup >= 0, got {cfg.epopt.epsilon} and {cfg.epopt.warmup}"
-        )
-    task, device = start_run(cfg, run_dir, defaults)
+def run_baseline(cfg: DictConfig, run_dir: Path, recipe_task: str) -> dict[str, float]:
+    """Runs one PPO baseline for ``recipe_task`` in ``run_dir``; returns the final metrics."""
+    task, device = start_run(cfg, run_dir, recipe_task)
     t_start, clock = time.perf_counter(), Stopwatch()
     log.info("PPO '%s' on the exact env, %d real-simulator frames", cfg.method, cfg.collector.total_frames)
     train_env = make_exact_env(cfg, task, device)

@@ -1,0 +1,377 @@
+"""The recipes' config schemas: dataclasses in Hydra's ConfigStore, each field with its rule.
+
+OmegaConf checks every value's type and refuses a key the schema lacks when Hydra composes the
+config, before the recipe starts; the YAML files beside the recipes only set values.
+:func:`check_settings` then checks each field's range (the rule its schema field declares) and
+the rules that tie settings together, before any data is drawn. This module imports neither
+torchrl nor the library, so that a recipe refuses a bad setting within a couple of seconds.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, Callable, Optional
+
+import torch
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+Rule = tuple[Callable[[Any], bool], str]  # (the test a value passes, what it allows, in words)
+
+# The choices of the library's tables (torchrl_prorl's TASKS, SOURCES, ...), named here so that
+# a bad setting fails before torch and torchrl are imported; tests/test_recipe_config.py holds
+# each to its table.
+TASKS = ("cartpole", "pendulum")
+SOURCES = ("lhs", "random")
+SURROGATE_ACTIVATIONS = ("elu", "tanh", "relu", "silu")
+SCHEDULES = ("constant", "cosine")
+ACTIVATIONS = ("tanh", "relu", "elu")
+POLICIES = ("mlp", "history")
+ESTIMATORS = ("empirical", "kde")
+NEXT_STATE_RULES = ("mode", "mean", "median", "sample", "env")
+BANDWIDTH_RULES = ("scott", "silverman")
+CONTROLLERS = ("lqr", "swing_up")
+# the recipes' own choices
+METHODS = ("nominal", "dr", "epopt")
+LOGGERS = ("", "csv", "tensorboard", "wandb")
+LOSSES = ("l1", "l2", "smooth_l1")
+
+
+def at_least(low: float) -> Rule:
+    return (lambda v: v >= low), f">= {low}"
+
+
+def above(low: float) -> Rule:
+    return (lambda v: math.isfinite(v) and v > low), f"finite and > {low}"
+
+
+def within(low: float, high: float, *, open_low: bool = False) -> Rule:
+    if open_low:
+        return (lambda v: low < v <= high), f"in ({low}, {high}]"
+    return (lambda v: low <= v <= high), f"in [{low}, {high}]"
+
+
+def one_of(choices) -> Rule:
+    choices = tuple(choices)
+    return (lambda v: v in choices), f"one of {list(choices)}"
+
+
+FINITE: Rule = (lambda v: math.isfinite(v)), "finite"
+WIDTHS: Rule = (lambda v: len(v) >= 1 and all(w >= 1 for w in v)), "a non-empty list of layer widths >= 1"
+
+
+def setting(rule: Rule | None = None) -> Any:
+    """A schema field: its value comes from the YAML, and satisfies ``rule`` unless null."""
+    return field(default=MISSING, metadata={"rule": rule} if rule else {})
+
+
+def block(schema: type) -> Any:
+    """A schema field that holds a group of settings."""
+    return field(default_factory=schema)
+
+
+# -- the blocks -----------------------------------------------------------------------------
+
+
+@dataclass
+class DataConfig:
+    n: int = setting(at_least(3))  # real-simulator transitions
+    source: str = setting(one_of(SOURCES))
+
+
+@dataclass
+class SurrogateConfig:
+    hidden: list[int] = setting(WIDTHS)
+    activation: str = setting(one_of(SURROGATE_ACTIVATIONS))
+    epochs: int = setting(at_least(1))
+    batch_size: int = setting(at_least(1))
+    lr: float = setting(above(0))
+    weight_decay: float = setting(at_least(0))
+    schedule: str = setting(one_of(SCHEDULES))
+    holdout: float = setting(((lambda v: 0 < v < 1), "in (0, 1)"))
+
+
+@dataclass
+class EnvConfig:
+    num_envs: int = setting(at_least(1))
+    max_steps: int = setting(at_least(1))
+
+
+@dataclass
+class SurrogateEnvConfig(EnvConfig):
+    num_realizations: int = setting(at_least(1))
+    hold_realizations: bool = setting()
+    realization_spread: Optional[float] = setting(((lambda v: math.isfinite(v) and v >= 0), "null or finite and >= 0"))
+
+
+@dataclass
+class ReliabilityConfig:
+    threshold: float = setting(FINITE)
+    estimator: str = setting(one_of(ESTIMATORS))
+    next_state: str = setting(one_of(NEXT_STATE_RULES))
+    bandwidth: str = setting(one_of(BANDWIDTH_RULES))
+    shaping: float = setting(FINITE)
+    weight: float = setting(FINITE)
+
+
+@dataclass
+class NetworkConfig:
+    hidden: list[int] = setting(WIDTHS)
+    activation: str = setting(one_of(ACTIVATIONS))
+    shared: bool = setting()
+
+
+@dataclass
+class PPONetworkConfig(NetworkConfig):
+    critic_params: bool = setting()
+
+
+@dataclass
+class PolicyConfig:
+    kind: str = setting(one_of(POLICIES))
+    window: int = setting(at_least(1))
+
+
+@dataclass
+class PPOCollectorConfig:
+    frames_per_batch: int = setting(at_least(1))
+    reset_each_batch: bool = setting()
+    total_frames: int = setting(at_least(1))
+
+
+@dataclass
+class PPOLossConfig:
+    gamma: float = setting(within(0, 1, open_low=True))
+    gae_lambda: float = setting(within(0, 1))
+    clip_epsilon: float = setting(above(0))
+    ppo_epochs: int = setting(at_least(1))
+    mini_batch_size: int = setting(at_least(1))
+    entropy_coeff: float = setting(at_least(0))
+    critic_coeff: float = setting(at_least(0))
+    loss_critic_type: str = setting(one_of(LOSSES))
+
+
+@dataclass
+class PPOOptimConfig:
+    lr: float = setting(above(0))
+    anneal_lr: bool = setting()
+    max_grad_norm: float = setting(above(0))
+
+
+@dataclass
+class CheckpointConfig:
+    every: int = setting(at_least(1))
+    stop_after: int = setting(at_least(0))
+
+
+@dataclass
+class EvaluationConfig:
+    every: int = setting(at_least(1))
+    episodes: int = setting(at_least(1))
+    final_episodes: int = setting(at_least(1))
+    gym_episodes: int = setting(at_least(0))
+    map_size: int = setting(at_least(2))
+    map_episodes_per_cell: int = setting(at_least(1))
+
+
+@dataclass
+class LoggerConfig:
+    backend: str = setting(one_of(LOGGERS))
+    exp_name: str = setting()
+
+
+@dataclass
+class EpoptConfig:
+    epsilon: float = setting(within(0, 1, open_low=True))
+    warmup: int = setting(at_least(0))
+
+
+@dataclass
+class SACNetworkConfig(NetworkConfig):
+    shared: bool = setting(((lambda v: not v), "false (SAC's actor and Q networks read different inputs)"))
+
+
+@dataclass
+class SACCollectorConfig:
+    frames_per_batch: int = setting(at_least(1))
+    total_frames: int = setting(at_least(1))
+    init_random_frames: int = setting(at_least(0))
+
+
+@dataclass
+class BufferConfig:
+    size: int = setting(at_least(1))
+
+
+@dataclass
+class SACLossConfig:
+    gamma: float = setting(within(0, 1, open_low=True))
+    num_qvalue_nets: int = setting(at_least(1))
+    loss_function: str = setting(one_of(LOSSES))
+    alpha_init: float = setting(above(0))
+    fixed_alpha: bool = setting()
+    target_entropy: float = setting(FINITE)
+
+
+@dataclass
+class SACOptimConfig:
+    lr: float = setting(above(0))
+    batch_size: int = setting(at_least(1))
+    updates_per_batch: int = setting(at_least(1))
+
+
+@dataclass
+class TargetUpdateConfig:
+    tau: float = setting(within(0, 1, open_low=True))
+
+
+# -- the recipes ----------------------------------------------------------------------------
+
+
+@dataclass
+class RunConfig:
+    """What every recipe run has: its task, seed, threads and run-directory policy."""
+
+    task: str = setting(one_of(TASKS))
+    seed: int = setting(at_least(0))
+    threads: int = setting(at_least(1))
+    overwrite: bool = setting()
+    evaluation: EvaluationConfig = block(EvaluationConfig)
+
+
+@dataclass
+class TrainConfig(RunConfig):
+    device: str = setting()
+    resume: bool = setting()
+    logger: LoggerConfig = block(LoggerConfig)
+
+
+@dataclass
+class PPOConfig(TrainConfig):
+    env: EnvConfig = block(EnvConfig)
+    policy: PolicyConfig = block(PolicyConfig)
+    network: PPONetworkConfig = block(PPONetworkConfig)
+    collector: PPOCollectorConfig = block(PPOCollectorConfig)
+    loss: PPOLossConfig = block(PPOLossConfig)
+    optim: PPOOptimConfig = block(PPOOptimConfig)
+    checkpoint: CheckpointConfig = block(CheckpointConfig)
+
+
+@dataclass
+class ProRLConfig(PPOConfig):
+    data: DataConfig = block(DataConfig)
+    surrogate: SurrogateConfig = block(SurrogateConfig)
+    env: SurrogateEnvConfig = block(SurrogateEnvConfig)
+    reliability: ReliabilityConfig = block(ReliabilityConfig)
+
+
+@dataclass
+class BaselineConfig(PPOConfig):
+    method: str = setting(one_of(METHODS))
+    epopt: EpoptConfig = block(EpoptConfig)
+
+
+@dataclass
+class ReferenceConfig(RunConfig):
+    controller: str = setting(one_of(CONTROLLERS))
+    oracle: bool = setting()
+
+
+@dataclass
+class SACConfig(TrainConfig):
+    resume: bool = setting(((lambda v: not v), "false (the SAC recipe keeps no checkpoint and does not support resume)"))
+    data: DataConfig = block(DataConfig)
+    surrogate: SurrogateConfig = block(SurrogateConfig)
+    env: SurrogateEnvConfig = block(SurrogateEnvConfig)
+    reliability: ReliabilityConfig = block(ReliabilityConfig)
+    network: SACNetworkConfig = block(SACNetworkConfig)
+    collector: SACCollectorConfig = block(SACCollectorConfig)
+    buffer: BufferConfig = block(BufferConfig)
+    loss: SACLossConfig = block(SACLossConfig)
+    optim: SACOptimConfig = block(SACOptimConfig)
+    target_update: TargetUpdateConfig = block(TargetUpdateConfig)
+
+
+#: The schema of each recipe, by the name its YAML file puts first in its defaults list.
+SCHEMAS = {
+    "prorl_schema": ProRLConfig,
+    "baseline_schema": BaselineConfig,
+    "reference_schema": ReferenceConfig,
+    "sac_schema": SACConfig,
+}
+for _name, _schema in SCHEMAS.items():
+    ConfigStore.instance().store(name=_name, node=_schema)
+
+
+# -- the checks -----------------------------------------------------------------------------
+
+
+def _check_fields(cfg: DictConfig, prefix: str = "") -> None:
+    schema = OmegaConf.get_type(cfg)
+    known = {f.name for f in fields(schema)}
+    for key in cfg:  # a key added with `+key=value` passes composition
+        if key not in known and not (key == "hydra" and not prefix):
+            raise ValueError(f"unknown config key {prefix + key!r}: {schema.__name__} has no such setting")
+    for f in fields(schema):
+        value, name = cfg[f.name], f"{prefix}{f.name}"
+        if isinstance(value, DictConfig):
+            _check_fields(value, f"{name}.")
+        elif value is not None and "rule" in f.metadata:
+            allowed, text = f.metadata["rule"]
+            if not allowed(value):
+                raise ValueError(f"config {name!r} must be {text}, got {value!r}")
+
+
+def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
+    """Raises at start, before any data is drawn, for a setting that makes no valid run.
+
+    Each key must be a field of the config's schema and each value must satisfy the field's
+    rule; the settings must agree with each other (whole batches, minibatches within a batch, a
+    final validation distinct from the periodic one, an available device) and with the recipe:
+    ``recipe_task`` is the task its settings are for (``None``: any task).
+    """
+    _check_fields(cfg)
+    if recipe_task is not None and cfg.task != recipe_task:
+        raise ValueError(
+            f"task={cfg.task!r} given to the {recipe_task} recipe, whose settings (threshold, "
+            f"PPO, network) are {recipe_task}'s: run the {cfg.task} recipe instead"
+        )
+    collector = cfg.get("collector")
+    if collector is not None and collector.frames_per_batch % cfg.env.num_envs:
+        raise ValueError(
+            f"config 'collector.frames_per_batch' must be a multiple of 'env.num_envs' "
+            f"({cfg.env.num_envs}): every env steps frames_per_batch / num_envs times a batch, "
+            f"got {collector.frames_per_batch}"
+        )
+    if OmegaConf.select(cfg, "env.realization_spread") is not None and cfg.env.hold_realizations:
+        raise ValueError(
+            "config 'env.realization_spread' draws the realizations around the episode's φ at "
+            "every step: it needs 'env.hold_realizations' false, got true"
+        )
+    if collector is not None and collector.total_frames % collector.frames_per_batch:
+        raise ValueError(
+            f"config 'collector.total_frames' must be a multiple of 'collector.frames_per_batch' "
+            f"({collector.frames_per_batch}): a run collects whole batches, "
+            f"got {collector.total_frames}"
+        )
+    mini = OmegaConf.select(cfg, "loss.mini_batch_size")
+    if mini is not None and mini > collector.frames_per_batch:
+        raise ValueError(
+            f"config 'loss.mini_batch_size' must be <= 'collector.frames_per_batch' "
+            f"({collector.frames_per_batch}), got {mini}"
+        )
+    evaluation = cfg.evaluation
+    if evaluation.final_episodes == evaluation.episodes:
+        raise ValueError(
+            f"config 'evaluation.final_episodes' must differ from 'evaluation.episodes' "
+            f"({evaluation.episodes}): both name a static check, got {evaluation.final_episodes}"
+        )
+    if "device" in cfg:
+        try:
+            device = torch.device(cfg.device)
+        except RuntimeError as err:
+            raise ValueError(f"config 'device' must be a torch device, got {cfg.device!r}") from err
+        if device.type == "cuda" and not torch.cuda.is_available():
+            raise ValueError(
+                f"config 'device' is {cfg.device!r} but this machine has no CUDA device"
+            )

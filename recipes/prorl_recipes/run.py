@@ -1,0 +1,236 @@
+"""A recipe run's life: its directory (lock, resume, overwrite), its start, its end.
+
+:func:`start_run` checks the config and takes the run directory before anything is drawn;
+:func:`finish_run` saves the policy, validates it and writes ``metrics.json``. Every recipe
+(PRO-RL, the baselines, SAC, the reference controllers) starts and ends its runs here.
+"""
+from __future__ import annotations
+
+import contextlib
+import copy
+import fcntl
+import json
+import logging
+import math
+import os
+import shutil
+import time
+from pathlib import Path
+from typing import IO, Any
+
+import torch
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+from torchrl_prorl import make_task
+from torchrl_prorl.evaluation import (
+    default_maps,
+    plot_returns,
+    plot_reward_map,
+    plot_stabilisation,
+    reward_map,
+    run_episodes,
+    validate,
+)
+from torchrl_prorl.policy import save_policy
+from torchrl_prorl.tasks import Task
+
+from .config import check_settings
+
+log = logging.getLogger("recipes")
+
+RUN_MARKERS = ("checkpoint.pt", "metrics.json", "policy.pt")
+# what overwrite=true removes: the markers and everything resume=true would read back
+RUN_OUTPUTS = (*RUN_MARKERS, "eval_history.json", "surrogate.pt", "surrogate.json", "data")
+# settings a resumed run may change: they do not alter the result
+RESUMABLE = {"resume", "overwrite", "checkpoint.stop_after", "logger.backend"}
+# This process's run: the lock on its directory (held until the process exits) and its clock,
+# which counts the time of the invocations a resumed run continues (time/train_s).
+_RUN: dict[str, Any] = {}
+
+
+def _flat(cfg: DictConfig, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in cfg.items():
+        if key == "hydra":
+            continue
+        if isinstance(value, DictConfig):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = OmegaConf.to_container(value) if isinstance(value, ListConfig) else value
+    return out
+
+
+def lock_run_dir(run_dir: Path) -> IO:
+    """Takes the exclusive lock of ``run_dir`` (``.lock``), held until the file is closed or
+    the process ends (a killed process releases it); raises if another run holds it."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    lock = open(run_dir / ".lock", "a")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError as err:
+        lock.close()
+        raise RuntimeError(
+            f"another run is using {str(run_dir)!r} (it holds {str(run_dir / '.lock')!r}); wait "
+            "for it to end or choose another hydra.run.dir"
+        ) from err
+    return lock
+
+
+def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
+    """Refuses to reuse a directory that holds another run, unless resuming or overwriting;
+    overwriting removes the other run's outputs first, so that nothing of it is resumed."""
+    if not os.access(run_dir, os.W_OK):
+        raise PermissionError(f"the run directory {str(run_dir)!r} is not writable")
+    existing = [m for m in RUN_MARKERS if (run_dir / m).exists()]
+    if cfg.resume:
+        if not (run_dir / "checkpoint.pt").is_file():
+            raise FileNotFoundError(
+                f"resume=true but {str(run_dir)!r} holds no checkpoint.pt; nothing to resume"
+            )
+        saved, now = (_flat(OmegaConf.load(run_dir / "config.yaml")), _flat(cfg))
+        changed = sorted(k for k in saved.keys() | now.keys() if saved.get(k) != now.get(k) and k not in RESUMABLE)
+        if changed:
+            raise ValueError(f"resume=true with settings that differ from the run's config.yaml: {changed}")
+        return
+    if existing and not cfg.overwrite:
+        raise FileExistsError(
+            f"{str(run_dir)!r} already holds a run ({', '.join(existing)}); pass resume=true to "
+            "continue it, overwrite=true to replace it, or choose another hydra.run.dir"
+        )
+    if existing:
+        for name in RUN_OUTPUTS:
+            path = run_dir / name
+            if (path / "metadata.json").is_file():  # a dataset directory
+                shutil.rmtree(path)
+            elif path.is_file():
+                path.unlink()
+
+
+def start_run(cfg: DictConfig, run_dir: Path, recipe_task: str | None = None) -> tuple[Task, torch.device]:
+    """Checks the config and the run directory, locks and prepares it, saves the config,
+    seeds; returns the task and the device. ``recipe_task`` is the task the recipe's settings
+    are for (``None``: any task, as the reference controllers)."""
+    check_settings(cfg, recipe_task)
+    _RUN.update(lock=lock_run_dir(run_dir), t_start=time.perf_counter(), resumed_s=0.0)
+    prepare_run_dir(run_dir, cfg)
+    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    return make_task(cfg.task), torch.device(cfg.device)
+
+
+def continue_clock(seconds: float) -> None:
+    """Counts ``seconds``, the time of the invocations a resumed run continues, in its clock."""
+    _RUN["resumed_s"] = seconds
+
+
+def elapsed_s() -> float:
+    """Seconds since the run started, its earlier invocations included when it was resumed."""
+    return _RUN["resumed_s"] + time.perf_counter() - _RUN["t_start"]
+
+
+def on_cpu(module: torch.nn.Module) -> torch.nn.Module:
+    """The module itself on CPU, else a CPU copy (validation runs on the CPU simulators)."""
+    devices = {p.device.type for p in module.parameters()}
+    return module if devices <= {"cpu"} else copy.deepcopy(module).cpu()
+
+
+def scalars(prefix: str, metrics: dict[str, Any]) -> dict[str, float]:
+    return {
+        f"{prefix}{k}": float(v)
+        for k, v in metrics.items()
+        if isinstance(v, (int, float)) and math.isfinite(float(v))
+    }
+
+
+def network_settings(cfg: DictConfig) -> dict[str, Any]:
+    """The keyword arguments of ``make_actor_critic`` (and ``save_policy``) the config sets."""
+    settings = {"hidden": list(cfg.network.hidden), "activation": cfg.network.activation, "shared": cfg.network.shared}
+    if "policy" in cfg:  # the PPO recipes' policy class and critic (SAC builds its own critics)
+        settings.update(critic_params=cfg.network.critic_params, policy=cfg.policy.kind, window=cfg.policy.window)
+    return settings
+
+
+class Stopwatch:
+    """Seconds spent in each named stage of a run, summed over its entries."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    @contextlib.contextmanager
+    def __call__(self, stage: str):
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
+
+    def metrics(self) -> dict[str, float]:
+        return {f"time/{stage}_s": s for stage, s in self.seconds.items()}
+
+
+# -- validation -----------------------------------------------------------------------------
+
+
+def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool = True) -> dict[str, float]:
+    """Static, drift and abrupt checks, gymnasium (unless ``gym=False``), maps, plots."""
+    n = cfg.evaluation.final_episodes
+    checks = [("static", cfg.evaluation.episodes)] + [(v, n) for v in ("static", "drift", "abrupt")]
+    seed = cfg.seed + 2
+    gym_episodes = cfg.evaluation.gym_episodes if gym else 0
+    metrics = validate(actor, task, checks=checks, gym_episodes=gym_episodes, seed=seed)
+    episodes = run_episodes(actor, task, episodes=n, seed=seed + 1)  # the static_{n} check again
+    plot_returns(episodes, task, run_dir / "returns.png")
+    if task.name == "pendulum":
+        plot_stabilisation(episodes, task, run_dir / "stabilisation.png")
+    for x, y in default_maps(task):
+        grid = reward_map(
+            actor, task, x, y, n=cfg.evaluation.map_size,
+            episodes_per_cell=cfg.evaluation.map_episodes_per_cell, seed=seed,
+        )
+        metrics[f"map_{x}_{y}/fraction_passing"] = grid.fraction_passing
+        plot_reward_map(grid, run_dir / f"map_{x}_{y}.png")
+    return metrics
+
+
+def finish_run(
+    cfg: DictConfig, task: Task, actor, run_dir: Path, t_start: float, extra: dict[str, float],
+    clock: Stopwatch,
+) -> dict[str, float]:
+    """Saves the policy, validates it, writes ``metrics.json``; returns the metrics.
+
+    ``extra`` adds the recipe's own figures: its real-simulator transitions, its frames.
+    ``clock``'s stage times (this invocation's) go in as ``time/<stage>_s``. The
+    times of a resumed run include those of the invocations it continues.
+    """
+    resumed = _RUN.get("resumed_s", 0.0)  # the invocations before a resume
+    train_time = resumed + time.perf_counter() - t_start
+    log.info("validation on the exact simulator and on gymnasium")
+    save_policy(run_dir / "policy.pt", actor, task, **network_settings(cfg))
+    with clock("validation"):
+        metrics = final_validation(on_cpu(actor), task, cfg, run_dir)
+    metrics.update(extra)
+    metrics.update(clock.metrics())
+    metrics["time/train_s"] = train_time
+    metrics["time/total_s"] = resumed + time.perf_counter() - t_start
+    metrics = scalars("", metrics)
+    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
+    return metrics
+
+
+def print_report(metrics: dict[str, float], name: str, run_dir: Path) -> None:
+    """The short human-readable summary at the end of a run (every figure is in metrics.json)."""
+    print(f"\n{name}: results in {run_dir}")
+    if not metrics:
+        print("  stopped early (checkpoint.stop_after); continue with resume=true")
+        return
+    checks = sorted({k.split("/")[0] for k in metrics if k.endswith("/success_rate")})
+    print(f"  {'check':<22}{'success':>9}{'return mean':>13}{'p5':>9}{'min':>9}")
+    for c in checks:
+        m = lambda key: metrics.get(f"{c}/{key}", float("nan"))  # noqa: E731
+        print(f"  {c:<22}{m('success_rate'):>9.3f}{m('return_mean'):>13.1f}{m('return_p5'):>9.1f}{m('return_min'):>9.1f}")
+    for key in sorted(k for k in metrics if k.startswith("map_")):
+        print(f"  {key:<40}{metrics[key]:>9.3f}")
+    for key in sorted(k for k in metrics if k.startswith(("certificate/reliability", "surrogate/", "transitions", "time/"))):
+        print(f"  {key:<40}{metrics[key]:>9.4g}")
+
