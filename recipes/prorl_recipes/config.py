@@ -8,6 +8,7 @@ torchrl nor the library, so that a recipe refuses a bad setting within a couple 
 """
 from __future__ import annotations
 
+import importlib.util
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Callable, Optional
@@ -326,9 +327,10 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
     """Raises at start, before any data is drawn, for a setting that makes no valid run.
 
     Each key must be a field of the config's schema and each value must satisfy the field's
-    rule; the settings must agree with each other (whole batches, minibatches within a batch, a
-    final validation distinct from the periodic one, an available device) and with the recipe:
-    ``recipe_task`` is the task its settings are for (``None``: any task).
+    rule; the settings must agree with each other (whole batches, minibatches within a batch,
+    a final validation distinct from the periodic one), with the machine (an installed
+    logger, an available device) and with the recipe: ``recipe_task`` is the task its
+    settings are for (``None``: any task).
     """
     _check_fields(cfg)
     if recipe_task is not None and cfg.task != recipe_task:
@@ -365,6 +367,12 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
         raise ValueError(
             f"config 'evaluation.final_episodes' must differ from 'evaluation.episodes' "
             f"({evaluation.episodes}): both name a static check, got {evaluation.final_episodes}"
+        )
+    backend = OmegaConf.select(cfg, "logger.backend")
+    if backend in ("tensorboard", "wandb") and importlib.util.find_spec(backend) is None:
+        raise ValueError(
+            f"config 'logger.backend' is {backend!r} but the {backend} package is not installed: "
+            f"pip install -e \".[{backend}]\""
         )
     if "device" in cfg:
         try:
