@@ -2,15 +2,21 @@
 
     python recipes/compare.py                      # the methods study, 3 seeds, both tasks
     python recipes/compare.py --study ablations    # the ablation sweeps
-    python recipes/compare.py --jobs 2 --threads 1 # two runs at a time, one thread each
+    python recipes/compare.py --launcher joblib --override hydra.launcher.n_jobs=2 --threads 1
+    python recipes/compare.py --launcher submitit_slurm --override hydra.launcher.partition=cpu
+    python recipes/compare.py --collect            # tables and plots of the runs already there
     python recipes/compare.py --policies mlp history   # every method with both policy classes
 
-Every run is one recipe invocation (``prorl/``, ``baselines/``) in its own directory under
-``<root>/runs`` (the studies share PRO-RL's default runs); a run whose ``metrics.json`` exists
-is collected, not rerun, so an interrupted study continues where it stopped. The study writes
-``<study>.md`` and ``<study>.rst`` (the table), ``<study>.json`` (every run's metrics and the
-mean ± spread over seeds) and its plots into ``--root``. ``--override`` adds a Hydra override
-to every run that has the setting (the tests use tiny budgets).
+Each row of a study is one Hydra multirun of its recipe (``prorl/``, ``baselines/``) over the
+seeds, ``-m seed=0,1,2``, through the launcher ``--launcher`` names (Hydra's basic one runs the
+seeds one after the other; ``joblib`` runs them in parallel, ``submitit_slurm`` on a cluster);
+``--override hydra.launcher.<key>=<value>`` sets the launcher. Every run writes its own
+directory, ``<root>/runs/<task>/<row>/seed<k>`` (the studies share PRO-RL's default runs); a
+run whose ``metrics.json`` exists is collected, not rerun, so an interrupted study continues
+where it stopped, and ``--collect`` launches nothing. The study writes ``<study>.md`` and
+``<study>.rst`` (the table), ``<study>.json`` (every run's metrics and the mean ± spread over
+seeds) and its plots into ``--root``. ``--override`` adds a Hydra override to every run that has
+the setting (the tests use tiny budgets).
 """
 from __future__ import annotations
 
@@ -22,7 +28,6 @@ import statistics
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,7 +41,7 @@ RECIPES = Path(__file__).resolve().parent
 
 @dataclass(frozen=True)
 class Run:
-    """One recipe invocation: a row of a study for one seed."""
+    """One run of a study: a row's recipe for one seed (one job of the row's multirun)."""
 
     row: str
     task: str
@@ -150,30 +155,47 @@ PRORL_ONLY = ("data.", "surrogate.", "reliability.", "env.num_realizations", "en
 
 
 def _applies(run: Run, override: str) -> bool:
-    if run.script.startswith("prorl/"):
+    if override.startswith("hydra") or run.script.startswith("prorl/"):
         return True
     if run.script.endswith("reference.py"):
         return override.startswith("evaluation.")
     return not override.startswith(PRORL_ONLY)
 
 
-def execute(run: Run, root: Path, threads: int, extra: list[str]) -> tuple[Run, dict | None, str]:
-    """Runs (or collects) one run; returns its metrics and history, or None and its stderr."""
-    extra = [o for o in extra if _applies(run, o)]
-    directory = root / "runs" / run.task / _slug(run.row) / f"seed{run.seed}"
-    metrics_path = directory / "metrics.json"
-    if not metrics_path.is_file():
-        directory.mkdir(parents=True, exist_ok=True)
-        command = [sys.executable, str(RECIPES / run.script), f"hydra.run.dir={directory}",
-                   f"seed={run.seed}", f"threads={threads}", "overwrite=true", *run.overrides, *extra]
-        env = {**os.environ, "PYTHONWARNINGS": "ignore", "OMP_NUM_THREADS": str(threads)}
-        proc = subprocess.run(command, capture_output=True, text=True, env=env)
-        (directory / "run.log").write_text(proc.stdout + proc.stderr)
-        if proc.returncode != 0 or not metrics_path.is_file():
-            return run, None, proc.stderr[-2000:]
+def row_dir(root: Path, run: Run) -> Path:
+    """The sweep directory of ``run``'s row; each seed's run is its ``seed<k>`` subdirectory."""
+    return root / "runs" / run.task / _slug(run.row)
+
+
+def launch(runs: list[Run], root: Path, threads: int, extra: list[str], launcher: str) -> str:
+    """Runs the seeds of one row whose ``metrics.json`` is missing as one Hydra multirun;
+    returns the end of its error output if it failed, else ``""``."""
+    first, directory = runs[0], row_dir(root, runs[0])
+    seeds = [r.seed for r in runs if not (directory / f"seed{r.seed}" / "metrics.json").is_file()]
+    if not seeds:
+        return ""
+    directory.mkdir(parents=True, exist_ok=True)
+    command = [
+        sys.executable, str(RECIPES / first.script), "-m", f"seed={','.join(map(str, seeds))}",
+        f"hydra.sweep.dir={directory}", "hydra.sweep.subdir=seed${seed}", f"threads={threads}",
+        "overwrite=true", *([] if launcher == "basic" else [f"hydra/launcher={launcher}"]),
+        *first.overrides, *(o for o in extra if _applies(first, o)),
+    ]
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", "OMP_NUM_THREADS": str(threads)}
+    proc = subprocess.run(command, capture_output=True, text=True, env=env)
+    (directory / "multirun.log").write_text(proc.stdout + proc.stderr)
+    return proc.stderr[-2000:] if proc.returncode != 0 else ""
+
+
+def collect(run: Run, root: Path) -> dict | None:
+    """The metrics and evaluation history of a finished run, or None if it has no metrics."""
+    directory = row_dir(root, run) / f"seed{run.seed}"
+    if not (directory / "metrics.json").is_file():
+        return None
     history_path = directory / "eval_history.json"
     history = json.loads(history_path.read_text()) if history_path.is_file() else []
-    return run, {"metrics": json.loads(metrics_path.read_text()), "history": history}, ""
+    return {"metrics": json.loads((directory / "metrics.json").read_text()), "history": history,
+            "real_frames": run.real_frames}
 
 
 # -- the table ------------------------------------------------------------------------------
@@ -363,12 +385,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policies", nargs="+", default=["mlp"], choices=POLICIES,
                         help="the policy classes every method is trained with (methods study)")
     parser.add_argument("--root", type=Path, default=Path("outputs/compare"))
-    parser.add_argument("--jobs", type=int, default=1, help="runs at a time")
+    parser.add_argument("--launcher", default="basic",
+                        help="Hydra's launcher of each row's seeds: basic, joblib, submitit_local, submitit_slurm, ...")
+    parser.add_argument("--collect", action="store_true", help="launch nothing: tabulate the runs under --root")
     parser.add_argument("--threads", type=int, default=2, help="torch threads of each run")
     parser.add_argument("--override", action="append", default=[], help="a Hydra override for every run")
     args = parser.parse_args(argv)
-    if args.jobs < 1 or args.threads < 1:
-        parser.error("--jobs and --threads must be >= 1")
+    if args.threads < 1:
+        parser.error("--threads must be >= 1")
     known = {name for task in ("cartpole", "pendulum") for name, *_ in _methods(task)} | {"references"}
     if unknown := set(args.methods) - known:
         parser.error(f"unknown methods {sorted(unknown)}; choose from {sorted(known)}")
@@ -380,21 +404,26 @@ def main(argv: list[str] | None = None) -> int:
         if args.groups and (unknown := set(args.groups) - groups):
             parser.error(f"unknown ablation groups {sorted(unknown)}; choose from {sorted(groups)}")
         runs = ablations_study(args.tasks, args.seeds, args.groups)
-    jobs: dict[tuple, Run] = {}  # a run shared by several rows runs once
+    jobs: dict[tuple, dict[int, Run]] = {}  # each row's seeds; a run shared by several rows runs once
     for run in runs:
-        jobs.setdefault((run.row, run.task, run.seed), run)
+        jobs.setdefault((run.row, run.task), {}).setdefault(run.seed, run)
     t0 = time.perf_counter()
-    results: dict[tuple, dict] = {}
     failures = []
-    with ThreadPoolExecutor(args.jobs) as pool:
-        for run, result, err in pool.map(lambda r: execute(r, root, args.threads, args.override), jobs.values()):
-            key = (run.row, run.task, run.seed)
-            print(f"[{time.perf_counter() - t0:7.0f} s] {run.task} {run.row} seed {run.seed}: "
-                  f"{'failed' if result is None else 'done'}", flush=True)
+    for (row, task), seeds in jobs.items():
+        if not args.collect:
+            error = launch(list(seeds.values()), root, args.threads, args.override, args.launcher)
+            print(f"[{time.perf_counter() - t0:7.0f} s] {task} {row} seeds {sorted(seeds)}: "
+                  f"{'failed' if error else 'done'}", flush=True)
+            if error:
+                failures.append(f"{task} {row}:\n{error}")
+    results: dict[tuple, dict] = {}
+    for (row, task), seeds in jobs.items():
+        for seed, run in seeds.items():
+            result = collect(run, root)
             if result is None:
-                failures.append(f"{run.task} {run.row} seed {run.seed}:\n{err}")
+                failures.append(f"{task} {row} seed {seed}: no metrics.json in {row_dir(root, run) / f'seed{seed}'}")
             else:
-                results[key] = {**result, "real_frames": run.real_frames}
+                results[(row, task, seed)] = result
     rows: dict[tuple, Row] = {}
     for run in runs:
         label = run.label or run.row
@@ -402,6 +431,7 @@ def main(argv: list[str] | None = None) -> int:
         if (run.row, run.task, run.seed) in results:
             row.runs.append(results[(run.row, run.task, run.seed)])
     rows_list = [r for r in rows.values() if r.runs]
+    root.mkdir(parents=True, exist_ok=True)
     title = "PRO-RL against the baselines" if args.study == "methods" else "Ablations of PRO-RL"
     table = markdown(rows_list, title)
     (root / f"{args.study}.md").write_text(table)
