@@ -212,6 +212,8 @@ SETTINGS = [
     ("spread-negative", "prorl/config_pendulum", "env.realization_spread=-0.5", ValueError, "got -0.5"),
     ("batch-not-whole-steps", "prorl/config_cartpole", "collector.frames_per_batch=3300", ValueError,
      "multiple of 'env.num_envs' (128)"),
+    ("batch-not-whole-episodes", "baselines/config_cartpole", "collector.reset_each_batch=true", ValueError,
+     "'env.max_steps' (25600) with 'collector.reset_each_batch' true"),
 ]
 
 

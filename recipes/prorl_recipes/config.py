@@ -327,10 +327,10 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
     """Raises at start, before any data is drawn, for a setting that makes no valid run.
 
     Each key must be a field of the config's schema and each value must satisfy the field's
-    rule; the settings must agree with each other (whole batches, minibatches within a batch,
-    a final validation distinct from the periodic one), with the machine (an installed
-    logger, an available device) and with the recipe: ``recipe_task`` is the task its
-    settings are for (``None``: any task).
+    rule; the settings must agree with each other (whole batches, whole episodes where each
+    batch starts new ones, minibatches within a batch, a final validation distinct from the
+    periodic one), with the machine (an installed logger, an available device) and with the
+    recipe: ``recipe_task`` is the task its settings are for (``None``: any task).
     """
     _check_fields(cfg)
     if recipe_task is not None and cfg.task != recipe_task:
@@ -344,6 +344,13 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
             f"config 'collector.frames_per_batch' must be a multiple of 'env.num_envs' "
             f"({cfg.env.num_envs}): every env steps frames_per_batch / num_envs times a batch, "
             f"got {collector.frames_per_batch}"
+        )
+    episode = cfg.env.num_envs * cfg.env.max_steps if "env" in cfg else 0
+    if collector is not None and collector.get("reset_each_batch") and collector.frames_per_batch % episode:
+        raise ValueError(
+            f"config 'collector.frames_per_batch' must be a multiple of 'env.num_envs' x "
+            f"'env.max_steps' ({episode}) with 'collector.reset_each_batch' true: every batch "
+            f"starts new episodes, which must have the steps to end, got {collector.frames_per_batch}"
         )
     if OmegaConf.select(cfg, "env.realization_spread") is not None and cfg.env.hold_realizations:
         raise ValueError(
