@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import os
+import runpy
 import statistics
 import subprocess
 import sys
@@ -57,8 +58,7 @@ def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
     rows = json.loads((tmp_path / "ablations.json").read_text())["rows"]
     threshold = [r["row"] for r in rows if r["group"] == "threshold"]
     assert threshold == ["r_th = -0.1", "r_th = -0.01 (paper)", "r_th = -0.001"]
-    sys.path.insert(0, str(RECIPES))
-    from compare import ABLATIONS
+    ABLATIONS = runpy.run_path(str(RECIPES / "compare.py"))["ABLATIONS"]  # noqa: N806
 
     groups = ("threshold", "window", "realizations")
     default_rows = {(g, row) for g, row, task, overrides in ABLATIONS

@@ -35,6 +35,7 @@ def training_frames(cfg: DictConfig) -> int:
 
 
 def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
+    """The PPO update of ``actor`` and ``critic`` with the config's loss and optimizer settings."""
     return PPO(
         actor,
         critic,

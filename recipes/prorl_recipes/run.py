@@ -43,8 +43,9 @@ RUN_MARKERS = ("checkpoint.pt", "metrics.json", "policy.pt")
 RUN_OUTPUTS = (*RUN_MARKERS, "eval_history.json", "surrogate.pt", "surrogate.json", "data")
 # settings a resumed run may change: they do not alter the result
 RESUMABLE = {"resume", "overwrite", "checkpoint.stop_after", "logger.backend"}
-# This process's run: the lock on its directory (held until the process exits) and its clock,
-# which counts the time of the invocations a resumed run continues (time/train_s).
+# This process's run: the lock on its directory (held until the process exits or starts its
+# next run, as the jobs of a multirun do under Hydra's basic launcher) and its clock, which
+# counts the time of the invocations a resumed run continues (time/train_s).
 _RUN: dict[str, Any] = {}
 
 
@@ -136,6 +137,7 @@ def on_cpu(module: torch.nn.Module) -> torch.nn.Module:
 
 
 def scalars(prefix: str, metrics: dict[str, Any]) -> dict[str, float]:
+    """The finite numbers of ``metrics`` as floats, their keys prefixed with ``prefix``."""
     return {
         f"{prefix}{k}": float(v)
         for k, v in metrics.items()
