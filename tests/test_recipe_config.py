@@ -2,6 +2,7 @@
 wrong type and an out-of-range value at start, naming the key, within seconds."""
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -95,3 +96,12 @@ def test_a_recipe_refuses_a_bad_setting_within_five_seconds(tmp_path, script, ov
     assert proc.returncode != 0 and needle in proc.stderr, proc.stderr[-2000:]
     assert elapsed < 5, f"{script} took {elapsed:.1f} s to refuse {override}"
     assert not (tmp_path / "config.yaml").exists()
+
+
+@pytest.mark.parametrize("backend", ["tensorboard", "wandb"])
+def test_a_logger_whose_package_is_missing_is_refused_at_start(monkeypatch, backend):
+    cfg = _compose("prorl/config_cartpole", f"logger.backend={backend}")
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == backend else find_spec(name, *a))
+    with pytest.raises(ValueError, match=rf"'logger.backend' is '{backend}' but the {backend} package is not installed"):
+        config.check_settings(cfg, "cartpole")

@@ -38,27 +38,27 @@ LOGGERS = ("", "csv", "tensorboard", "wandb")
 LOSSES = ("l1", "l2", "smooth_l1")
 
 
-def at_least(low: float) -> Rule:
+def _at_least(low: float) -> Rule:
     return (lambda v: v >= low), f">= {low}"
 
 
-def above(low: float) -> Rule:
+def _above(low: float) -> Rule:
     return (lambda v: math.isfinite(v) and v > low), f"finite and > {low}"
 
 
-def within(low: float, high: float, *, open_low: bool = False) -> Rule:
+def _within(low: float, high: float, *, open_low: bool = False) -> Rule:
     if open_low:
         return (lambda v: low < v <= high), f"in ({low}, {high}]"
     return (lambda v: low <= v <= high), f"in [{low}, {high}]"
 
 
-def one_of(choices) -> Rule:
+def _one_of(choices) -> Rule:
     choices = tuple(choices)
     return (lambda v: v in choices), f"one of {list(choices)}"
 
 
-FINITE: Rule = (lambda v: math.isfinite(v)), "finite"
-WIDTHS: Rule = (lambda v: len(v) >= 1 and all(w >= 1 for w in v)), "a non-empty list of layer widths >= 1"
+_FINITE: Rule = (lambda v: math.isfinite(v)), "finite"
+_WIDTHS: Rule = (lambda v: len(v) >= 1 and all(w >= 1 for w in v)), "a non-empty list of layer widths >= 1"
 
 
 def setting(rule: Rule | None = None) -> Any:
@@ -76,49 +76,49 @@ def block(schema: type) -> Any:
 
 @dataclass
 class DataConfig:
-    n: int = setting(at_least(3))  # real-simulator transitions
-    source: str = setting(one_of(SOURCES))
+    n: int = setting(_at_least(3))  # real-simulator transitions
+    source: str = setting(_one_of(SOURCES))
 
 
 @dataclass
 class SurrogateConfig:
-    hidden: list[int] = setting(WIDTHS)
-    activation: str = setting(one_of(SURROGATE_ACTIVATIONS))
-    epochs: int = setting(at_least(1))
-    batch_size: int = setting(at_least(1))
-    lr: float = setting(above(0))
-    weight_decay: float = setting(at_least(0))
-    schedule: str = setting(one_of(SCHEDULES))
+    hidden: list[int] = setting(_WIDTHS)
+    activation: str = setting(_one_of(SURROGATE_ACTIVATIONS))
+    epochs: int = setting(_at_least(1))
+    batch_size: int = setting(_at_least(1))
+    lr: float = setting(_above(0))
+    weight_decay: float = setting(_at_least(0))
+    schedule: str = setting(_one_of(SCHEDULES))
     holdout: float = setting(((lambda v: 0 < v < 1), "in (0, 1)"))
 
 
 @dataclass
 class EnvConfig:
-    num_envs: int = setting(at_least(1))
-    max_steps: int = setting(at_least(1))
+    num_envs: int = setting(_at_least(1))
+    max_steps: int = setting(_at_least(1))
 
 
 @dataclass
 class SurrogateEnvConfig(EnvConfig):
-    num_realizations: int = setting(at_least(1))
+    num_realizations: int = setting(_at_least(1))
     hold_realizations: bool = setting()
     realization_spread: Optional[float] = setting(((lambda v: math.isfinite(v) and v >= 0), "null or finite and >= 0"))
 
 
 @dataclass
 class ReliabilityConfig:
-    threshold: float = setting(FINITE)
-    estimator: str = setting(one_of(ESTIMATORS))
-    next_state: str = setting(one_of(NEXT_STATE_RULES))
-    bandwidth: str = setting(one_of(BANDWIDTH_RULES))
-    shaping: float = setting(FINITE)
-    weight: float = setting(FINITE)
+    threshold: float = setting(_FINITE)
+    estimator: str = setting(_one_of(ESTIMATORS))
+    next_state: str = setting(_one_of(NEXT_STATE_RULES))
+    bandwidth: str = setting(_one_of(BANDWIDTH_RULES))
+    shaping: float = setting(_FINITE)
+    weight: float = setting(_FINITE)
 
 
 @dataclass
 class NetworkConfig:
-    hidden: list[int] = setting(WIDTHS)
-    activation: str = setting(one_of(ACTIVATIONS))
+    hidden: list[int] = setting(_WIDTHS)
+    activation: str = setting(_one_of(ACTIVATIONS))
     shared: bool = setting()
 
 
@@ -129,62 +129,62 @@ class PPONetworkConfig(NetworkConfig):
 
 @dataclass
 class PolicyConfig:
-    kind: str = setting(one_of(POLICIES))
-    window: int = setting(at_least(1))
+    kind: str = setting(_one_of(POLICIES))
+    window: int = setting(_at_least(1))
 
 
 @dataclass
 class PPOCollectorConfig:
-    frames_per_batch: int = setting(at_least(1))
+    frames_per_batch: int = setting(_at_least(1))
     reset_each_batch: bool = setting()
-    total_frames: int = setting(at_least(1))
+    total_frames: int = setting(_at_least(1))
 
 
 @dataclass
 class PPOLossConfig:
-    gamma: float = setting(within(0, 1, open_low=True))
-    gae_lambda: float = setting(within(0, 1))
-    clip_epsilon: float = setting(above(0))
-    ppo_epochs: int = setting(at_least(1))
-    mini_batch_size: int = setting(at_least(1))
-    entropy_coeff: float = setting(at_least(0))
-    critic_coeff: float = setting(at_least(0))
-    loss_critic_type: str = setting(one_of(LOSSES))
+    gamma: float = setting(_within(0, 1, open_low=True))
+    gae_lambda: float = setting(_within(0, 1))
+    clip_epsilon: float = setting(_above(0))
+    ppo_epochs: int = setting(_at_least(1))
+    mini_batch_size: int = setting(_at_least(1))
+    entropy_coeff: float = setting(_at_least(0))
+    critic_coeff: float = setting(_at_least(0))
+    loss_critic_type: str = setting(_one_of(LOSSES))
 
 
 @dataclass
 class PPOOptimConfig:
-    lr: float = setting(above(0))
+    lr: float = setting(_above(0))
     anneal_lr: bool = setting()
-    max_grad_norm: float = setting(above(0))
+    max_grad_norm: float = setting(_above(0))
 
 
 @dataclass
 class CheckpointConfig:
-    every: int = setting(at_least(1))
-    stop_after: int = setting(at_least(0))
+    every: int = setting(_at_least(1))
+    stop_after: int = setting(_at_least(0))
 
 
 @dataclass
 class EvaluationConfig:
-    every: int = setting(at_least(1))
-    episodes: int = setting(at_least(1))
-    final_episodes: int = setting(at_least(1))
-    gym_episodes: int = setting(at_least(0))
-    map_size: int = setting(at_least(2))
-    map_episodes_per_cell: int = setting(at_least(1))
+    every: int = setting(_at_least(1))
+    episodes: int = setting(_at_least(1))
+    final_episodes: int = setting(_at_least(1))
+    gym_episodes: int = setting(_at_least(0))
+    map_size: int = setting(_at_least(2))
+    map_episodes_per_cell: int = setting(_at_least(1))
 
 
 @dataclass
 class LoggerConfig:
-    backend: str = setting(one_of(LOGGERS))
+    backend: str = setting(_one_of(LOGGERS))
     exp_name: str = setting()
 
 
 @dataclass
 class EpoptConfig:
-    epsilon: float = setting(within(0, 1, open_low=True))
-    warmup: int = setting(at_least(0))
+    epsilon: float = setting(_within(0, 1, open_low=True))
+    warmup: int = setting(_at_least(0))
 
 
 @dataclass
@@ -194,36 +194,36 @@ class SACNetworkConfig(NetworkConfig):
 
 @dataclass
 class SACCollectorConfig:
-    frames_per_batch: int = setting(at_least(1))
-    total_frames: int = setting(at_least(1))
-    init_random_frames: int = setting(at_least(0))
+    frames_per_batch: int = setting(_at_least(1))
+    total_frames: int = setting(_at_least(1))
+    init_random_frames: int = setting(_at_least(0))
 
 
 @dataclass
 class BufferConfig:
-    size: int = setting(at_least(1))
+    size: int = setting(_at_least(1))
 
 
 @dataclass
 class SACLossConfig:
-    gamma: float = setting(within(0, 1, open_low=True))
-    num_qvalue_nets: int = setting(at_least(1))
-    loss_function: str = setting(one_of(LOSSES))
-    alpha_init: float = setting(above(0))
+    gamma: float = setting(_within(0, 1, open_low=True))
+    num_qvalue_nets: int = setting(_at_least(1))
+    loss_function: str = setting(_one_of(LOSSES))
+    alpha_init: float = setting(_above(0))
     fixed_alpha: bool = setting()
-    target_entropy: float = setting(FINITE)
+    target_entropy: float = setting(_FINITE)
 
 
 @dataclass
 class SACOptimConfig:
-    lr: float = setting(above(0))
-    batch_size: int = setting(at_least(1))
-    updates_per_batch: int = setting(at_least(1))
+    lr: float = setting(_above(0))
+    batch_size: int = setting(_at_least(1))
+    updates_per_batch: int = setting(_at_least(1))
 
 
 @dataclass
 class TargetUpdateConfig:
-    tau: float = setting(within(0, 1, open_low=True))
+    tau: float = setting(_within(0, 1, open_low=True))
 
 
 # -- the recipes ----------------------------------------------------------------------------
@@ -233,9 +233,9 @@ class TargetUpdateConfig:
 class RunConfig:
     """What every recipe run has: its task, seed, threads and run-directory policy."""
 
-    task: str = setting(one_of(TASKS))
-    seed: int = setting(at_least(0))
-    threads: int = setting(at_least(1))
+    task: str = setting(_one_of(TASKS))
+    seed: int = setting(_at_least(0))
+    threads: int = setting(_at_least(1))
     overwrite: bool = setting()
     evaluation: EvaluationConfig = block(EvaluationConfig)
 
@@ -268,13 +268,13 @@ class ProRLConfig(PPOConfig):
 
 @dataclass
 class BaselineConfig(PPOConfig):
-    method: str = setting(one_of(METHODS))
+    method: str = setting(_one_of(METHODS))
     epopt: EpoptConfig = block(EpoptConfig)
 
 
 @dataclass
 class ReferenceConfig(RunConfig):
-    controller: str = setting(one_of(CONTROLLERS))
+    controller: str = setting(_one_of(CONTROLLERS))
     oracle: bool = setting()
 
 
