@@ -47,6 +47,7 @@ def _compare(root: Path, tiny: list[str], *args: str) -> subprocess.CompletedPro
     )
 
 
+@pytest.mark.slow  # three compare calls (~1 min); test_compare covers collecting finished runs
 @_plugin("joblib")
 def test_an_interrupted_study_continues_with_the_missing_seeds_only(tmp_path, tiny_prorl):
     launcher = ("--launcher", "joblib", "--override", "hydra.launcher.n_jobs=2")
