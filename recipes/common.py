@@ -219,6 +219,13 @@ def check_settings(cfg: DictConfig) -> None:
             f"config 'loss.mini_batch_size' must be <= 'collector.frames_per_batch' "
             f"({collector.frames_per_batch}), got {mini}"
         )
+    steps = collector.frames_per_batch // cfg.env.num_envs if collector is not None else 0
+    if OmegaConf.select(cfg, "policy.kind") == "recurrent" and mini % steps:
+        raise ValueError(
+            f"config 'loss.mini_batch_size' must be a multiple of the steps of a batch "
+            f"(frames_per_batch / num_envs = {steps}) with policy.kind recurrent: its "
+            f"minibatches are whole env rows, got {mini}"
+        )
     evaluation = cfg.get("evaluation")
     if evaluation is not None and evaluation.final_episodes == evaluation.episodes:
         raise ValueError(

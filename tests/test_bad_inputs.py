@@ -100,7 +100,8 @@ def _settings(recipe: str, override: str):
     # the SAC config is the root config of its own folder, the others compose from recipes/
     folder, recipe = (RECIPES / "beyond_ppo", recipe.split("/")[1]) if "sac" in recipe else (RECIPES, recipe)
     with initialize_config_dir(str(folder), version_base="1.3"):
-        cfg, defaults = compose(recipe, overrides=[override]), compose(recipe)
+        overrides = [override] if isinstance(override, str) else list(override)
+        cfg, defaults = compose(recipe, overrides=overrides), compose(recipe)
     return lambda tmp: common.start_run(cfg, tmp / "run", defaults)
 
 
@@ -211,6 +212,7 @@ SETTINGS = [
     ("sac-tau", "beyond_ppo/config_sac_pendulum", "target_update.tau=2.0", ValueError, "2.0"),
     ("policy-kind-unknown", "prorl/config_pendulum", "policy.kind=lstm", ValueError, "'lstm'"),
     ("window-zero", "prorl/config_pendulum", "policy.window=0", ValueError, "'policy.window' must be >= 1, got 0"),
+    ("recurrent-minibatch-cuts-rows", "prorl/config_pendulum", ["policy=recurrent", "loss.mini_batch_size=1610"], ValueError, "multiple of the steps of a batch"),
     ("baseline-window-negative", "baselines/config_pendulum", "policy.window=-2", ValueError, "got -2"),
     ("spread-negative", "prorl/config_pendulum", "env.realization_spread=-0.5", ValueError, "got -0.5"),
     ("batch-not-whole-steps", "prorl/config_cartpole", "collector.frames_per_batch=3300", ValueError,

@@ -1,50 +1,102 @@
-"""History policies: the window carried as a recurrent state, driven by TorchRL and by hand."""
+"""Policies with memory (a window, a GRU): their state carried as TorchRL carries a recurrent
+state, driven by TorchRL and by hand, and trained on sequences."""
 from __future__ import annotations
 
 import pytest
 import torch
 from tensordict import TensorDict
-from torchrl.envs import GymEnv
+from torchrl.envs import GymEnv, TransformedEnv
+from torchrl.modules import set_recurrent_mode
 
 from torchrl_prorl import load_policy
+from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.evaluation import run_episodes
 from torchrl_prorl.history import HistoryPush, HistoryStart
-from torchrl_prorl.policy import make_actor_critic, save_policy
+from torchrl_prorl.policy import (
+    RECURRENT_KEY,
+    make_actor_critic,
+    policy_transforms,
+    probabilistic_actor,
+    save_policy,
+)
 from torchrl_prorl.tasks import CartPole, Pendulum
+from torchrl_prorl.training import PPO, collect
 
 WINDOW = 4
+#: what each kind with memory carries between steps
+CARRIED = {"history": ["history"], "recurrent": ["history", RECURRENT_KEY]}
 
 
-@pytest.fixture(params=["pendulum", "cartpole"])
+@pytest.fixture(params=[(t, k) for t in ("pendulum", "cartpole") for k in CARRIED], ids=str)
 def saved(request, tmp_path):
     torch.manual_seed(0)
-    task = Pendulum() if request.param == "pendulum" else CartPole()
-    actor, _ = make_actor_critic(task, policy="history", window=WINDOW, hidden=(16,))
-    path = save_policy(tmp_path / "policy.pt", actor, task, policy="history", window=WINDOW, hidden=(16,))
-    return task, path
+    name, kind = request.param
+    task = Pendulum() if name == "pendulum" else CartPole()
+    actor, _ = make_actor_critic(task, policy=kind, window=WINDOW, hidden=(16,))
+    path = save_policy(tmp_path / "policy.pt", actor, task, policy=kind, window=WINDOW, hidden=(16,))
+    return task, kind, path
 
 
-def test_a_loaded_history_policy_drives_gymenv_and_steps_alike_by_hand(saved):
-    task, path = saved
-    policy = load_policy(path, kind="history")
+def test_a_loaded_policy_with_memory_drives_gymenv_and_steps_alike_by_hand(saved):
+    task, kind, path = saved
+    policy = load_policy(path, kind=kind)
     env = GymEnv(task.gym_id, policy=policy)
     env.set_seed(0)
     rollout = env.rollout(30, policy, break_when_any_done=False)  # episodes restart inside
-    assert rollout["history"].shape == (30, WINDOW, task.observation_dim + task.action_spec().shape[-1])
+    width = task.observation_dim + task.action_spec().shape[-1]
+    assert rollout["history"].shape == (30, WINDOW if kind == "history" else 1, width)
     is_init, done = rollout["is_init"][:, 0], rollout["next", "done"][:, 0]
     assert is_init[0] and torch.equal(is_init[1:], done[:-1])
-    # by hand: a fresh TensorDict per step with the observation, is_init and the carried window
-    carried = None
+    # by hand: a fresh TensorDict per step with the observation, is_init and the carried entries
+    carried = {}
     for t in range(30):
-        td = TensorDict(observation=rollout["observation"][t], is_init=rollout["is_init"][t])
-        if carried is not None:
-            td["history"] = carried
+        td = TensorDict(observation=rollout["observation"][t], is_init=rollout["is_init"][t], **carried)
         out = policy(td)
         assert torch.equal(out["action"], rollout["action"][t]), f"step {t}"
-        carried = out["next", "history"]
+        carried = {key: out["next", key] for key in CARRIED[kind]}
     # the window is what the policy saw: the last steps' observations and actions
     t = next(t for t in range(1, 30) if not is_init[t])
     assert torch.equal(rollout["history"][t, -1, : task.observation_dim], rollout["observation"][t - 1])
+
+
+@pytest.mark.parametrize("task", [Pendulum(), CartPole()], ids=lambda t: t.name)
+def test_recurrent_mode_on_collected_rows_gives_the_actions_log_probs(task):
+    # PPO re-evaluates the GRU on whole rows from the state stored at each row's first frame,
+    # restarting at "is_init": the log-probabilities must be those the collection sampled with
+    torch.manual_seed(0)
+    actor, critic = make_actor_critic(task, policy="recurrent", hidden=(16,))
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(8,), seed=0), policy_transforms(actor))
+    _, carry = collect(env, actor, 30)
+    batch, _ = collect(env, actor, 30, carry)  # rows that start mid-episode
+    assert not batch["is_init"][:, 0].all()
+    if task.name == "cartpole":
+        assert batch["is_init"][:, 1:].any()  # episodes that start inside a row
+    with torch.no_grad(), set_recurrent_mode(True):
+        log_prob = probabilistic_actor(actor).get_dist(batch.clone()).log_prob(batch["action"])
+    torch.testing.assert_close(log_prob, batch["action_log_prob"], atol=1e-4, rtol=0)
+    # and training on sequences moves the GRU
+    before = [p.detach().clone() for p in actor.parameters()]
+    ppo = PPO(actor, critic, frames_per_batch=240, epochs=1, mini_batch_size=60, total_updates=1)
+    stats = ppo.update(batch)
+    assert all(torch.isfinite(torch.tensor(v)) for v in stats.values())
+    assert any(not torch.equal(b, p) for b, p in zip(before, actor.parameters()))
+    mask = torch.zeros(batch.shape, dtype=torch.bool)
+    mask[:2, 5:] = True  # EPOpt's selection: the rows it touches, averaged over its frames
+    assert torch.isfinite(torch.tensor(ppo.update(batch, mask=mask)["loss_objective"]))
+
+
+def test_a_recurrent_policy_refuses_sequences_without_episode_starts():
+    task = Pendulum()
+    actor, critic = make_actor_critic(task, policy="recurrent", hidden=(16,))
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(4,), seed=0), policy_transforms(actor))
+    batch, _ = collect(env, actor, 10)
+    ppo = PPO(actor, critic, frames_per_batch=40, epochs=1, mini_batch_size=20, total_updates=1)
+    with pytest.raises(ValueError, match="'is_init'.*across episode boundaries"):
+        ppo.update(batch.exclude("is_init"))
+    with pytest.raises(ValueError, match=r"shape \[B, T\]"):
+        ppo.update(batch.reshape(-1))
+    with pytest.raises(ValueError, match="needs separate networks"):
+        make_actor_critic(task, policy="recurrent", shared=True)
 
 
 def test_the_history_matters_to_the_action():
@@ -62,9 +114,10 @@ def test_the_history_matters_to_the_action():
     assert torch.equal(action[0], action[1])
 
 
-def test_run_episodes_adds_the_policy_transforms():
+@pytest.mark.parametrize("kind", list(CARRIED))
+def test_run_episodes_adds_the_policy_transforms(kind):
     task = Pendulum()
-    actor, _ = make_actor_critic(task, policy="history", window=WINDOW)
+    actor, _ = make_actor_critic(task, policy=kind, window=WINDOW)
     result = run_episodes(actor, task, episodes=4, horizon=10, seed=0, record=("state", "action"))
     again = run_episodes(actor, task, episodes=4, horizon=10, seed=0, record=("state", "action"))
     assert result.states.shape == (4, 10, 2)
@@ -72,14 +125,14 @@ def test_run_episodes_adds_the_policy_transforms():
 
 
 def test_bad_history_input_is_refused_clearly(saved):
-    task, path = saved
+    task, kind, path = saved
     with pytest.raises(ValueError, match="window length must be an int >= 1, got 0"):
         make_actor_critic(task, policy="history", window=0)
     with pytest.raises(ValueError, match="window length must be an int >= 1, got -3"):
         HistoryPush(-3, 3, 1)
     with pytest.raises(ValueError, match="policy must be one of"):
         make_actor_critic(task, policy="lstm")
-    with pytest.raises(ValueError, match="holds a 'history' policy, expected kind='mlp'"):
+    with pytest.raises(ValueError, match=f"holds a '{kind}' policy, expected kind='mlp'"):
         load_policy(path, kind="mlp")
     start = HistoryStart(WINDOW, 3, 1)
     with pytest.raises(KeyError, match="is_init"):

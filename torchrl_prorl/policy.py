@@ -19,7 +19,14 @@ from tensordict.nn import (
 )
 from torch import nn
 from torchrl.envs import ExplorationType, Transform
-from torchrl.modules import MLP, OneHotCategorical, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.modules import (
+    MLP,
+    GRUModule,
+    OneHotCategorical,
+    ProbabilisticActor,
+    TanhNormal,
+    ValueOperator,
+)
 from torchrl.modules.utils import get_env_transforms_from_module, get_primers_from_module
 
 from torchrl_prorl._io import atomic_torch_save, checked_torch_load
@@ -28,6 +35,7 @@ from torchrl_prorl.tasks import Task, make_task
 
 __all__ = [
     "POLICIES",
+    "RECURRENT_KEY",
     "make_actor_critic",
     "probabilistic_actor",
     "policy_transforms",
@@ -36,7 +44,9 @@ __all__ = [
 ]
 
 #: The policy kinds of :func:`make_actor_critic`.
-POLICIES = ("mlp", "history")
+POLICIES = ("mlp", "history", "recurrent")
+#: The root entry holding a ``"recurrent"`` policy's GRU state ``[*batch, 1, hidden[0]]``.
+RECURRENT_KEY = "recurrent_state"
 
 _FORMAT = "torchrl_prorl.policy/1"
 #: The activations of the actor and critic networks, by name.
@@ -152,6 +162,13 @@ def make_actor_critic(
     gives its probabilistic part (what a PPO loss needs) and :func:`policy_transforms` the env
     transforms it needs.
 
+    With ``policy="recurrent"`` the actor's first layer is a GRU (TorchRL's
+    :class:`~torchrl.modules.GRUModule`, ``hidden[0]`` units, the rest of ``hidden`` after it)
+    over the observation and the previous step's observation and action (a window of one step,
+    carried as above); its state travels under ``"recurrent_state"`` the same way. PPO trains it
+    on whole rows of the collected batch in recurrent mode (:class:`~torchrl_prorl.training.PPO`).
+    The critic is feed-forward over the same inputs (with ``critic_params``, also φ).
+
     Args:
         task: the task.
 
@@ -160,9 +177,9 @@ def make_actor_critic(
         activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
         shared: share one trunk between actor and critic (heads are linear).
         deterministic: the actor's default interaction is its mode (the exported policy).
-        policy: one of :data:`POLICIES`: ``"mlp"`` (the current observation) or
-            ``"history"`` (and a window of past steps).
-        window: H, the steps of a ``"history"`` policy's window.
+        policy: one of :data:`POLICIES`: ``"mlp"`` (the current observation),
+            ``"history"`` (and a window of past steps) or ``"recurrent"`` (a GRU).
+        window: H, the steps of a ``"history"`` policy's window (unused by the others).
         critic_params: the critic also reads the episode's true φ (``("params", name)`` for
             each of ``task.physics_parameters``), which every env of this package carries: an
             asymmetric actor-critic, whose values tell the plants apart while the actor must
@@ -182,6 +199,11 @@ def make_actor_critic(
         ...                 batch_size=[5])
         >>> actor(td)["next", "history"].shape, critic(td)["state_value"].shape
         (torch.Size([5, 4, 4]), torch.Size([5, 1]))
+        >>> actor, critic = make_actor_critic(Pendulum(), policy="recurrent", hidden=(32, 32))
+        >>> td = TensorDict(observation=torch.zeros(5, 3), is_init=torch.ones(5, 1, dtype=torch.bool),
+        ...                 batch_size=[5])
+        >>> actor(td)["next", "recurrent_state"].shape, critic(td)["state_value"].shape
+        (torch.Size([5, 1, 32]), torch.Size([5, 1]))
     """
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
@@ -189,7 +211,12 @@ def make_actor_critic(
     spec = task.action_spec()
     action_dim = spec.shape[-1]
     n_out = spec.space.n if task.discrete else 2 * action_dim
-    if policy == "history":
+    recurrent = policy == "recurrent"
+    if recurrent:
+        window = 1  # the GRU reads the previous step's observation and action beside the current
+        if shared:
+            raise ValueError("policy='recurrent' needs separate networks (shared=False)")
+    if policy != "mlp":
         check_window(window)
         in_keys = ["observation", HISTORY_KEY]
         in_features = obs_dim + window * (obs_dim + action_dim)
@@ -215,7 +242,19 @@ def make_actor_critic(
             TensorDictModule(nn.Linear(hidden[-1], 1), ["hidden"], ["state_value"]),
         )
     else:
-        actor_net = TensorDictModule(_Net(features(), _mlp(in_features, n_out, hidden, activation)), in_keys, ["actor_out"])
+        if recurrent:
+            actor_net = TensorDictSequential(
+                TensorDictModule(features(), in_keys, ["memory_in"]),
+                GRUModule(
+                    input_size=in_features,
+                    hidden_size=hidden[0],
+                    in_keys=["memory_in", RECURRENT_KEY],
+                    out_keys=["memory", ("next", RECURRENT_KEY)],
+                ),
+                TensorDictModule(_mlp(hidden[0], n_out, hidden[1:], activation), ["memory"], ["actor_out"]),
+            )
+        else:
+            actor_net = TensorDictModule(_Net(features(), _mlp(in_features, n_out, hidden, activation)), in_keys, ["actor_out"])
         params = [("params", n) for n in task.physics_parameters] if critic_params else []
         critic_net = TensorDictModule(
             _Net(features(), _mlp(in_features + len(params), 1, hidden, activation), len(params)),
@@ -241,7 +280,7 @@ def make_actor_critic(
         default_interaction_type=interaction,
     )
     critic = critic_net if shared else ValueOperator(critic_net.module, in_keys=critic_net.in_keys)
-    if policy == "history":
+    if policy != "mlp":
         actor = TensorDictSequential(
             HistoryStart(window, obs_dim, action_dim),
             actor,
@@ -333,8 +372,8 @@ def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDi
     The policy reads ``"observation"`` and writes ``"action"`` in exactly the format of
     ``torchrl.envs.GymEnv`` for the task's gymnasium id (CartPole-v1: one-hot actions;
     Pendulum-v1: a torque in [-2, 2]); it drives ``GymEnv`` with no adapter. A policy with
-    memory (``"history"``) also reads ``"is_init"`` and carries its window under ``"next"``,
-    as TorchRL's recurrent modules do: ``GymEnv(id, policy=policy)`` adds the transforms it
+    memory (``"history"``, ``"recurrent"``) also reads ``"is_init"`` and carries its window
+    (and GRU state) under ``"next"``, as TorchRL's recurrent modules do: ``GymEnv(id, policy=policy)`` adds the transforms it
     needs (:func:`policy_transforms`).
 
     Args:

@@ -12,6 +12,7 @@ import torch
 from tensordict import TensorDictBase
 from torch import nn
 from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
+from torchrl.modules import GRUModule, LSTMModule, set_recurrent_mode
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
@@ -75,6 +76,12 @@ class PPO:
     clipped-surrogate minibatch updates (advantages recomputed each pass, as TorchRL's recipes
     do), with the learning rate annealed linearly to zero over training when ``anneal_lr``.
 
+    An actor with a recurrent module (``policy="recurrent"``) trains on sequences: the batch
+    ``[B, T]`` is cut into minibatches of whole rows (``mini_batch_size // T`` of them), each run
+    in TorchRL's recurrent mode from the state stored at its first frame and restarted where
+    ``"is_init"`` marks a new episode; a batch without ``"is_init"`` is refused, since the
+    sequences would run across episode boundaries.
+
     Args:
         actor: a ``ProbabilisticActor`` built with ``return_log_prob=True``, or an actor of
             :func:`~torchrl_prorl.policy.make_actor_critic` that holds one (the loss trains
@@ -135,6 +142,7 @@ class PPO:
             raise ValueError(
                 f"mini_batch_size ({mini_batch_size}) must be <= frames_per_batch ({frames_per_batch})"
             )
+        self.recurrent = any(isinstance(m, (GRUModule, LSTMModule)) for m in actor.modules())
         self.gae = GAE(gamma=gamma, lmbda=gae_lambda, value_network=critic, average_gae=False, device=device)
         self.loss = ClipPPOLoss(
             probabilistic_actor(actor),
@@ -145,6 +153,8 @@ class PPO:
             loss_critic_type=loss_critic_type,
             normalize_advantage=True,
             entropy_bonus=entropy_coeff != 0,  # TanhNormal's entropy is a sampled estimate
+            # sequences: per-frame terms, averaged here over the frames a mask selects
+            reduction="none" if self.recurrent else None,
         ).to(device)
         self._terms = ("loss_objective", "loss_critic") + (("loss_entropy",) if entropy_coeff else ())
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=lr, eps=1e-5)
@@ -171,22 +181,27 @@ class PPO:
             )
         if mask is not None and not mask.any():
             raise ValueError("mask selects no frame of the batch")
+        if self.recurrent:
+            self._check_sequences(batch)
         lr = self.lr * (1 - self.updates / self.total_updates) if self.anneal_lr else self.lr
         for group in self.optimizer.param_groups:
             group["lr"] = lr
         batch = batch.to(self.device)
+        if mask is not None:
+            mask = mask.to(batch.device)
         sums: dict[str, float] = {}
         n = 0
         for _ in range(self.epochs):
             with torch.no_grad():
                 self.gae(batch)
-            flat = batch.reshape(-1) if mask is None else batch[mask.to(batch.device)]
-            # a fresh permutation per epoch: no sampler state outlives an update (exact resume);
-            # one gather per epoch, then the minibatches are slices of it
-            shuffled = flat[torch.randperm(flat.shape[0], device=flat.device)]
-            for start in range(0, shuffled.shape[0], self.mini_batch_size):
-                losses = self.loss(shuffled[start : start + self.mini_batch_size])
-                terms = [losses[key] for key in self._terms]
+            for minibatch, weight in self._minibatches(batch, mask):
+                if self.recurrent:
+                    with set_recurrent_mode(True):
+                        losses = self.loss(minibatch)
+                    terms = [_masked_mean(losses[key], weight) for key in self._terms]
+                else:
+                    losses = self.loss(minibatch)
+                    terms = [losses[key] for key in self._terms]
                 self.optimizer.zero_grad()
                 sum(terms).backward()
                 nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm)
@@ -199,6 +214,40 @@ class PPO:
         out["lr"] = lr
         return out
 
+    def _minibatches(self, batch: TensorDictBase, mask: torch.Tensor | None):
+        """This epoch's minibatches and, for sequences, the weight of each frame.
+
+        A fresh permutation per epoch: no sampler state outlives an update (exact resume); one
+        gather per epoch, then the minibatches are slices of it.
+        """
+        if not self.recurrent:
+            flat = batch.reshape(-1) if mask is None else batch[mask]
+            shuffled = flat[torch.randperm(flat.shape[0], device=flat.device)]
+            for start in range(0, shuffled.shape[0], self.mini_batch_size):
+                yield shuffled[start : start + self.mini_batch_size], None
+            return
+        weight = torch.ones(batch.shape, device=batch.device) if mask is None else mask.float()
+        rows = weight.any(-1).nonzero().squeeze(-1)  # rows with a selected frame
+        rows = rows[torch.randperm(rows.numel(), device=rows.device)]
+        per = max(1, self.mini_batch_size // batch.shape[-1])
+        for start in range(0, rows.numel(), per):
+            chosen = rows[start : start + per]
+            yield batch[chosen], weight[chosen]
+
+    @staticmethod
+    def _check_sequences(batch: TensorDictBase) -> None:
+        if batch.ndim != 2:
+            raise ValueError(
+                f"a recurrent policy trains on a batch of shape [B, T] (env rows of consecutive "
+                f"steps), got {list(batch.shape)}"
+            )
+        if "is_init" not in batch.keys():
+            raise ValueError(
+                "a recurrent policy trains on sequences that mark each episode's first step "
+                "('is_init'); without it they would run across episode boundaries: add "
+                "torchrl's InitTracker() to the env (policy_transforms(actor) gives it)"
+            )
+
     def state_dict(self) -> dict[str, Any]:
         return {
             "loss": self.loss.state_dict(),
@@ -210,6 +259,12 @@ class PPO:
         self.loss.load_state_dict(state["loss"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.updates = int(state["updates"])
+
+
+def _masked_mean(term: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """The mean of a per-frame loss term over the frames of ``weight`` (``[b, T]``)."""
+    weight = weight.reshape(*weight.shape, *([1] * (term.ndim - weight.ndim)))
+    return (term * weight).sum() / (weight.sum() * term[0, 0].numel())
 
 
 def worst_episodes(batch: TensorDictBase, epsilon: float) -> torch.Tensor:
