@@ -57,7 +57,7 @@ class Row:
 
 
 METHODS = ("PRO-RL", "PPO nominal", "PPO DR", "EPOpt-PPO")
-POLICIES = ("mlp", "history", "recurrent")  # torchrl_prorl.policy.POLICIES
+POLICIES = ("mlp", "history", "recurrent", "osi")  # torchrl_prorl.policy.POLICIES
 
 
 def _methods(task: str) -> list[tuple[str, str, tuple[str, ...], bool]]:

@@ -13,8 +13,10 @@ from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.evaluation import run_episodes
 from torchrl_prorl.history import HistoryPush, HistoryStart
 from torchrl_prorl.policy import (
+    ESTIMATE_KEY,
     RECURRENT_KEY,
     make_actor_critic,
+    phi_estimator,
     policy_transforms,
     probabilistic_actor,
     save_policy,
@@ -24,7 +26,7 @@ from torchrl_prorl.training import PPO, collect
 
 WINDOW = 4
 #: what each kind with memory carries between steps
-CARRIED = {"history": ["history"], "recurrent": ["history", RECURRENT_KEY]}
+CARRIED = {"history": ["history"], "recurrent": ["history", RECURRENT_KEY], "osi": ["history"]}
 
 
 @pytest.fixture(params=[(t, k) for t in ("pendulum", "cartpole") for k in CARRIED], ids=str)
@@ -44,7 +46,7 @@ def test_a_loaded_policy_with_memory_drives_gymenv_and_steps_alike_by_hand(saved
     env.set_seed(0)
     rollout = env.rollout(30, policy, break_when_any_done=False)  # episodes restart inside
     width = task.observation_dim + task.action_spec().shape[-1]
-    assert rollout["history"].shape == (30, WINDOW if kind == "history" else 1, width)
+    assert rollout["history"].shape == (30, 1 if kind == "recurrent" else WINDOW, width)
     is_init, done = rollout["is_init"][:, 0], rollout["next", "done"][:, 0]
     assert is_init[0] and torch.equal(is_init[1:], done[:-1])
     # by hand: a fresh TensorDict per step with the observation, is_init and the carried entries
@@ -83,6 +85,29 @@ def test_recurrent_mode_on_collected_rows_gives_the_actions_log_probs(task):
     mask = torch.zeros(batch.shape, dtype=torch.bool)
     mask[:2, 5:] = True  # EPOpt's selection: the rows it touches, averaged over its frames
     assert torch.isfinite(torch.tensor(ppo.update(batch, mask=mask)["loss_objective"]))
+
+
+def test_the_osi_estimator_learns_phi_and_the_ppo_terms_leave_it_alone():
+    torch.manual_seed(0)
+    task = Pendulum()
+    actor, critic = make_actor_critic(task, policy="osi", window=WINDOW, hidden=(32, 32))
+    estimator = phi_estimator(actor)
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(64,), seed=0), policy_transforms(actor))
+    batch, carry = collect(env, actor, 25)
+    ppo = PPO(actor, critic, frames_per_batch=1600, epochs=4, mini_batch_size=400, total_updates=10, lr=1e-3)
+    # the PPO terms read the estimate stored at collection: no gradient reaches the estimator
+    losses = ppo.loss(batch.reshape(-1)[:400])
+    (losses["loss_objective"] + losses["loss_critic"]).backward()
+    assert all(p.grad is None or not p.grad.any() for p in estimator.parameters())
+    ppo.optimizer.zero_grad()
+    first = ppo.update(batch)["loss_estimator"]
+    for _ in range(5):
+        batch, carry = collect(env, actor, 25, carry)
+        last = ppo.update(batch)["loss_estimator"]
+    assert last < 0.5 * first
+    assert batch[ESTIMATE_KEY].shape == (64, 25, len(task.physics_parameters))
+    with pytest.raises(KeyError, match="lacks"):
+        ppo.update(batch.exclude("params"))
 
 
 def test_a_recurrent_policy_refuses_sequences_without_episode_starts():

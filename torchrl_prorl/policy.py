@@ -36,6 +36,8 @@ from torchrl_prorl.tasks import Task, make_task
 __all__ = [
     "POLICIES",
     "RECURRENT_KEY",
+    "ESTIMATE_KEY",
+    "phi_estimator",
     "make_actor_critic",
     "probabilistic_actor",
     "policy_transforms",
@@ -44,9 +46,12 @@ __all__ = [
 ]
 
 #: The policy kinds of :func:`make_actor_critic`.
-POLICIES = ("mlp", "history", "recurrent")
+POLICIES = ("mlp", "history", "recurrent", "osi")
 #: The root entry holding a ``"recurrent"`` policy's GRU state ``[*batch, 1, hidden[0]]``.
 RECURRENT_KEY = "recurrent_state"
+#: The entry an ``"osi"`` policy's estimator writes: the estimated log φ
+#: ``[*batch, len(task.physics_parameters)]``.
+ESTIMATE_KEY = "phi_estimate"
 
 _FORMAT = "torchrl_prorl.policy/1"
 #: The activations of the actor and critic networks, by name.
@@ -112,6 +117,17 @@ class _WindowFeatures(nn.Module):
         return torch.cat([self.observation(observation), self.row(history).flatten(-2)], -1)
 
 
+class _EstimateFeatures(nn.Module):
+    """The scaled observation beside an estimate of log φ."""
+
+    def __init__(self, observation_scale: Sequence[float], task_name: str) -> None:
+        super().__init__()
+        self.observation = _Scale(observation_scale, task_name)
+
+    def forward(self, observation: torch.Tensor, estimate: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.observation(observation), estimate.to(observation.dtype)], -1)
+
+
 class _Net(nn.Module):
     """Features of the inputs, then a network (one module, whatever the number of inputs).
 
@@ -169,6 +185,15 @@ def make_actor_critic(
     on whole rows of the collected batch in recurrent mode (:class:`~torchrl_prorl.training.PPO`).
     The critic is feed-forward over the same inputs (with ``critic_params``, also φ).
 
+    With ``policy="osi"`` (UP-OSI, Yu et al. 2017) an estimator network reads the observation
+    and the window of the last ``window`` steps and writes its estimate of log φ under
+    ``"phi_estimate"`` (one value per ``task.physics_parameters``); the actor and the critic read
+    the observation and that estimate (the critic, the observation and the window).
+    :class:`~torchrl_prorl.training.PPO` trains the estimator
+    by regression on the episode's true φ, which every env of this package carries under
+    ``"params"`` (on the surrogate, φ is known for free), while the actor learns to act on the
+    estimate it will have when deployed; :func:`phi_estimator` gives the estimator.
+
     Args:
         task: the task.
 
@@ -178,8 +203,9 @@ def make_actor_critic(
         shared: share one trunk between actor and critic (heads are linear).
         deterministic: the actor's default interaction is its mode (the exported policy).
         policy: one of :data:`POLICIES`: ``"mlp"`` (the current observation),
-            ``"history"`` (and a window of past steps) or ``"recurrent"`` (a GRU).
-        window: H, the steps of a ``"history"`` policy's window (unused by the others).
+            ``"history"`` (and a window of past steps), ``"recurrent"`` (a GRU) or ``"osi"``
+            (an estimate of φ from a window of past steps).
+        window: H, the steps of a ``"history"`` or ``"osi"`` policy's window.
         critic_params: the critic also reads the episode's true φ (``("params", name)`` for
             each of ``task.physics_parameters``), which every env of this package carries: an
             asymmetric actor-critic, whose values tell the plants apart while the actor must
@@ -204,6 +230,9 @@ def make_actor_critic(
         ...                 batch_size=[5])
         >>> actor(td)["next", "recurrent_state"].shape, critic(td)["state_value"].shape
         (torch.Size([5, 1, 32]), torch.Size([5, 1]))
+        >>> actor, critic = make_actor_critic(Pendulum(), policy="osi", window=4)
+        >>> actor(td)["phi_estimate"].shape, critic(td)["state_value"].shape  # log m, l, g
+        (torch.Size([5, 3]), torch.Size([5, 1]))
     """
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
@@ -231,6 +260,22 @@ def make_actor_critic(
 
     if shared and critic_params:
         raise ValueError("critic_params=True needs separate networks (shared=False)")
+    # the critic reads what the env carries at every step (GAE evaluates it on the next one)
+    critic_keys, critic_in, critic_features = in_keys, in_features, features
+    estimator = None
+    if policy == "osi":
+        if shared:
+            raise ValueError("policy='osi' needs separate networks (shared=False)")
+        n_params = len(task.physics_parameters)
+        estimator = TensorDictModule(
+            _Net(features(), _mlp(in_features, n_params, hidden, activation)), in_keys, [ESTIMATE_KEY]
+        )
+        estimator.parameter_names = tuple(task.physics_parameters)  # the order of its outputs
+        in_keys, in_features = ["observation", ESTIMATE_KEY], obs_dim + n_params
+
+        def features() -> nn.Module:
+            return _EstimateFeatures(task.observation_scale, task.name)
+
     if shared:
         trunk = _Net(features(), nn.Sequential(_mlp(in_features, hidden[-1], hidden[:-1], activation), ACTIVATIONS[activation]()))
         actor_net = TensorDictSequential(
@@ -257,8 +302,8 @@ def make_actor_critic(
             actor_net = TensorDictModule(_Net(features(), _mlp(in_features, n_out, hidden, activation)), in_keys, ["actor_out"])
         params = [("params", n) for n in task.physics_parameters] if critic_params else []
         critic_net = TensorDictModule(
-            _Net(features(), _mlp(in_features + len(params), 1, hidden, activation), len(params)),
-            [*in_keys, *params],
+            _Net(critic_features(), _mlp(critic_in + len(params), 1, hidden, activation), len(params)),
+            [*critic_keys, *params],
             ["state_value"],
         )
     interaction = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
@@ -283,6 +328,7 @@ def make_actor_critic(
     if policy != "mlp":
         actor = TensorDictSequential(
             HistoryStart(window, obs_dim, action_dim),
+            *([estimator] if estimator is not None else []),
             actor,
             HistoryPush(window, obs_dim, action_dim),
         )
@@ -307,6 +353,22 @@ def probabilistic_actor(actor: nn.Module) -> ProbabilisticTensorDictSequential:
             f"{type(actor).__name__}"
         )
     return found[0]
+
+
+def phi_estimator(actor: nn.Module) -> TensorDictModule | None:
+    """The φ estimator of an ``"osi"`` actor (the module writing ``"phi_estimate"``), else ``None``.
+
+    Examples:
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> phi_estimator(make_actor_critic(Pendulum())[0]) is None
+        True
+        >>> phi_estimator(make_actor_critic(Pendulum(), policy="osi")[0]).out_keys
+        ['phi_estimate']
+    """
+    found = [
+        m for m in actor.modules() if isinstance(m, TensorDictModule) and m.out_keys == [ESTIMATE_KEY]
+    ]
+    return found[0] if found else None
 
 
 def policy_transforms(policy: nn.Module) -> Transform | None:
@@ -372,7 +434,7 @@ def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDi
     The policy reads ``"observation"`` and writes ``"action"`` in exactly the format of
     ``torchrl.envs.GymEnv`` for the task's gymnasium id (CartPole-v1: one-hot actions;
     Pendulum-v1: a torque in [-2, 2]); it drives ``GymEnv`` with no adapter. A policy with
-    memory (``"history"``, ``"recurrent"``) also reads ``"is_init"`` and carries its window
+    memory (``"history"``, ``"recurrent"``, ``"osi"``) also reads ``"is_init"`` and carries its window
     (and GRU state) under ``"next"``, as TorchRL's recurrent modules do: ``GymEnv(id, policy=policy)`` adds the transforms it
     needs (:func:`policy_transforms`).
 

@@ -17,7 +17,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from torchrl_prorl._io import atomic_torch_save, checked_torch_load
-from torchrl_prorl.policy import probabilistic_actor
+from torchrl_prorl.policy import phi_estimator, probabilistic_actor
 
 __all__ = ["PPO", "collect", "worst_episodes", "save_checkpoint", "load_checkpoint", "rng_state", "set_rng_state"]
 
@@ -81,6 +81,11 @@ class PPO:
     in TorchRL's recurrent mode from the state stored at its first frame and restarted where
     ``"is_init"`` marks a new episode; a batch without ``"is_init"`` is refused, since the
     sequences would run across episode boundaries.
+
+    An actor with a φ estimator (``policy="osi"``) also trains the estimator on each minibatch:
+    the squared error of its estimate of log φ against the episode's true φ (the batch's
+    ``("params", name)``), added to the loss as ``"loss_estimator"``. The PPO terms read the
+    estimate stored at collection, so they leave the estimator alone.
 
     Args:
         actor: a ``ProbabilisticActor`` built with ``return_log_prob=True``, or an actor of
@@ -157,7 +162,10 @@ class PPO:
             reduction="none" if self.recurrent else None,
         ).to(device)
         self._terms = ("loss_objective", "loss_critic") + (("loss_entropy",) if entropy_coeff else ())
-        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=lr, eps=1e-5)
+        self.estimator = phi_estimator(actor)
+        if self.estimator is not None:
+            self._terms += ("loss_estimator",)
+        self.optimizer = torch.optim.Adam(self._parameters(), lr=lr, eps=1e-5)
         self.mini_batch_size = mini_batch_size
         self.epochs = epochs
         self.lr = lr
@@ -201,10 +209,12 @@ class PPO:
                     terms = [_masked_mean(losses[key], weight) for key in self._terms]
                 else:
                     losses = self.loss(minibatch)
+                    if self.estimator is not None:
+                        losses["loss_estimator"] = self._estimator_loss(minibatch)
                     terms = [losses[key] for key in self._terms]
                 self.optimizer.zero_grad()
                 sum(terms).backward()
-                nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm)
+                nn.utils.clip_grad_norm_(self._parameters(), self.max_grad_norm)
                 self.optimizer.step()
                 for key, term in zip(self._terms, terms):
                     sums[key] = sums.get(key, 0.0) + term.detach()
@@ -233,6 +243,23 @@ class PPO:
         for start in range(0, rows.numel(), per):
             chosen = rows[start : start + per]
             yield batch[chosen], weight[chosen]
+
+    def _parameters(self) -> list[nn.Parameter]:
+        extra = list(self.estimator.parameters()) if self.estimator is not None else []
+        return [*self.loss.parameters(), *extra]
+
+    def _estimator_loss(self, minibatch: TensorDictBase) -> torch.Tensor:
+        """The squared error of the estimator's log φ against the episodes' true φ."""
+        names = self.estimator.parameter_names
+        missing = [n for n in names if ("params", n) not in minibatch.keys(True)]
+        if missing:
+            raise KeyError(
+                f"an 'osi' policy learns its estimate from the episodes' true φ: the batch lacks "
+                f"{[('params', n) for n in missing]} (every env of this package writes them)"
+            )
+        target = torch.stack([minibatch["params", n] for n in names], -1).reshape(*minibatch.shape, -1)
+        estimate = self.estimator.module(*(minibatch[key] for key in self.estimator.in_keys))
+        return (estimate - target.clamp_min(1e-6).log().to(estimate.dtype)).pow(2).mean()
 
     @staticmethod
     def _check_sequences(batch: TensorDictBase) -> None:
