@@ -89,14 +89,15 @@ def _other_task_dataset(path: Path) -> Path:
     return path
 
 
-def _settings(recipe: str, override: str):
-    """``start_run`` on a recipe's config with one override, in a fresh directory."""
+def _settings(recipe: str, override: str | list[str]):
+    """``start_run`` on a recipe's config with its override(s), in a fresh directory."""
     from hydra import compose, initialize_config_dir
 
     from prorl_recipes.run import start_run
 
     with initialize_config_dir(str(RECIPES), version_base="1.3"):
-        cfg = compose(recipe, overrides=[override])
+        overrides = [override] if isinstance(override, str) else list(override)
+        cfg = compose(recipe, overrides=overrides)
     recipe_task = recipe.rsplit("_", 1)[1]  # the task whose settings the recipe holds
     return lambda tmp: start_run(cfg, tmp / "run", recipe_task)
 
@@ -208,6 +209,7 @@ SETTINGS = [
     ("sac-tau", "beyond_ppo/config_sac_pendulum", "target_update.tau=2.0", ValueError, "2.0"),
     ("policy-kind-unknown", "prorl/config_pendulum", "policy.kind=lstm", ValueError, "'lstm'"),
     ("window-zero", "prorl/config_pendulum", "policy.window=0", ValueError, "'policy.window' must be >= 1, got 0"),
+    ("recurrent-minibatch-cuts-rows", "prorl/config_pendulum", ["policy=recurrent", "loss.mini_batch_size=1610"], ValueError, "multiple of the steps of a batch"),
     ("baseline-window-negative", "baselines/config_pendulum", "policy.window=-2", ValueError, "got -2"),
     ("spread-negative", "prorl/config_pendulum", "env.realization_spread=-0.5", ValueError, "got -0.5"),
     ("batch-not-whole-steps", "prorl/config_cartpole", "collector.frames_per_batch=3300", ValueError,

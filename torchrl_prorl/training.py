@@ -12,11 +12,12 @@ import torch
 from tensordict import TensorDictBase
 from torch import nn
 from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
+from torchrl.modules import GRUModule, LSTMModule, set_recurrent_mode
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from torchrl_prorl._io import atomic_torch_save, checked_torch_load
-from torchrl_prorl.policy import probabilistic_actor
+from torchrl_prorl.policy import phi_estimator, probabilistic_actor
 
 __all__ = ["PPO", "collect", "worst_episodes", "save_checkpoint", "load_checkpoint", "rng_state", "set_rng_state"]
 
@@ -74,6 +75,17 @@ class PPO:
     One :meth:`update` computes GAE advantages on the batch, then runs ``epochs`` passes of
     clipped-surrogate minibatch updates (advantages recomputed each pass, as TorchRL's recipes
     do), with the learning rate annealed linearly to zero over training when ``anneal_lr``.
+
+    An actor with a recurrent module (``policy="recurrent"``) trains on sequences: the batch
+    ``[B, T]`` is cut into minibatches of whole rows (``mini_batch_size // T`` of them), each run
+    in TorchRL's recurrent mode from the state stored at its first frame and restarted where
+    ``"is_init"`` marks a new episode; a batch without ``"is_init"`` is refused, since the
+    sequences would run across episode boundaries.
+
+    An actor with a φ estimator (``policy="osi"``) also trains the estimator on each minibatch:
+    the squared error of its estimate of log φ against the episode's true φ (the batch's
+    ``("params", name)``), added to the loss as ``"loss_estimator"``. The PPO terms read the
+    estimate stored at collection, so they leave the estimator alone.
 
     Args:
         actor: a ``ProbabilisticActor`` built with ``return_log_prob=True``, or an actor of
@@ -135,6 +147,7 @@ class PPO:
             raise ValueError(
                 f"mini_batch_size ({mini_batch_size}) must be <= frames_per_batch ({frames_per_batch})"
             )
+        self.recurrent = any(isinstance(m, (GRUModule, LSTMModule)) for m in actor.modules())
         self.gae = GAE(gamma=gamma, lmbda=gae_lambda, value_network=critic, average_gae=False, device=device)
         self.loss = ClipPPOLoss(
             probabilistic_actor(actor),
@@ -145,9 +158,14 @@ class PPO:
             loss_critic_type=loss_critic_type,
             normalize_advantage=True,
             entropy_bonus=entropy_coeff != 0,  # TanhNormal's entropy is a sampled estimate
+            # sequences: per-frame terms, averaged here over the frames a mask selects
+            reduction="none" if self.recurrent else None,
         ).to(device)
         self._terms = ("loss_objective", "loss_critic") + (("loss_entropy",) if entropy_coeff else ())
-        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=lr, eps=1e-5)
+        self.estimator = phi_estimator(actor)
+        if self.estimator is not None:
+            self._terms += ("loss_estimator",)
+        self.optimizer = torch.optim.Adam(self._parameters(), lr=lr, eps=1e-5)
         self.mini_batch_size = mini_batch_size
         self.epochs = epochs
         self.lr = lr
@@ -171,25 +189,32 @@ class PPO:
             )
         if mask is not None and not mask.any():
             raise ValueError("mask selects no frame of the batch")
+        if self.recurrent:
+            self._check_sequences(batch)
         lr = self.lr * (1 - self.updates / self.total_updates) if self.anneal_lr else self.lr
         for group in self.optimizer.param_groups:
             group["lr"] = lr
         batch = batch.to(self.device)
+        if mask is not None:
+            mask = mask.to(batch.device)
         sums: dict[str, float] = {}
         n = 0
         for _ in range(self.epochs):
             with torch.no_grad():
                 self.gae(batch)
-            flat = batch.reshape(-1) if mask is None else batch[mask.to(batch.device)]
-            # a fresh permutation per epoch: no sampler state outlives an update (exact resume);
-            # one gather per epoch, then the minibatches are slices of it
-            shuffled = flat[torch.randperm(flat.shape[0], device=flat.device)]
-            for start in range(0, shuffled.shape[0], self.mini_batch_size):
-                losses = self.loss(shuffled[start : start + self.mini_batch_size])
-                terms = [losses[key] for key in self._terms]
+            for minibatch, weight in self._minibatches(batch, mask):
+                if self.recurrent:
+                    with set_recurrent_mode(True):
+                        losses = self.loss(minibatch)
+                    terms = [_masked_mean(losses[key], weight) for key in self._terms]
+                else:
+                    losses = self.loss(minibatch)
+                    if self.estimator is not None:
+                        losses["loss_estimator"] = self._estimator_loss(minibatch)
+                    terms = [losses[key] for key in self._terms]
                 self.optimizer.zero_grad()
                 sum(terms).backward()
-                nn.utils.clip_grad_norm_(self.loss.parameters(), self.max_grad_norm)
+                nn.utils.clip_grad_norm_(self._parameters(), self.max_grad_norm)
                 self.optimizer.step()
                 for key, term in zip(self._terms, terms):
                     sums[key] = sums.get(key, 0.0) + term.detach()
@@ -198,6 +223,57 @@ class PPO:
         out = {k: v.item() / max(n, 1) for k, v in sums.items()}
         out["lr"] = lr
         return out
+
+    def _minibatches(self, batch: TensorDictBase, mask: torch.Tensor | None):
+        """This epoch's minibatches and, for sequences, the weight of each frame.
+
+        A fresh permutation per epoch: no sampler state outlives an update (exact resume); one
+        gather per epoch, then the minibatches are slices of it.
+        """
+        if not self.recurrent:
+            flat = batch.reshape(-1) if mask is None else batch[mask]
+            shuffled = flat[torch.randperm(flat.shape[0], device=flat.device)]
+            for start in range(0, shuffled.shape[0], self.mini_batch_size):
+                yield shuffled[start : start + self.mini_batch_size], None
+            return
+        weight = torch.ones(batch.shape, device=batch.device) if mask is None else mask.float()
+        rows = weight.any(-1).nonzero().squeeze(-1)  # rows with a selected frame
+        rows = rows[torch.randperm(rows.numel(), device=rows.device)]
+        per = max(1, self.mini_batch_size // batch.shape[-1])
+        for start in range(0, rows.numel(), per):
+            chosen = rows[start : start + per]
+            yield batch[chosen], weight[chosen]
+
+    def _parameters(self) -> list[nn.Parameter]:
+        extra = list(self.estimator.parameters()) if self.estimator is not None else []
+        return [*self.loss.parameters(), *extra]
+
+    def _estimator_loss(self, minibatch: TensorDictBase) -> torch.Tensor:
+        """The squared error of the estimator's log φ against the episodes' true φ."""
+        names = self.estimator.parameter_names
+        missing = [n for n in names if ("params", n) not in minibatch.keys(True)]
+        if missing:
+            raise KeyError(
+                f"an 'osi' policy learns its estimate from the episodes' true φ: the batch lacks "
+                f"{[('params', n) for n in missing]} (every env of this package writes them)"
+            )
+        target = torch.stack([minibatch["params", n] for n in names], -1).reshape(*minibatch.shape, -1)
+        estimate = self.estimator.module(*(minibatch[key] for key in self.estimator.in_keys))
+        return (estimate - target.clamp_min(1e-6).log().to(estimate.dtype)).pow(2).mean()
+
+    @staticmethod
+    def _check_sequences(batch: TensorDictBase) -> None:
+        if batch.ndim != 2:
+            raise ValueError(
+                f"a recurrent policy trains on a batch of shape [B, T] (env rows of consecutive "
+                f"steps), got {list(batch.shape)}"
+            )
+        if "is_init" not in batch.keys():
+            raise ValueError(
+                "a recurrent policy trains on sequences that mark each episode's first step "
+                "('is_init'); without it they would run across episode boundaries: add "
+                "torchrl's InitTracker() to the env (policy_transforms(actor) gives it)"
+            )
 
     def state_dict(self) -> dict[str, Any]:
         return {
@@ -210,6 +286,12 @@ class PPO:
         self.loss.load_state_dict(state["loss"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.updates = int(state["updates"])
+
+
+def _masked_mean(term: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """The mean of a per-frame loss term over the frames of ``weight`` (``[b, T]``)."""
+    weight = weight.reshape(*weight.shape, *([1] * (term.ndim - weight.ndim)))
+    return (term * weight).sum() / (weight.sum() * term[0, 0].numel())
 
 
 def worst_episodes(batch: TensorDictBase, epsilon: float) -> torch.Tensor:

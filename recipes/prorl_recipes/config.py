@@ -27,7 +27,7 @@ SOURCES = ("lhs", "random")
 SURROGATE_ACTIVATIONS = ("elu", "tanh", "relu", "silu")
 SCHEDULES = ("constant", "cosine")
 ACTIVATIONS = ("tanh", "relu", "elu")
-POLICIES = ("mlp", "history")
+POLICIES = ("mlp", "history", "recurrent", "osi")
 ESTIMATORS = ("empirical", "kde")
 NEXT_STATE_RULES = ("mode", "mean", "median", "sample", "env")
 BANDWIDTH_RULES = ("scott", "silverman")
@@ -368,6 +368,13 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
         raise ValueError(
             f"config 'loss.mini_batch_size' must be <= 'collector.frames_per_batch' "
             f"({collector.frames_per_batch}), got {mini}"
+        )
+    steps = collector.frames_per_batch // cfg.env.num_envs if collector is not None else 0
+    if OmegaConf.select(cfg, "policy.kind") == "recurrent" and mini % steps:
+        raise ValueError(
+            f"config 'loss.mini_batch_size' must be a multiple of the steps of a batch "
+            f"(frames_per_batch / num_envs = {steps}) with policy.kind recurrent: its "
+            f"minibatches are whole env rows, got {mini}"
         )
     evaluation = cfg.evaluation
     if evaluation.final_episodes == evaluation.episodes:
