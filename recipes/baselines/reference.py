@@ -18,7 +18,7 @@ from prorl_recipes.config import check_settings
 
 @hydra.main(config_path="..", config_name="baselines/config_reference", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    check_settings(cfg, None)  # before torchrl is imported: a bad setting fails in seconds
+    check_settings(cfg, None)  # before torch is imported: a bad setting fails within a second
     from prorl_recipes.reference import run_reference
     from prorl_recipes.run import print_report
 

@@ -15,7 +15,7 @@ from prorl_recipes.config import check_settings
 
 @hydra.main(config_path="..", config_name="beyond_ppo/config_sac_pendulum", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    check_settings(cfg, "pendulum")  # before torchrl is imported: a bad setting fails in seconds
+    check_settings(cfg, "pendulum")  # before torch is imported: a bad setting fails within a second
     from prorl_recipes.sac import run_sac
     from prorl_recipes.run import print_report
 

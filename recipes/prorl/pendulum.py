@@ -12,7 +12,7 @@ from prorl_recipes.config import check_settings
 
 @hydra.main(config_path="..", config_name="prorl/config_pendulum", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    check_settings(cfg, "pendulum")  # before torchrl is imported: a bad setting fails in seconds
+    check_settings(cfg, "pendulum")  # before torch is imported: a bad setting fails within a second
     from prorl_recipes.prorl import run_prorl
     from prorl_recipes.run import print_report
 

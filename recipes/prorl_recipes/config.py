@@ -4,7 +4,7 @@ OmegaConf checks every value's type and refuses a key the schema lacks when Hydr
 config, before the recipe starts; the YAML files beside the recipes only set values.
 :func:`check_settings` then checks each field's range (the rule its schema field declares) and
 the rules that tie settings together, before any data is drawn. This module imports neither
-torchrl nor the library, so that a recipe refuses a bad setting within a couple of seconds.
+torch nor the library, so that a recipe refuses a bad setting within a couple of seconds.
 """
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Callable, Optional
 
-import torch
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
@@ -388,7 +387,9 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
             f"config 'logger.backend' is {backend!r} but the {backend} package is not installed: "
             f"pip install -e \".[{backend}]\""
         )
-    if "device" in cfg:
+    if "device" in cfg and cfg.device != "cpu":
+        import torch  # here only: the checks of a CPU run load no torch, and fail within a second
+
         try:
             device = torch.device(cfg.device)
         except RuntimeError as err:
