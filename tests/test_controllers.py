@@ -75,7 +75,7 @@ def test_oracle_swing_up_beats_the_nominal_one_under_uncertainty():
 
 
 def test_controllers_reject_the_wrong_task_and_bad_settings():
-    with pytest.raises(TypeError, match="Pendulum"):
+    with pytest.raises(TypeError, match=r"CartPole lacks \['pump_control'\]"):
         swing_up_policy(CartPole())
     with pytest.raises(ValueError, match="q must be"):
         lqr_policy(CartPole(), q=(1.0, 1.0))

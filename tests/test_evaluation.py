@@ -239,7 +239,7 @@ def test_pendulum_success_and_summary_on_synthetic_trajectories():
     assert summary["stabilise_step_mean"] == pytest.approx(100.25)
     assert summary["stabilise_step_median"] == pytest.approx(100.5)
     assert summary["stabilise_step_p95"] == pytest.approx(101 + 0.85 * 99)
-    with pytest.raises(ValueError, match="pendulum"):
+    with pytest.raises(ValueError, match="'cartpole' has none"):
         time_to_stabilise(result, CartPole())
 
 
@@ -468,5 +468,5 @@ def test_plots_write_pngs(tmp_path, cartpole_map):
         plot_stabilisation(result, task, tmp_path / "stabilise.png"),
     ]
     assert all(_is_png(p) for p in paths)
-    with pytest.raises(ValueError, match="pendulum"):
+    with pytest.raises(ValueError, match="target set"):
         plot_stabilisation(result, CartPole(), tmp_path / "no.png")

@@ -264,7 +264,7 @@ def test_check_env_passes_on_every_registered_id(env_id, variation):
     np.testing.assert_array_equal(obs, obs_again)
     assert info["params"] == info_again["params"] == _unwrapped_params(task, env)
     assert again.get_wrapper_attr("uncertainty") == phi
-    assert again.get_wrapper_attr("_draws").variation == variation
+    assert again.get_wrapper_attr("phi_sampler").variation == variation
 
 
 @pytest.mark.parametrize("task", TASKS, ids=ids)
@@ -275,7 +275,7 @@ def test_a_wrapped_env_is_recreated_from_its_spec(task):
         check_env(env, skip_render_check=True)
     again = gym.make(env.spec)
     assert isinstance(again, UncertainPhysics) and type(again.task) is type(task)
-    assert again._draws.variation == "drift"
+    assert again.phi_sampler.variation == "drift"
     np.testing.assert_array_equal(env.reset(seed=1)[0], again.reset(seed=1)[0])
 
 

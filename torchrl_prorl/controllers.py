@@ -17,7 +17,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from torch import nn
 
-from torchrl_prorl.tasks import CartPole, Pendulum, Task
+from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
 
 __all__ = ["dlqr", "linearize", "lqr_policy", "swing_up_policy"]
@@ -110,18 +110,12 @@ def linearize(task: Task, params: TensorDictBase, eps: float = 1e-6) -> tuple[to
     return jac[..., :n], jac[..., n:]
 
 
-def _state(task: Task, observation: torch.Tensor) -> torch.Tensor:
-    """The state a controller estimates from an observation (the measurement inverted)."""
-    if isinstance(task, Pendulum):
-        cos, sin, theta_dot = observation.unbind(-1)
-        return torch.stack((torch.atan2(sin, cos), theta_dot), -1)
-    return observation
-
-
-def _check_task(task: Task, allowed: tuple[type, ...], name: str) -> None:
-    if not isinstance(task, allowed):
+def _check_task(task: Task, methods: tuple[str, ...], name: str) -> None:
+    lacking = [m for m in methods if not task.provides(m)]
+    if lacking:
         raise TypeError(
-            f"{name} is built for {' or '.join(t.__name__ for t in allowed)}, got {type(task).__name__}"
+            f"{name} needs a task that defines {', '.join(f'Task.{m}' for m in methods)}; "
+            f"{type(task).__name__} lacks {lacking}"
         )
 
 
@@ -157,28 +151,24 @@ class _LQR(nn.Module):
         self.task, self.gains = task, gains
 
     def forward(self, observation: torch.Tensor, params: TensorDictBase | None = None) -> torch.Tensor:
-        state = _state(self.task, observation).to(torch.float64)
+        state = self.task.estimate_state(observation).to(torch.float64)
         u = -(self.gains(params, state.shape[:-1]) * state).sum(-1, keepdim=True)
-        if isinstance(self.task, CartPole):  # two actions: push towards the sign of u
-            right = (u > 0).long()
-            return torch.cat((1 - right, right), -1)
-        return u.clamp(-self.task.max_torque, self.task.max_torque).to(observation.dtype)
+        action = self.task.action_for(u)
+        return action.to(observation.dtype) if action.is_floating_point() else action
 
 
 class _SwingUp(nn.Module):
-    def __init__(self, task: Pendulum, lqr: _LQR, uncertainty: Uncertainty, gain: float, switch_angle: float) -> None:
+    def __init__(self, task: Task, lqr: _LQR, uncertainty: Uncertainty, gain: float, switch_angle: float) -> None:
         super().__init__()
         self.task, self.lqr, self.gain, self.switch_angle = task, lqr, gain, switch_angle
         self.nominal = uncertainty.nominal(())
 
     def forward(self, observation: torch.Tensor, params: TensorDictBase | None = None) -> torch.Tensor:
         source = params if self.lqr.gains.oracle else self.nominal
-        m, l, g = (source[k].to(observation.dtype) for k in ("m", "l", "g"))
-        theta, theta_dot = _state(self.task, observation).unbind(-1)
-        # energy per unit inertia, zero upright at rest: dE/dt = 3 u θ̇ / (m l²)
-        energy = 0.5 * theta_dot**2 + 1.5 * g / l * (torch.cos(theta) - 1)
-        pump = (self.gain * -energy * theta_dot).clamp(-self.task.max_torque, self.task.max_torque)
-        near = theta.abs() < self.switch_angle
+        state = self.task.estimate_state(observation)
+        pump = self.task.pump_control(state, source, self.gain)
+        angles = state[..., list(self.task.angle_dims)]
+        near = angles.abs().amax(-1) < self.switch_angle
         return torch.where(near[..., None], self.lqr(observation, params), pump[..., None])
 
 
@@ -189,7 +179,9 @@ def _module(core: nn.Module, oracle: bool) -> TensorDictModule:
 
 def _costs(task: Task, q: Sequence[float] | None, r: float) -> tuple[torch.Tensor, torch.Tensor]:
     if q is None:
-        q = (1.0, 1.0, 10.0, 1.0) if isinstance(task, CartPole) else (1.0, 0.1)
+        q = task.lqr_state_costs
+    if q is None:
+        raise ValueError(f"q must be given: task {task.name!r} has no default lqr_state_costs")
     if len(q) != task.state_dim or min(q) < 0:
         raise ValueError(f"q must be {task.state_dim} state costs >= 0, got {tuple(q)}")
     if not r > 0:
@@ -208,18 +200,21 @@ def lqr_policy(
     """An LQR that balances the task at its upright equilibrium.
 
     The gain comes from :func:`linearize` and :func:`dlqr` with the state costs ``diag(q)`` and
-    the control cost ``r``. For CartPole the two discrete actions push towards the sign of the
-    LQR force (bang-bang); for Pendulum the torque is clipped to its limit. The controller sees
-    only the (noisy) observation, as a learned policy does.
+    the control cost ``r``. The controller sees only the (noisy) observation, as a learned
+    policy does: it estimates the state with the task's :meth:`~torchrl_prorl.tasks.Task.estimate_state`
+    and applies the LQR control through :meth:`~torchrl_prorl.tasks.Task.action_for` (CartPole:
+    the push towards the sign of the LQR force, bang-bang; Pendulum: the torque clipped to its
+    limit).
 
     Args:
-        task: :class:`~torchrl_prorl.tasks.CartPole` or :class:`~torchrl_prorl.tasks.Pendulum`.
+        task: a task that defines ``estimate_state`` and ``action_for``.
         uncertainty: Φ, whose nominal parameters set the nominal gain; the task's preset if
             ``None``.
 
     Keyword Args:
         oracle: compute the gain of every episode's true φ, read from ``"params"``.
-        q: the state costs; CartPole ``(1, 1, 10, 1)``, Pendulum ``(1, 0.1)`` if ``None``.
+        q: the state costs; the task's ``lqr_state_costs`` if ``None`` (CartPole
+            ``(1, 1, 10, 1)``, Pendulum ``(1, 0.1)``).
         r: the control cost.
 
     Returns:
@@ -235,14 +230,14 @@ def lqr_policy(
         >>> bool(success(result, task).float().mean() > 0.9)
         True
     """
-    _check_task(task, (CartPole, Pendulum), "lqr_policy")
+    _check_task(task, ("estimate_state", "action_for"), "lqr_policy")
     uncertainty = uncertainty if uncertainty is not None else task.default_uncertainty()
     Q, R = _costs(task, q, r)
     return _module(_LQR(task, _Gains(task, uncertainty, Q, R, oracle)), oracle)
 
 
 def swing_up_policy(
-    task: Pendulum,
+    task: Task,
     uncertainty: Uncertainty | None = None,
     *,
     oracle: bool = False,
@@ -251,16 +246,18 @@ def swing_up_policy(
     q: Sequence[float] | None = None,
     r: float = 1.0,
 ) -> TensorDictModule:
-    """Energy-pumping swing-up that hands over to :func:`lqr_policy` near the top (Pendulum).
+    """Energy-pumping swing-up that hands over to :func:`lqr_policy` near the top.
 
-    Away from upright the torque ``gain · (E* − E) · θ̇``, clipped to the torque limit, drives
-    the pendulum's energy ``E = θ̇²/2 + (3g / 2l)(cos θ − 1)`` towards that of the upright rest
-    state, ``E* = 0`` (Åström & Furuta, 2000); within ``switch_angle`` of upright the LQR
-    takes over. The energy uses the nominal ``g`` and ``l``, or each episode's own with
-    ``oracle=True``.
+    Away from upright the task's :meth:`~torchrl_prorl.tasks.Task.pump_control` drives the
+    energy towards that of the upright rest state (Åström & Furuta, 2000; Pendulum: the torque
+    ``gain · (E* − E) · θ̇``, clipped to the torque limit, with
+    ``E = θ̇²/2 + (3g / 2l)(cos θ − 1)`` and ``E* = 0``); within ``switch_angle`` of upright (in
+    every angle coordinate) the LQR takes over. The energy uses the nominal φ, or each
+    episode's own with ``oracle=True``.
 
     Args:
-        task: a :class:`~torchrl_prorl.tasks.Pendulum`.
+        task: a task that defines ``pump_control`` (Pendulum) besides what
+            :func:`lqr_policy` needs.
         uncertainty: Φ, whose nominal parameters the nominal controller uses.
 
     Keyword Args:
@@ -281,7 +278,7 @@ def swing_up_policy(
         >>> bool((result.states[:, -1, 0].abs() < 0.1).all())  # swung up and held upright
         True
     """
-    _check_task(task, (Pendulum,), "swing_up_policy")
+    _check_task(task, ("estimate_state", "action_for", "pump_control"), "swing_up_policy")
     if not gain > 0 or not 0 < switch_angle < 3.2:
         raise ValueError(f"gain must be > 0 and switch_angle in (0, π], got {gain} and {switch_angle}")
     uncertainty = uncertainty if uncertainty is not None else task.default_uncertainty()

@@ -73,8 +73,8 @@ class LatinHypercubeSource(TransitionSource):
         action_names = ("action",) if self._action_dim == 1 else tuple(
             f"action_{i}" for i in range(self._action_dim)
         )
-        self._phi = Uncertainty([*self.dynamics_uncertainty.parameters.values(),
-                                 *self.control_uncertainty.parameters.values()])
+        phi = self.phi_sampler
+        self._phi = Uncertainty([*phi.dynamics.parameters.values(), *phi.control.parameters.values()])
         self.columns: tuple[str, ...] = (*task.state_names, *action_names, *self._phi.names)
         self.sampler = qmc.LatinHypercube(len(self.columns), scramble=self.scramble, rng=self.seed)
 

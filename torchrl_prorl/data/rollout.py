@@ -59,7 +59,7 @@ class RandomRolloutSource(TransitionSource):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         self.num_envs = num_envs
-        self.rng = torch.Generator().manual_seed(self.seed)
+        self.rng = self.phi_sampler.rng
 
     def _random_action(self, shape: tuple[int, ...]) -> torch.Tensor:
         if self.task.discrete:
@@ -71,20 +71,18 @@ class RandomRolloutSource(TransitionSource):
         u = torch.rand(*shape, len(low), generator=self.rng, dtype=self.dtype)
         return low + u * (high - low)
 
-    def _draw(self, phi: Uncertainty, shape: tuple[int, ...]) -> TensorDict:
-        return phi.sample(shape, generator=self.rng, dtype=self.dtype)
-
     def _sample(self, n: int, progress: bool) -> TensorDict:
         B = (self.num_envs,)
-        state = self.task.initial_state(B, generator=self.rng, dtype=self.dtype)
-        params = self._draw(self.dynamics_uncertainty, B)
+        phi = self.phi_sampler
+        state = phi.initial_state(B)
+        params = phi.draw_params(B)
         t = torch.zeros(B, dtype=torch.int64)
         steps, collected = [], 0
         with progress_bar(total=n, desc=f"random rollouts {self.task.name}", unit="step",
                           progress=progress) as bar:
             while collected < n:
                 action = self._random_action(B)
-                noise = self._draw(self.control_uncertainty, B)[self.task.control_noise]
+                noise = phi.draw_control_noise(B)
                 td = make_transitions(self.task, state, action, self.task.control(action, noise),
                                       params)
                 steps.append(td)
@@ -92,8 +90,8 @@ class RandomRolloutSource(TransitionSource):
                 bar.update(min(td.shape[0], n - bar.n))
                 t += 1
                 restart = td["next", "terminated"].squeeze(-1) | (t >= self.task.horizon)
-                fresh_state = self.task.initial_state(B, generator=self.rng, dtype=self.dtype)
-                fresh_params = self._draw(self.dynamics_uncertainty, B)
+                fresh_state = phi.initial_state(B)
+                fresh_params = phi.draw_params(B)
                 state = torch.where(restart.unsqueeze(-1), fresh_state, td["next", "state"])
                 params = fresh_params.where(restart, td["params"])
                 t = torch.where(restart, 0, t)

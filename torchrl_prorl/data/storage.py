@@ -31,6 +31,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyTensorStorage, ReplayBuffer, TensorStorage
 
+from torchrl_prorl.sampling import PhiSampler
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
 
@@ -135,10 +136,11 @@ def make_transitions(
 class TransitionSource(ABC):
     """Something that draws one-step transitions of a task's exact physics under Φ.
 
-    Subclasses implement :meth:`sample`; this base checks the arguments, keeps the parts of Φ
-    the physics read (the physics parameters and the control noise; observation noise is a
-    known measurement model and is not part of the data) and turns samples into replay buffers
-    and saved datasets.
+    Subclasses implement :meth:`sample`; this base checks the arguments, draws from Φ through
+    :attr:`phi_sampler` (a :class:`~torchrl_prorl.sampling.PhiSampler` seeded with ``seed``,
+    whose physics parameters and control noise the data hold; observation noise is a known
+    measurement model and is not part of the data) and turns samples into replay buffers and
+    saved datasets.
 
     Args:
         task: the task.
@@ -172,22 +174,15 @@ class TransitionSource(ABC):
     ) -> None:
         if not isinstance(task, Task):
             raise TypeError(f"task must be a torchrl_prorl Task, got {type(task).__name__}")
-        uncertainty = uncertainty if uncertainty is not None else task.default_uncertainty()
-        if not isinstance(uncertainty, Uncertainty):
-            raise TypeError(f"uncertainty must be an Uncertainty, got {type(uncertainty).__name__}")
-        task.check_uncertainty(uncertainty)
-        if dtype not in (torch.float32, torch.float64):
-            raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
         if seed is None:
             seed = int(torch.empty((), dtype=torch.int64).random_().item())
         elif isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed must be an int >= 0 or None, got {seed!r}")
+        self.phi_sampler = PhiSampler(task, uncertainty, dtype=dtype, seed=int(seed))
         self.task = task
-        self.uncertainty = uncertainty
+        self.uncertainty = self.phi_sampler.uncertainty
         self.seed = int(seed)
         self.dtype = dtype
-        self.dynamics_uncertainty = Uncertainty(uncertainty[n] for n in task.physics_parameters)
-        self.control_uncertainty = Uncertainty([uncertainty[task.control_noise]])
         self._draws = 0
 
     @abstractmethod

@@ -2,21 +2,32 @@
 from __future__ import annotations
 
 from abc import abstractmethod
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from torchrl_prorl.sampling import VARIATIONS, PhiSampler
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.tasks.base import check_finite
-from torchrl_prorl.uncertainty import Kind, Uncertainty
+from torchrl_prorl.uncertainty import Uncertainty
 
-__all__ = ["TaskEnv", "VARIATIONS"]
+__all__ = ["TaskEnv", "Transition", "VARIATIONS"]
 
-#: How φ may change within an episode (see :class:`TaskEnv`'s ``variation``).
-VARIATIONS = ("static", "drift", "abrupt")
+
+class Transition(NamedTuple):
+    """What :meth:`TaskEnv._transition` returns.
+
+    Attributes:
+        state: the next state ``[*batch, state_dim]``.
+        valid: whether each row's next state is a valid prediction, ``[*batch, 1]`` bool, or
+            ``None`` when every row is (the exact physics); see :meth:`TaskEnv._flag_invalid`.
+    """
+
+    state: torch.Tensor
+    valid: torch.Tensor | None = None
 
 
 class TaskEnv(EnvBase):
@@ -25,7 +36,9 @@ class TaskEnv(EnvBase):
     The tensordict carries the true ``"state"``, the noisy ``"observation"`` the policy sees,
     the episode's physical/environmental parameters under ``"params"`` and the step index
     ``"t"``. Subclasses define :meth:`_transition`, the next state from a state, an applied
-    control and parameters: the exact physics or a learned model.
+    control and parameters (the exact physics or a learned model) as a :class:`Transition`,
+    and may mark the rows it flags invalid in :meth:`_flag_invalid`. Every draw from Φ goes
+    through :attr:`phi_sampler` (a :class:`~torchrl_prorl.sampling.PhiSampler`).
 
     With ``num_realizations=K`` every step also draws K fresh parameter sets and control noises
     from Φ and writes the K next states, observations, rewards and terminations from the same
@@ -67,7 +80,7 @@ class TaskEnv(EnvBase):
         (torch.Size([3, 4]), torch.Size([3, 4]), ['gravity', 'masscart', 'masspole', 'pole_length'])
         >>> env.rand_step(td)["next", "realizations", "state"].shape
         torch.Size([3, 5, 4])
-        >>> env.draw_params((2,))["masspole"].shape
+        >>> env.phi_sampler.draw_params((2,))["masspole"].shape
         torch.Size([2])
     """
 
@@ -90,14 +103,10 @@ class TaskEnv(EnvBase):
         device=None,
         seed: int | None = None,
     ) -> None:
-        uncertainty = uncertainty if uncertainty is not None else task.default_uncertainty()
-        task.check_uncertainty(uncertainty)
         if num_realizations is not None and (
             not isinstance(num_realizations, int) or num_realizations < 1
         ):
             raise ValueError(f"num_realizations (K) must be an int >= 1, got {num_realizations!r}")
-        if variation not in VARIATIONS:
-            raise ValueError(f"variation must be one of {VARIATIONS}, got {variation!r}")
         if realization_spread is not None and not (
             isinstance(realization_spread, (int, float))
             and not isinstance(realization_spread, bool)
@@ -111,18 +120,22 @@ class TaskEnv(EnvBase):
                 "realization_spread draws the K realizations around the episode's φ at every "
                 "step; it cannot be combined with hold_realizations=True"
             )
-        if drift_std < 0:
-            raise ValueError(f"drift_std must be >= 0, got {drift_std}")
-        if change_step < 0:
-            raise ValueError(f"change_step must be >= 0, got {change_step}")
-        if dtype not in (torch.float32, torch.float64):
-            raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
         batch_size = torch.Size(batch_size)
         if len(batch_size) > 1 or any(b < 1 for b in batch_size):
             raise ValueError(f"batch_size must be () or (B,) with B >= 1, got {tuple(batch_size)}")
         super().__init__(device=device, batch_size=batch_size)
+        self.phi_sampler = PhiSampler(
+            task,
+            uncertainty,
+            variation=variation,
+            drift_std=drift_std,
+            change_step=change_step,
+            dtype=dtype,
+            device=self.device,
+            seed=0,
+        )
         self.task = task
-        self.uncertainty = uncertainty
+        self.uncertainty = self.phi_sampler.uncertainty
         self.num_realizations = num_realizations
         self.hold_realizations = hold_realizations
         self.realization_spread = None if realization_spread is None else float(realization_spread)
@@ -130,13 +143,6 @@ class TaskEnv(EnvBase):
         self.drift_std = float(drift_std)
         self.change_step = int(change_step)
         self.dtype = dtype
-        self._dynamics_phi = Uncertainty(uncertainty[n] for n in task.physics_parameters)
-        self._control_phi = Uncertainty([uncertainty[task.control_noise]])
-        self._observation_phi = uncertainty.select(Kind.OBSERVATION)
-        dists = [p.distribution for p in self._dynamics_phi.parameters.values()]
-        self._phi_std = torch.tensor([d.std for d in dists], dtype=dtype, device=self.device)
-        self._phi_low = torch.tensor([d.low for d in dists], dtype=dtype, device=self.device)
-        self._phi_high = torch.tensor([d.high for d in dists], dtype=dtype, device=self.device)
         self._make_specs()
         if seed is None:
             seed = int(torch.empty((), dtype=torch.int64).random_().item())
@@ -193,63 +199,32 @@ class TaskEnv(EnvBase):
     # -- randomness -------------------------------------------------------------------------
 
     def _set_seed(self, seed: int | None) -> None:
-        self.rng = torch.Generator(device=self.device)
-        self.rng.manual_seed(int(seed) if seed is not None else 0)
+        self.phi_sampler.manual_seed(seed)
 
-    def _sample(self, phi: Uncertainty, shape: Sequence[int]) -> TensorDict:
-        return phi.sample(shape, generator=self.rng, dtype=self.dtype, device=self.device)
+    @property
+    def rng(self) -> torch.Generator:
+        """The generator of every draw of the env (that of :attr:`phi_sampler`)."""
+        return self.phi_sampler.rng
 
-    def draw_params(self, shape: Sequence[int]) -> TensorDict:
-        """Draws the physics parameters φ from Φ with the env's generator."""
-        return self._sample(self._dynamics_phi, shape)
-
-    def draw_control_noise(self, shape: Sequence[int]) -> torch.Tensor:
-        """Draws the noise added to the applied control, a tensor of ``shape``."""
-        return self._sample(self._control_phi, shape)[self.task.control_noise]
-
-    def draw_observation_noise(self, shape: Sequence[int]) -> TensorDict:
-        """Draws the measurement noise of every observed state coordinate."""
-        return self._sample(self._observation_phi, shape)
-
-    def measure(self, state: torch.Tensor) -> torch.Tensor:
-        """The observation of ``state`` under freshly drawn measurement noise."""
-        return self.task.observe(state, self.draw_observation_noise(state.shape[:-1]))
+    def _measure(self, state: torch.Tensor) -> torch.Tensor:
+        noise = self.phi_sampler.draw_observation_noise(state.shape[:-1])
+        return self.task.observe(state, noise)
 
     # -- dynamics ---------------------------------------------------------------------------
 
     @abstractmethod
     def _transition(
         self, state: torch.Tensor, control: torch.Tensor, params: TensorDictBase
-    ) -> torch.Tensor:
-        """The next state ``[*batch, state_dim]`` (batch may include a realization dim)."""
+    ) -> Transition:
+        """The next state from ``state`` ``[*batch, state_dim]`` (batch may include a
+        realization dim) under ``control`` and ``params``, with the rows it is valid for."""
 
-    def vary_params(self, params: TensorDictBase, t: torch.Tensor) -> TensorDictBase:
-        """φ for the coming step under the env's time variation."""
-        if self.variation == "static":
-            return params
-        values = self._stack(params)
-        if self.variation == "drift":
-            values = self._perturb(values, self.drift_std)
-        else:
-            fresh = self.draw_params(values.shape[:-1])
-            fresh = torch.stack([fresh[n] for n in self.task.physics_parameters], -1)
-            values = torch.where(t == self.change_step, fresh, values)
-        return self._unstack(values, params.batch_size)
-
-    def _stack(self, params: TensorDictBase) -> torch.Tensor:
-        return torch.stack([params[n] for n in self.task.physics_parameters], -1)
-
-    def _unstack(self, values: torch.Tensor, batch_size: Sequence[int]) -> TensorDict:
-        return TensorDict(
-            dict(zip(self.task.physics_parameters, values.unbind(-1))), batch_size=batch_size
-        )
-
-    def _perturb(self, values: torch.Tensor, scale: float) -> torch.Tensor:
-        """``values`` plus Gaussian steps of ``scale`` σ of each parameter, clipped to Φ."""
-        step = torch.randn(values.shape, generator=self.rng, dtype=self.dtype, device=self.device)
-        return torch.minimum(
-            torch.maximum(values + scale * self._phi_std * step, self._phi_low), self._phi_high
-        )
+    def _flag_invalid(
+        self, td: TensorDictBase, valid: torch.Tensor | None, realized: torch.Tensor | None
+    ) -> None:
+        """Marks in the step's output ``td`` the rows whose :class:`Transition` was not valid
+        (``valid`` of the step, ``realized`` of its realizations, either ``None`` when all
+        are). The exact physics never flags a row; a learned model does."""
 
     def _realizations(
         self,
@@ -258,26 +233,30 @@ class TaskEnv(EnvBase):
         params: TensorDictBase | None,
         episode_params: TensorDictBase,
         observation_noise: TensorDictBase | None,
-    ) -> TensorDict:
+    ) -> tuple[TensorDict, torch.Tensor | None]:
         K = self.num_realizations
         shape = (*state.shape[:-1], K)
+        phi = self.phi_sampler
         if params is None and self.realization_spread is not None:
-            around = self._stack(episode_params).unsqueeze(-2).expand(*shape, -1)
-            params = self._unstack(self._perturb(around, self.realization_spread), shape)
+            around = phi.stack(episode_params).unsqueeze(-2).expand(*shape, -1)
+            params = phi.unstack(phi.perturb(around, self.realization_spread), shape)
         elif params is None:
-            params = self.draw_params(shape)
-        noise = self.draw_control_noise(shape)
+            params = phi.draw_params(shape)
+        noise = phi.draw_control_noise(shape)
         # the action broadcasts against the K noises: its checks run once, not K times
         control = self.task.control(action.unsqueeze(-2), noise)
-        states = self._transition(state.unsqueeze(-2).expand(*shape, state.shape[-1]), control, params)
+        states, valid = self._transition(
+            state.unsqueeze(-2).expand(*shape, state.shape[-1]), control, params
+        )
         noise_k = None if observation_noise is None else observation_noise.unsqueeze(-1)
-        return TensorDict(
+        realizations = TensorDict(
             state=states,
             observation=self.task.observe(states, noise_k),
             reward=self.task.reward(states, control),
             terminated=self.task.terminated(states),
             batch_size=shape,
         )
+        return realizations, valid
 
     def _check_step_input(self, tensordict: TensorDictBase) -> None:
         missing = [k for k in ("state", "params", "t", "action") if k not in tensordict.keys()]
@@ -292,11 +271,11 @@ class TaskEnv(EnvBase):
         state, action = tensordict["state"], tensordict["action"]
         self.task.check_state(state)
         t = tensordict["t"]
-        params = self.vary_params(tensordict["params"], t)
-        noise = self.draw_control_noise(state.shape[:-1])
-        control = self.task.control(action, noise)
-        next_state = self._transition(state, control, params)
-        observation_noise = self.draw_observation_noise(state.shape[:-1])
+        phi = self.phi_sampler
+        params = phi.vary(tensordict["params"], t)
+        control = self.task.control(action, phi.draw_control_noise(state.shape[:-1]))
+        next_state, valid = self._transition(state, control, params)
+        observation_noise = phi.draw_observation_noise(state.shape[:-1])
         terminated = self.task.terminated(next_state)
         out = TensorDict(
             state=next_state,
@@ -309,11 +288,15 @@ class TaskEnv(EnvBase):
             batch_size=tensordict.batch_size,
             device=self.device,
         )
+        realized = None
         if self.num_realizations is not None:
             held = tensordict.get("realization_params", None) if self.hold_realizations else None
-            out["realizations"] = self._realizations(state, action, held, params, observation_noise)
+            out["realizations"], realized = self._realizations(
+                state, action, held, params, observation_noise
+            )
             if held is not None:
                 out["realization_params"] = held
+        self._flag_invalid(out, valid, realized)
         return out
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
@@ -335,16 +318,16 @@ class TaskEnv(EnvBase):
             self.task.check_params(given["params"], "reset params")
             params = given["params"].select(*self.task.physics_parameters).to(self.dtype).clone()
         else:
-            params = self.draw_params(B)
+            params = self.phi_sampler.draw_params(B)
         if set_state and "state" in given.keys():
             state = given["state"].to(self.dtype).clone()
             self.task.check_state(state)
             check_finite(state, "the state given to reset(set_state=True)")
         else:
-            state = self.task.initial_state(B, generator=self.rng, dtype=self.dtype, device=self.device)
+            state = self.phi_sampler.initial_state(B)
         out = TensorDict(
             state=state,
-            observation=self.measure(state),
+            observation=self._measure(state),
             params=params,
             t=torch.zeros(*B, 1, dtype=torch.int64, device=self.device),
             done=torch.zeros(*B, 1, dtype=torch.bool, device=self.device),
@@ -364,5 +347,5 @@ class TaskEnv(EnvBase):
                 batch_size=shape,
             )
             if self.hold_realizations:
-                out["realization_params"] = self.draw_params(shape)
+                out["realization_params"] = self.phi_sampler.draw_params(shape)
         return out

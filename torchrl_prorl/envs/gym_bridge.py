@@ -17,99 +17,35 @@ from typing import Any, Callable, Mapping
 import gymnasium as gym
 import numpy as np
 import torch
-from gymnasium.envs.classic_control import CartPoleEnv, PendulumEnv
 from tensordict import TensorDict
 from torchrl.envs import GymWrapper
 
-from torchrl_prorl.envs.probabilistic import ProbabilisticEnv
+from torchrl_prorl.sampling import PhiSampler
 from torchrl_prorl.tasks import TASKS, Task, make_task
 from torchrl_prorl.uncertainty import Uncertainty
 
 __all__ = ["GYM_IDS", "UncertainPhysics", "make_gym_env", "apply_physics", "apply_control"]
 
 
-class _CartPoleBinding:
-    env_class = CartPoleEnv
-
-    @staticmethod
-    def apply_physics(env: CartPoleEnv, task: Task, params: Mapping[str, float]) -> None:
-        env.tau = task.tau
-        env.kinematics_integrator = "euler"
-        env.masscart = params["masscart"]
-        env.masspole = params["masspole"]
-        env.length = params["pole_length"] / 2  # gymnasium's length is half the pole's
-        env.gravity = params["gravity"]
-        # gymnasium computes these once, in __init__
-        env.total_mass = env.masspole + env.masscart
-        env.polemass_length = env.masspole * env.length
-
-    @staticmethod
-    def apply_control(env: CartPoleEnv, control: float) -> int:
-        # gymnasium pushes with ±force_mag: a noisy force u is a push of magnitude |u|
-        env.force_mag = abs(control)
-        return int(control > 0)
-
-    @staticmethod
-    def action_space(task: Task) -> gym.Space:
-        return gym.spaces.Discrete(2)
-
-    @staticmethod
-    def action_tensor(action: Any) -> torch.Tensor:
-        if np.ndim(action) != 0 or action not in (0, 1):
-            raise ValueError(f"action of cartpole must be 0 (left) or 1 (right), got {action!r}")
-        return torch.nn.functional.one_hot(torch.tensor(int(action)), 2)
-
-
-class _PendulumBinding:
-    env_class = PendulumEnv
-
-    @staticmethod
-    def apply_physics(env: PendulumEnv, task: Task, params: Mapping[str, float]) -> None:
-        env.dt = task.dt
-        env.max_speed = task.max_speed
-        env.max_torque = task.max_torque
-        env.m, env.l, env.g = params["m"], params["l"], params["g"]
-
-    @staticmethod
-    def apply_control(env: PendulumEnv, control: float) -> np.ndarray:
-        # gymnasium clips the torque to ±max_torque itself, as Pendulum.step does
-        return np.array([control], dtype=np.float64)
-
-    @staticmethod
-    def action_space(task: Task) -> gym.Space:
-        # gymnasium copies max_torque into its action space once, at construction
-        return gym.spaces.Box(-task.max_torque, task.max_torque, shape=(1,), dtype=np.float32)
-
-    @staticmethod
-    def action_tensor(action: Any) -> torch.Tensor:
-        return torch.as_tensor(np.asarray(action, dtype=np.float64)).reshape(-1)
-
-
-_BINDINGS = {"CartPole-v1": _CartPoleBinding, "Pendulum-v1": _PendulumBinding}
-
-
-def _binding_for(env: gym.Env, task: Task):
-    binding = _BINDINGS.get(task.gym_id)
-    if binding is None:
+def _check_bridge(env: gym.Env, task: Task) -> None:
+    if task.gym_env_class is None:
         raise ValueError(
-            f"task {task.name!r} has gym_id {task.gym_id!r}, which has no gymnasium bridge; "
-            f"bridged ids: {sorted(_BINDINGS)}"
+            f"task {task.name!r} has no gymnasium bridge (its gym_env_class is None); bridged "
+            f"tasks: {sorted(n for n, cls in TASKS.items() if cls.gym_env_class is not None)}"
         )
-    if not isinstance(env.unwrapped, binding.env_class):
+    if not isinstance(env.unwrapped, task.gym_env_class):
         raise ValueError(
-            f"env for task {task.name!r} must be gymnasium's {binding.env_class.__name__} "
+            f"env for task {task.name!r} must be gymnasium's {task.gym_env_class.__name__} "
             f"({task.gym_id}), got {type(env.unwrapped).__name__}"
         )
-    return binding
 
 
 def apply_physics(env: gym.Env, task: Task, params: Mapping[str, float]) -> None:
     """Sets the physics parameters ``params`` of ``task`` on gymnasium's unwrapped ``env``.
 
-    Derived attributes are recomputed (CartPole's ``total_mass`` and ``polemass_length``; its
-    ``length`` is half of ``pole_length``) and the task's constants are set too (CartPole's
-    ``tau``; Pendulum's ``dt``, ``max_speed``, ``max_torque``), so that gymnasium's step is
-    ``task.step`` under ``params``.
+    The task's :meth:`~torchrl_prorl.tasks.Task.apply_gym_physics` also recomputes derived
+    attributes and sets the task's constants (e.g. CartPole's ``total_mass`` and ``tau``), so
+    that gymnasium's step is ``task.step`` under ``params``.
 
     Args:
         env: gymnasium's env for ``task.gym_id`` (wrapped or not).
@@ -125,16 +61,16 @@ def apply_physics(env: gym.Env, task: Task, params: Mapping[str, float]) -> None
         >>> env.unwrapped.length, env.unwrapped.total_mass
         (0.6, 2.5)
     """
-    _binding_for(env, task).apply_physics(
-        env.unwrapped, task, {n: float(params[n]) for n in task.physics_parameters}
-    )
+    _check_bridge(env, task)
+    task.apply_gym_physics(env.unwrapped, {n: float(params[n]) for n in task.physics_parameters})
 
 
 def apply_control(env: gym.Env, task: Task, control: float) -> Any:
     """The gymnasium action that applies the (noisy) ``control`` of ``task`` to ``env``.
 
-    CartPole pushes with ``±force_mag``: ``force_mag`` is set to ``|control|`` on the unwrapped
-    env and the action is ``control > 0``. Pendulum takes the torque itself (it clips it).
+    The task's :meth:`~torchrl_prorl.tasks.Task.gym_action` builds it (CartPole pushes with
+    ``±force_mag``: ``force_mag`` is set to ``|control|`` and the action is ``control > 0``;
+    Pendulum takes the torque itself).
 
     Args:
         env: gymnasium's env for ``task.gym_id``.
@@ -148,7 +84,8 @@ def apply_control(env: gym.Env, task: Task, control: float) -> Any:
         >>> apply_control(env, CartPole(), -9.9), env.unwrapped.force_mag
         (0, 9.9)
     """
-    return _binding_for(env, task).apply_control(env.unwrapped, float(control))
+    _check_bridge(env, task)
+    return task.gym_action(env.unwrapped, float(control))
 
 
 class _NoiseBlocks:
@@ -248,10 +185,10 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
         )
         gym.Wrapper.__init__(self, env)
         task = make_task(task) if isinstance(task, str) else task
-        self._binding = _binding_for(env, task)
+        _check_bridge(env, task)
         self.task = task
         # Φ's split, its draws and the time variation are exactly those of the torch env.
-        self._draws = ProbabilisticEnv(
+        self.phi_sampler = PhiSampler(
             task,
             uncertainty,
             variation=variation,
@@ -260,8 +197,8 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
             dtype=torch.float64,
             seed=seed,
         )
-        self.uncertainty = self._draws.uncertainty
-        self.action_space = self._binding.action_space(task)
+        self.uncertainty = self.phi_sampler.uncertainty
+        self.action_space = task.gym_action_space()
         # the measurement noise is Gaussian: a noisy observation can leave any finite box
         self.observation_space = gym.spaces.Box(
             -np.inf, np.inf, shape=env.observation_space.shape, dtype=np.float32
@@ -276,11 +213,11 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
         options = dict(options or {})
         params, state = options.pop("params", None), options.pop("state", None)
         if seed is not None:
-            self._draws.set_seed(seed)
+            self.phi_sampler.manual_seed(seed)
             self._new_noise()
         _, info = self.env.reset(seed=seed, options=options or None)
         if params is None:
-            self._set_params(self._draws.draw_params(()))
+            self._set_params(self.phi_sampler.draw_params(()))
         else:
             self._set_params(self._given_params(params))
         self._t = 0
@@ -291,17 +228,17 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._params is None:
             raise RuntimeError("UncertainPhysics.step was called before reset")
-        if self._draws.variation != "static":  # a static φ holds for the whole episode
-            self._set_params(self._draws.vary_params(self._params, torch.tensor([self._t])))
+        if self.phi_sampler.variation != "static":  # a static φ holds for the whole episode
+            self._set_params(self.phi_sampler.vary(self._params, torch.tensor([self._t])))
         noise = self._control_noise.next()
-        control = float(self.task.control(self._binding.action_tensor(action), noise))
-        gym_action = self._binding.apply_control(self.unwrapped, control)
+        control = float(self.task.control(self.task.action_from_gym(action), noise))
+        gym_action = self.task.gym_action(self.unwrapped, control)
         _, reward, terminated, truncated, info = self.env.step(gym_action)
         self._t += 1
         return self._observation(), reward, terminated, truncated, self._info(info, control)
 
     def _new_noise(self) -> None:
-        draws, task = self._draws, self.task
+        draws, task = self.phi_sampler, self.task
 
         def measurement_offsets(shape: tuple[int]) -> torch.Tensor:
             states = torch.zeros(*shape, task.state_dim, dtype=torch.float64)
@@ -313,7 +250,7 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def _set_params(self, params: TensorDict) -> None:
         self._params = params
         self._params_dict = {n: params[n].item() for n in self.task.physics_parameters}
-        self._binding.apply_physics(self.unwrapped, self.task, self._params_dict)
+        self.task.apply_gym_physics(self.unwrapped, self._params_dict)
 
     def _observation(self) -> np.ndarray:
         state = torch.as_tensor(self.unwrapped.state, dtype=torch.float64)
@@ -376,14 +313,14 @@ def make_gym_env(task: Task, uncertainty: Uncertainty | None = None, **kwargs) -
 #: :data:`~torchrl_prorl.tasks.TASKS`: ``"torchrl_prorl/CartPole-v1"``,
 #: ``"torchrl_prorl/Pendulum-v1"``.
 GYM_IDS: dict[str, str] = {
-    f"torchrl_prorl/{cls.gym_id}": name for name, cls in TASKS.items() if cls.gym_id in _BINDINGS
+    f"torchrl_prorl/{cls.gym_id}": name for name, cls in TASKS.items() if cls.gym_env_class is not None
 }
 
 
 def _make_registered(task: str, render_mode: str | None = None, **kwargs) -> UncertainPhysics:
     """The entry point of the ids in :data:`GYM_IDS`: the bare gymnasium env under Φ."""
     # the task goes by name: gymnasium compares a recreated env's arguments with the recorded ones
-    env = _BINDINGS[TASKS[task].gym_id].env_class(render_mode=render_mode)
+    env = TASKS[task].gym_env_class(render_mode=render_mode)
     return UncertainPhysics(env, task, **kwargs)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
-from torchrl_prorl.envs.base import TaskEnv
+from torchrl_prorl.envs.base import TaskEnv, Transition
 
 __all__ = ["ProbabilisticEnv"]
 
@@ -31,5 +31,5 @@ class ProbabilisticEnv(TaskEnv):
 
     def _transition(
         self, state: torch.Tensor, control: torch.Tensor, params: TensorDictBase
-    ) -> torch.Tensor:
-        return self.task.step(state, control, params)
+    ) -> Transition:
+        return Transition(self.task.step(state, control, params))

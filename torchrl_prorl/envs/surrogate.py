@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Categorical
 
-from torchrl_prorl.envs.base import TaskEnv
+from torchrl_prorl.envs.base import TaskEnv, Transition
 from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.uncertainty import Uncertainty
 
@@ -72,7 +72,6 @@ class SurrogateEnv(TaskEnv):
         super().__init__(model.task, uncertainty, **kwargs)
         self.model = model.to(self.device)
         self.nonfinite_count = 0
-        self._finite: list[torch.Tensor] = []
 
     def _make_specs(self) -> None:
         super()._make_specs()
@@ -84,12 +83,11 @@ class SurrogateEnv(TaskEnv):
 
     def _transition(
         self, state: torch.Tensor, control: torch.Tensor, params: TensorDictBase
-    ) -> torch.Tensor:
+    ) -> Transition:
         with torch.no_grad():
             predicted = self.model(state, control, params)
         finite = predicted.isfinite().all(-1, keepdim=True)
-        self._finite.append(finite)
-        return torch.where(finite, predicted, state)
+        return Transition(torch.where(finite, predicted, state), finite)
 
     def _fail(self, td: TensorDictBase, finite: torch.Tensor) -> torch.Tensor:
         """Marks the rows of ``td`` whose prediction was non-finite as failures."""
@@ -115,17 +113,13 @@ class SurrogateEnv(TaskEnv):
             self.nonfinite_count += count
         return bad
 
-    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        # TaskEnv._step predicts the step's own next state first, then its realizations.
-        self._finite = []
-        out = super()._step(tensordict)
-        finite, *realized = self._finite
-        self._finite = []
-        flagged = self._fail(out, finite)
-        if realized:
-            flagged = flagged | self._fail(out["realizations"], realized[0]).any(-2)
-        out[NONFINITE_KEY] = flagged
-        return out
+    def _flag_invalid(
+        self, td: TensorDictBase, valid: torch.Tensor | None, realized: torch.Tensor | None
+    ) -> None:
+        flagged = self._fail(td, valid)
+        if realized is not None:
+            flagged = flagged | self._fail(td["realizations"], realized).any(-2)
+        td[NONFINITE_KEY] = flagged
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
         out = super()._reset(tensordict, **kwargs)

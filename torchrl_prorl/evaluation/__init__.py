@@ -3,19 +3,16 @@ time to stabilise, the reliability certificate and plots (matplotlib, imported w
 from torchrl_prorl.evaluation.certificate import clopper_pearson_lower
 from torchrl_prorl.evaluation.maps import RewardMap, default_maps, reward_map
 from torchrl_prorl.evaluation.plots import plot_returns, plot_reward_map, plot_stabilisation
-from torchrl_prorl.evaluation.validate import (
-    CHECKS,
-    Episodes,
+from torchrl_prorl.evaluation.episodes import Episodes, run_episodes
+from torchrl_prorl.evaluation.gym_episodes import run_gym_episodes, score_policy
+from torchrl_prorl.evaluation.summary import (
     first_max_step,
-    run_episodes,
-    run_gym_episodes,
-    score_policy,
     stabilise_step,
     success,
     summarize,
     time_to_stabilise,
-    validate,
 )
+from torchrl_prorl.evaluation.validate import CHECKS, validate
 
 __all__ = [
     "CHECKS",

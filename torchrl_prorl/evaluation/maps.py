@@ -6,50 +6,40 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict
 
-from torchrl_prorl.evaluation.validate import (
-    CARTPOLE_SUCCESS_RETURN,
-    Policy,
-    run_episodes,
-    success,
-)
-from torchrl_prorl.tasks import CartPole, Pendulum, Task
+from torchrl_prorl.evaluation.episodes import Policy, run_episodes
+from torchrl_prorl.evaluation.summary import success
+from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
 
 __all__ = ["RewardMap", "reward_map", "default_maps"]
 
-# The maps of the paper.
-_DEFAULT_MAPS = {
-    "cartpole": (("masscart", "masspole"), ("pole_length", "gravity")),
-    "pendulum": (("m", "l"),),
-}
-
 
 def default_maps(task: Task) -> tuple[tuple[str, str], ...]:
-    """The parameter pairs the paper maps: CartPole (masscart, masspole) and (pole_length,
-    gravity); Pendulum (m, l).
+    """The parameter pairs the task's reward maps cover (:attr:`Task.reward_maps
+    <torchrl_prorl.tasks.Task>`; the paper's: CartPole (masscart, masspole) and (pole_length,
+    gravity); Pendulum (m, l)); ``()`` for a task without maps.
 
     Examples:
         >>> from torchrl_prorl.tasks import Pendulum
         >>> default_maps(Pendulum())
         (('m', 'l'),)
     """
-    if task.name not in _DEFAULT_MAPS:
-        raise ValueError(f"no default maps for task {task.name!r}; known: {sorted(_DEFAULT_MAPS)}")
-    return _DEFAULT_MAPS[task.name]
+    return tuple(tuple(pair) for pair in task.reward_maps)
 
 
 @dataclass
 class RewardMap:
     """A policy's returns on a grid over two parameters; every array is indexed ``[i_x, i_y]``.
 
-    A cell passes when, for CartPole, its mean return is at least 195 (of 200, scaled to the
-    horizon), and, for Pendulum, when every one of its episodes holds ``|theta| < 0.1`` rad from
-    step 100 to the end (the success criterion of
-    :func:`~torchrl_prorl.evaluation.success`; a threshold on the return would rank a slow
-    swing-up below a fast one that never settles).
+    A cell passes by the task's rule (:meth:`Task.map_passes
+    <torchrl_prorl.tasks.Task.map_passes>`): for CartPole when its mean return is at least 195
+    (of 200, scaled to the horizon), for Pendulum when every one of its episodes succeeds
+    (:func:`~torchrl_prorl.evaluation.success`).
 
     Attributes:
         x, y: the parameter names.
+        x_label, y_label: the axis labels, the names with their units (:meth:`Task.label
+            <torchrl_prorl.tasks.Task.label>`).
         x_values, y_values: the axes, ``[n]``.
         params: φ of every cell, ``[n, n]`` (the parameters not mapped at their nominal value).
         mean_return: the mean return of each cell's episodes, ``[n, n]``.
@@ -80,6 +70,8 @@ class RewardMap:
     mean_return: torch.Tensor
     success_rate: torch.Tensor
     passing: torch.Tensor
+    x_label: str | None = None
+    y_label: str | None = None
 
     @property
     def fraction_passing(self) -> float:
@@ -159,12 +151,7 @@ def reward_map(
     cells = (n, n, episodes_per_cell)
     mean_return = result.returns.reshape(cells).mean(-1)
     ok = success(result, task).reshape(cells)
-    if isinstance(task, CartPole):
-        passing = mean_return >= CARTPOLE_SUCCESS_RETURN * result.horizon / 200
-    elif isinstance(task, Pendulum):
-        passing = ok.all(-1)
-    else:
-        raise ValueError(f"no passing criterion for task {task.name!r}; known: cartpole, pendulum")
+    passing = task.map_passes(result.returns.reshape(cells), ok, result.horizon)
     return RewardMap(
         x=x,
         y=y,
@@ -174,4 +161,6 @@ def reward_map(
         mean_return=mean_return,
         success_rate=ok.double().mean(-1),
         passing=passing,
+        x_label=task.label(x),
+        y_label=task.label(y),
     )

@@ -10,29 +10,11 @@ from pathlib import Path
 import torch
 
 from torchrl_prorl.evaluation.maps import RewardMap
-from torchrl_prorl.evaluation.validate import (
-    CARTPOLE_SUCCESS_RETURN,
-    Episodes,
-    time_to_stabilise,
-)
-from torchrl_prorl.tasks import CartPole, Pendulum, Task
+from torchrl_prorl.evaluation.episodes import Episodes
+from torchrl_prorl.evaluation.summary import time_to_stabilise
+from torchrl_prorl.tasks import Task
 
 __all__ = ["plot_reward_map", "plot_returns", "plot_stabilisation"]
-
-_UNITS = {
-    "masscart": "kg",
-    "masspole": "kg",
-    "pole_length": "m",
-    "gravity": "m/s²",
-    "m": "kg",
-    "l": "m",
-    "g": "m/s²",
-}
-
-
-def _label(name: str) -> str:
-    unit = _UNITS.get(name)
-    return f"{name} [{unit}]" if unit else name
 
 
 def _edges(values: torch.Tensor) -> torch.Tensor:
@@ -93,8 +75,8 @@ def plot_reward_map(reward_map: RewardMap, path: str | Path, *, title: str | Non
                 linewidth=0.8,
             )
         )
-    ax.set_xlabel(_label(reward_map.x))
-    ax.set_ylabel(_label(reward_map.y))
+    ax.set_xlabel(reward_map.x_label or reward_map.x)
+    ax.set_ylabel(reward_map.y_label or reward_map.y)
     ax.set_title(
         title
         or f"mean return; {100 * reward_map.fraction_passing:.1f}% of cells pass (red: fail)"
@@ -105,7 +87,9 @@ def plot_reward_map(reward_map: RewardMap, path: str | Path, *, title: str | Non
 def plot_returns(
     result: Episodes, task: Task, path: str | Path, *, title: str | None = None
 ) -> Path:
-    """A histogram of the episode returns (CartPole: with the success threshold marked).
+    """A histogram of the episode returns, with the task's success return marked where success
+    is a threshold on the return (:meth:`Task.success_return
+    <torchrl_prorl.tasks.Task.success_return>`, CartPole's).
 
     Args:
         result: the episodes.
@@ -135,8 +119,8 @@ def plot_returns(
     fig = Figure(figsize=(5, 3.5), layout="constrained")
     ax = fig.add_subplot()
     ax.hist(result.returns.double().numpy(), bins=40)
-    if isinstance(task, CartPole):
-        threshold = CARTPOLE_SUCCESS_RETURN * result.horizon / 200
+    threshold = task.success_return(result.horizon)
+    if threshold is not None:
         ax.axvline(threshold, color="red", linestyle="--", label=f"success ≥ {threshold:g}")
         ax.legend()
     ax.set_xlabel("episode return")
@@ -146,14 +130,15 @@ def plot_returns(
 
 
 def plot_stabilisation(
-    result: Episodes, task: Pendulum, path: str | Path, *, title: str | None = None
+    result: Episodes, task: Task, path: str | Path, *, title: str | None = None
 ) -> Path:
-    """Histograms of Pendulum's first step at the maximum reward and step from which it stays
-    upright (:func:`~torchrl_prorl.evaluation.time_to_stabilise`, the paper's Fig. 6).
+    """Histograms of the first step at the maximum reward and of the step from which the state
+    stays in the task's target set (:func:`~torchrl_prorl.evaluation.time_to_stabilise`, the
+    paper's Fig. 6 for Pendulum).
 
     Args:
-        result: Pendulum episodes (with ``"state"`` recorded).
-        task: the Pendulum task.
+        result: episodes (with ``"state"`` recorded).
+        task: their task, one with a target set (``task.target``).
         path: where the PNG goes.
 
     Keyword Args:
@@ -179,7 +164,7 @@ def plot_stabilisation(
     bins = torch.linspace(0, result.horizon, 41).numpy()
     panels = (
         ("first step at the maximum reward", first_max),
-        ("step from which |θ| < 0.1 rad holds", stabilise),
+        (f"step from which {task.target} holds", stabilise),
     )
     for k, (label, steps) in enumerate(panels):
         ax = fig.add_subplot(1, 2, k + 1)

@@ -4,14 +4,14 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from functools import cached_property
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import torch
 from torchrl.data import OneHot, TensorSpec
 
 from torchrl_prorl.uncertainty import Kind, Uncertainty
 
-__all__ = ["Task", "angle_normalize", "check_finite"]
+__all__ = ["Task", "angle_normalize", "check_finite", "settle_step"]
 
 Params = Mapping[str, torch.Tensor]
 
@@ -30,6 +30,25 @@ def angle_normalize(x: torch.Tensor) -> torch.Tensor:
         [0.5, -3.1416, 0.5]
     """
     return torch.remainder(x + math.pi, 2 * math.pi) - math.pi
+
+
+def settle_step(inside: torch.Tensor) -> torch.Tensor:
+    """The step from which ``inside`` holds to the end of each trial.
+
+    Args:
+        inside: whether the state reached by each step is in the target set, ``[E, T]`` bool.
+
+    Returns:
+        ``[E]`` int64 in ``[0, T]``: 0 if every step is inside, ``T`` if the last is not.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.tasks.base import settle_step
+        >>> settle_step(torch.tensor([[False, True, False, True, True], [True] * 5]))
+        tensor([3, 0])
+    """
+    steps = torch.arange(1, inside.shape[-1] + 1, device=inside.device)
+    return (~inside * steps).amax(-1)
 
 
 class Task(ABC):
@@ -58,10 +77,27 @@ class Task(ABC):
         reward_scale: the magnitude of the task reward's range (for normalising it).
         horizon: episode length.
         discrete: whether actions are one-hot choices (else a continuous box).
+        reward_maps: the pairs of physics parameters whose reward maps the paper draws
+            (:func:`~torchrl_prorl.evaluation.default_maps`); ``()`` for none.
+        units: the unit of each parameter, for plot labels (:meth:`label`).
+        target: the target set a stabilised episode stays in, as a plot label
+            (``"|θ| < 0.1 rad"``), or ``None`` when the task has none (see :meth:`in_target`).
+        lqr_state_costs: the default state costs ``q`` of an LQR at the rest state
+            (:func:`~torchrl_prorl.controllers.lqr_policy`), or ``None``.
+        gym_env_class: gymnasium's env class of :attr:`gym_id`, or ``None`` when the task has
+            no gymnasium bridge (see :meth:`apply_gym_physics`).
 
     A continuous task also sets ``control_low`` and ``control_high``, the box its actions are
     drawn from by the Latin hypercube. The tutorial "Add a new probabilistic task" writes a
     complete subclass (MountainCarContinuous).
+
+    Beyond the physics a task owns what evaluation, plots and reference controllers need of it:
+    its success rule (:meth:`success`), the pass rule of a reward-map cell (:meth:`map_passes`),
+    its target set (:meth:`in_target`), the state a controller estimates from an observation
+    (:meth:`estimate_state`), the action that applies a desired control (:meth:`action_for`),
+    and how gymnasium's own env is set to its φ (:meth:`apply_gym_physics`,
+    :meth:`gym_action`, :meth:`gym_action_space`, :meth:`action_from_gym`). The optional ones
+    raise a ``NotImplementedError`` naming the task and the method when a task lacks them.
 
     Examples:
         >>> import torch
@@ -92,6 +128,11 @@ class Task(ABC):
     reward_scale: float
     horizon: int = 200
     discrete: bool
+    reward_maps: tuple[tuple[str, str], ...] = ()
+    units: Mapping[str, str] = {}
+    target: str | None = None
+    lqr_state_costs: tuple[float, ...] | None = None
+    gym_env_class: type | None = None
 
     @property
     def state_dim(self) -> int:
@@ -134,6 +175,80 @@ class Task(ABC):
         device=None,
     ) -> torch.Tensor:
         """Draws states from p0."""
+
+    # -- evaluation, controllers and the gymnasium bridge ----------------------------------
+
+    def success(self, states: torch.Tensor, rewards: torch.Tensor) -> torch.Tensor:
+        """Whether each episode succeeded, ``[E]`` bool.
+
+        Args:
+            states: the state reached by every step, ``[E, T, state_dim]`` (after an episode's
+                end its last state repeats).
+            rewards: the counted reward of every step, ``[E, T]`` (0 after the end).
+        """
+        raise self._lacks("success", "a success rule")
+
+    def success_return(self, horizon: int) -> float | None:
+        """The return at or above which an episode of ``horizon`` steps succeeds, or ``None``
+        when success is not a threshold on the return."""
+        return None
+
+    def map_passes(
+        self, returns: torch.Tensor, succeeded: torch.Tensor, horizon: int
+    ) -> torch.Tensor:
+        """Whether each reward-map cell passes, from its episodes' ``returns`` and
+        ``succeeded`` ``[*cells, episodes]``; by default, when every episode succeeded."""
+        return succeeded.all(-1)
+
+    def in_target(self, state: torch.Tensor) -> torch.Tensor:
+        """Whether each state lies in the target set of :attr:`target`, ``[*batch]`` bool."""
+        raise self._lacks("in_target", "a target set")
+
+    def estimate_state(self, observation: torch.Tensor) -> torch.Tensor:
+        """The state a controller estimates from an observation (the measurement inverted)."""
+        raise self._lacks("estimate_state", "an observation -> state estimate")
+
+    def action_for(self, control: torch.Tensor) -> torch.Tensor:
+        """The action, in :meth:`action_spec`'s format, that applies the control nearest to a
+        desired ``control`` ``[*batch, 1]``."""
+        raise self._lacks("action_for", "an action for a desired control")
+
+    def pump_control(self, state: torch.Tensor, params: Params, gain: float) -> torch.Tensor:
+        """The energy-pumping control ``[*batch]`` that drives the energy under ``params``
+        towards that of the rest state (:func:`~torchrl_prorl.controllers.swing_up_policy`)."""
+        raise self._lacks("pump_control", "an energy-pumping swing-up")
+
+    def apply_gym_physics(self, env: Any, params: Mapping[str, float]) -> None:
+        """Sets ``params`` (and the task's constants) on gymnasium's unwrapped ``env`` so that
+        its step is :meth:`step` under ``params``."""
+        raise self._lacks("apply_gym_physics", "a gymnasium bridge")
+
+    def gym_action(self, env: Any, control: float) -> Any:
+        """The action of gymnasium's unwrapped ``env`` that applies ``control``."""
+        raise self._lacks("gym_action", "a gymnasium bridge")
+
+    def gym_action_space(self) -> Any:
+        """The gymnasium action space a policy of this task acts in."""
+        raise self._lacks("gym_action_space", "a gymnasium bridge")
+
+    def action_from_gym(self, action: Any) -> torch.Tensor:
+        """The action tensor (:meth:`action_spec`'s format, unbatched) of a gymnasium action."""
+        raise self._lacks("action_from_gym", "a gymnasium bridge")
+
+    def provides(self, method: str) -> bool:
+        """Whether this task defines the optional ``method`` (e.g. ``"pump_control"``)."""
+        return getattr(type(self), method) is not getattr(Task, method)
+
+    def label(self, name: str) -> str:
+        """``name`` with its unit from :attr:`units`, for plot axes: ``"masscart [kg]"``."""
+        unit = self.units.get(name)
+        return f"{name} [{unit}]" if unit else name
+
+    def _lacks(self, method: str, what: str) -> NotImplementedError:
+        return NotImplementedError(
+            f"task {self.name!r} ({type(self).__name__}) defines no {what}: "
+            f"override Task.{method} to provide one"
+        )
 
     # -- shared behaviour -------------------------------------------------------------------
 

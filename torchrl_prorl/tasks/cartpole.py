@@ -2,9 +2,12 @@
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
+import gymnasium as gym
+import numpy as np
 import torch
+from gymnasium.envs.classic_control import CartPoleEnv
 from torchrl.data import OneHot, TensorSpec
 
 from torchrl_prorl.tasks.base import Params, Task
@@ -20,6 +23,7 @@ __all__ = ["CartPole"]
 
 _THETA_LIMIT = 12 * 2 * math.pi / 360  # gymnasium's theta_threshold_radians
 _X_LIMIT = 2.4
+_SUCCESS_RETURN = 195.0  # of the paper's 200 steps
 
 
 class CartPole(Task):
@@ -30,6 +34,9 @@ class CartPole(Task):
     (``|x| > 2.4`` m or ``|theta| > 12°``, or a non-finite coordinate); the threshold is 1, so a
     step's reliability is the probability that the next state survives. p0 draws every
     coordinate from U(-0.05, 0.05).
+
+    An episode succeeds with a return of at least 195 of 200 (97.5% of the horizon, the
+    paper's criterion); a reward-map cell passes when its mean return does.
 
     The LHS box is the survival region in position and angle, ``|x_dot| <= 3`` m/s and
     ``|theta_dot| <= 3.5`` rad/s in velocity: what a 200-step episode that survives reaches.
@@ -67,6 +74,10 @@ class CartPole(Task):
     reward_scale = 1.0
     discrete = True
     tau = 0.02
+    reward_maps = (("masscart", "masspole"), ("pole_length", "gravity"))
+    units = {"masscart": "kg", "masspole": "kg", "pole_length": "m", "gravity": "m/s²"}
+    lqr_state_costs = (1.0, 1.0, 10.0, 1.0)
+    gym_env_class = CartPoleEnv
 
     def __init__(self, force_mag: float = 10.0) -> None:
         if not force_mag > 0:
@@ -160,3 +171,48 @@ class CartPole(Task):
         check_float_dtype(dtype)
         u = torch.rand(*shape, 4, generator=generator, dtype=dtype, device=device)
         return u * 0.1 - 0.05
+
+    # -- evaluation, controllers and the gymnasium bridge ----------------------------------
+
+    def success_return(self, horizon: int) -> float:
+        return _SUCCESS_RETURN * horizon / 200
+
+    def success(self, states: torch.Tensor, rewards: torch.Tensor) -> torch.Tensor:
+        return rewards.sum(-1) >= self.success_return(rewards.shape[-1])
+
+    def map_passes(
+        self, returns: torch.Tensor, succeeded: torch.Tensor, horizon: int
+    ) -> torch.Tensor:
+        return returns.mean(-1) >= self.success_return(horizon)
+
+    def estimate_state(self, observation: torch.Tensor) -> torch.Tensor:
+        return observation
+
+    def action_for(self, control: torch.Tensor) -> torch.Tensor:
+        # two actions: push towards the sign of the desired force
+        right = (control > 0).long()
+        return torch.cat((1 - right, right), -1)
+
+    def apply_gym_physics(self, env: CartPoleEnv, params: Mapping[str, float]) -> None:
+        env.tau = self.tau
+        env.kinematics_integrator = "euler"
+        env.masscart = params["masscart"]
+        env.masspole = params["masspole"]
+        env.length = params["pole_length"] / 2  # gymnasium's length is half the pole's
+        env.gravity = params["gravity"]
+        # gymnasium computes these once, in __init__
+        env.total_mass = env.masspole + env.masscart
+        env.polemass_length = env.masspole * env.length
+
+    def gym_action(self, env: CartPoleEnv, control: float) -> int:
+        # gymnasium pushes with ±force_mag: a noisy force u is a push of magnitude |u|
+        env.force_mag = abs(control)
+        return int(control > 0)
+
+    def gym_action_space(self) -> gym.Space:
+        return gym.spaces.Discrete(2)
+
+    def action_from_gym(self, action: Any) -> torch.Tensor:
+        if np.ndim(action) != 0 or action not in (0, 1):
+            raise ValueError(f"action of cartpole must be 0 (left) or 1 (right), got {action!r}")
+        return torch.nn.functional.one_hot(torch.tensor(int(action)), 2)

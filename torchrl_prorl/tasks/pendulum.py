@@ -2,12 +2,15 @@
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
+import gymnasium as gym
+import numpy as np
 import torch
+from gymnasium.envs.classic_control import PendulumEnv
 from torchrl.data import Bounded, TensorSpec
 
-from torchrl_prorl.tasks.base import Params, Task, angle_normalize
+from torchrl_prorl.tasks.base import Params, Task, angle_normalize, settle_step
 from torchrl_prorl.uncertainty import (
     Parameter,
     TruncatedNormal,
@@ -17,6 +20,10 @@ from torchrl_prorl.uncertainty import (
 )
 
 __all__ = ["Pendulum"]
+
+# The paper's success: upright within 0.1 rad from step 100 of 200 to the end.
+_UPRIGHT = 0.1  # rad
+_HOLD_FROM = 100
 
 
 class Pendulum(Task):
@@ -29,6 +36,9 @@ class Pendulum(Task):
     -0.01. The only failure state is a non-finite one. p0 covers the whole state space,
     U(-π, π) × U(-8, 8).
     The LHS box is that same whole state space, so no bound has to be guessed.
+    An episode succeeds when ``|theta| < 0.1`` rad (its target set) holds from step 100 of 200
+    (half the horizon) to the end; a reward-map cell passes when all its episodes succeed (a
+    threshold on the return would rank a slow swing-up below a fast one that never settles).
 
     Args:
         max_torque: the torque limit.
@@ -56,6 +66,11 @@ class Pendulum(Task):
     threshold = -0.01
     discrete = False
     dt = 0.05
+    reward_maps = (("m", "l"),)
+    units = {"m": "kg", "l": "m", "g": "m/s²"}
+    target = "|θ| < 0.1 rad"
+    lqr_state_costs = (1.0, 0.1)
+    gym_env_class = PendulumEnv
 
     def __init__(self, max_torque: float = 2.0, max_speed: float = 8.0) -> None:
         for name, value in (("max_torque", max_torque), ("max_speed", max_speed)):
@@ -139,3 +154,44 @@ class Pendulum(Task):
         u = torch.rand(*shape, 2, generator=generator, dtype=dtype, device=device)
         low, high = (t.to(device) for t in self.state_box(dtype))
         return low + u * (high - low)
+
+    # -- evaluation, controllers and the gymnasium bridge ----------------------------------
+
+    def in_target(self, state: torch.Tensor) -> torch.Tensor:
+        return angle_normalize(state[..., 0]).abs() < _UPRIGHT
+
+    def success(self, states: torch.Tensor, rewards: torch.Tensor) -> torch.Tensor:
+        hold_from = _HOLD_FROM * rewards.shape[-1] // 200
+        return settle_step(self.in_target(states)) <= hold_from
+
+    def estimate_state(self, observation: torch.Tensor) -> torch.Tensor:
+        cos, sin, theta_dot = observation.unbind(-1)
+        return torch.stack((torch.atan2(sin, cos), theta_dot), -1)
+
+    def action_for(self, control: torch.Tensor) -> torch.Tensor:
+        return control.clamp(-self.max_torque, self.max_torque)
+
+    def pump_control(self, state: torch.Tensor, params: Params, gain: float) -> torch.Tensor:
+        # Åström & Furuta (2000): energy per unit inertia, zero upright at rest, with
+        # dE/dt = 3 u θ̇ / (m l²): push along θ̇ while E < 0
+        theta, theta_dot = state.unbind(-1)
+        g, l = (params[k].to(state.dtype) for k in ("g", "l"))
+        energy = 0.5 * theta_dot**2 + 1.5 * g / l * (torch.cos(theta) - 1)
+        return (gain * -energy * theta_dot).clamp(-self.max_torque, self.max_torque)
+
+    def apply_gym_physics(self, env: PendulumEnv, params: Mapping[str, float]) -> None:
+        env.dt = self.dt
+        env.max_speed = self.max_speed
+        env.max_torque = self.max_torque
+        env.m, env.l, env.g = params["m"], params["l"], params["g"]
+
+    def gym_action(self, env: PendulumEnv, control: float) -> np.ndarray:
+        # gymnasium clips the torque to ±max_torque itself, as Pendulum.step does
+        return np.array([control], dtype=np.float64)
+
+    def gym_action_space(self) -> gym.Space:
+        # gymnasium copies max_torque into its action space once, at construction
+        return gym.spaces.Box(-self.max_torque, self.max_torque, shape=(1,), dtype=np.float32)
+
+    def action_from_gym(self, action: Any) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(action, dtype=np.float64)).reshape(-1)

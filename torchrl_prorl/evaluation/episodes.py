@@ -1,0 +1,270 @@
+"""Episodes of a policy on the exact simulator: many episodes under φ drawn from Φ, as a batch.
+
+An episode runs for ``horizon`` steps; step ``t`` (counted from 0) applies the policy's action to
+the state reached after ``t`` steps and its reward is that of the state it reaches, the paper's
+convention. The return counts rewards only while the episode has not ended: a CartPole episode
+whose ``k``-th step (counted from 1) reaches a failure state has length ``k`` and return
+``k - 1``, the number of states it survived (the failure state's reward is 0).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torch import nn
+from torchrl.envs import TransformedEnv
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+
+from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
+from torchrl_prorl.policy import policy_transforms
+from torchrl_prorl.tasks import Task
+from torchrl_prorl.uncertainty import Uncertainty
+
+__all__ = ["Episodes", "run_episodes"]
+
+Policy = Callable[[TensorDictBase], TensorDictBase]
+
+
+@dataclass
+class Episodes:
+    """The outcome of a batch of episodes.
+
+    After an episode ends, its rewards are 0, ``alive`` is ``False`` and its trajectory entries
+    repeat the last ones.
+
+    Attributes:
+        returns: the episode returns, ``[E]``.
+        lengths: the steps each episode simulated before it ended, ``[E]`` int64.
+        rewards: the counted reward of every step, ``[E, T]``.
+        alive: whether step ``t`` belongs to the episode, ``[E, T]`` bool.
+        trajectory: the recorded keys after every step (``"state"``: the state reached),
+            ``[E, T]``.
+        params: the episode's φ at reset, ``[E]``.
+        initial_state: the initial states, ``[E, state_dim]``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_left = TensorDictModule(
+        ...     lambda obs: torch.tensor([1, 0]).expand(*obs.shape[:-1], 2), ["observation"], ["action"]
+        ... )
+        >>> result = run_episodes(push_left, CartPole(), episodes=5, horizon=100)
+        >>> result.episodes, result.horizon, result.states.shape
+        (5, 100, torch.Size([5, 100, 4]))
+        >>> bool((result.alive.sum(-1) == result.lengths).all()), result.transitions < 5 * 100
+        (True, True)
+    """
+
+    returns: torch.Tensor
+    lengths: torch.Tensor
+    rewards: torch.Tensor
+    alive: torch.Tensor
+    trajectory: TensorDict
+    params: TensorDict
+    initial_state: torch.Tensor
+
+    @property
+    def states(self) -> torch.Tensor:
+        """The state reached by every step, ``[E, T, state_dim]``."""
+        return self.trajectory["state"]
+
+    @property
+    def episodes(self) -> int:
+        return self.returns.shape[0]
+
+    @property
+    def horizon(self) -> int:
+        return self.rewards.shape[1]
+
+    @property
+    def transitions(self) -> int:
+        """The simulator steps that belonged to an episode."""
+        return int(self.lengths.sum())
+
+
+def _episodes(
+    rewards: torch.Tensor,
+    alive: torch.Tensor,
+    trajectory: TensorDict,
+    params: TensorDictBase,
+    initial_state: torch.Tensor,
+) -> Episodes:
+    return Episodes(
+        returns=rewards.sum(-1),
+        lengths=alive.sum(-1),
+        rewards=rewards,
+        alive=alive,
+        trajectory=trajectory,
+        params=params.clone(),
+        initial_state=initial_state.clone(),
+    )
+
+
+def _check_record(record: Sequence[str]) -> tuple[str, ...]:
+    record = tuple(record)
+    if "state" not in record:
+        raise ValueError(f"record must include 'state' (success is judged on it), got {record}")
+    return record
+
+
+def _check_episodes(episodes: int) -> None:
+    if not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+
+
+def _check_horizon(task: Task, horizon: int | None) -> int:
+    horizon = task.horizon if horizon is None else horizon
+    if not isinstance(horizon, int) or horizon < 1:
+        raise ValueError(f"horizon must be an int >= 1, got {horizon!r}")
+    return horizon
+
+
+def _check_params(task: Task, params: TensorDictBase, episodes: int) -> None:
+    missing = [n for n in task.physics_parameters if n not in params.keys()]
+    if missing:
+        raise ValueError(
+            f"params lacks the physics parameters {missing}; it must give "
+            f"{list(task.physics_parameters)}"
+        )
+    if params.batch_size != torch.Size([episodes]):
+        raise ValueError(
+            f"params must have batch_size [{episodes}] (one φ per episode), "
+            f"got {list(params.batch_size)}"
+        )
+
+
+def _recorded(td: TensorDictBase, key: str) -> torch.Tensor:
+    # The step writes what it reaches under "next"; the action stays at the root.
+    for where in (("next", key), key):
+        value = td.get(where, None)
+        if value is not None:
+            return value
+    raise ValueError(
+        f"record key {key!r} is neither written by the env step nor by the policy; available: "
+        f"{sorted(str(k) for k in td.keys(True, True))}"
+    )
+
+
+class _Recorder:
+    """Collects a batch of episodes step by step; a step after an episode's end is masked out."""
+
+    def __init__(self, episodes: int, device: torch.device | None = None) -> None:
+        self.alive = torch.ones(episodes, dtype=torch.bool, device=device)
+        self.rewards: list[torch.Tensor] = []
+        self.alives: list[torch.Tensor] = []
+        self.steps: list[TensorDict] = []
+
+    def add(self, reward: torch.Tensor, step: TensorDict, done: torch.Tensor) -> None:
+        if self.steps:
+            step = torch.where(self.alive, step, self.steps[-1])
+        self.rewards.append(torch.where(self.alive, reward, torch.zeros_like(reward)))
+        self.alives.append(self.alive)
+        self.steps.append(step)
+        self.alive = self.alive & ~done
+
+    def pad(self, horizon: int) -> None:
+        """Masked steps up to ``horizon``, once every episode has ended."""
+        while len(self.steps) < horizon:
+            ended = torch.ones_like(self.alive)
+            self.add(torch.zeros_like(self.rewards[-1]), self.steps[-1], ended)
+
+    def episodes(self, params: TensorDictBase, initial_state: torch.Tensor) -> Episodes:
+        return _episodes(
+            torch.stack(self.rewards, 1),
+            torch.stack(self.alives, 1),
+            torch.stack(self.steps, 1),
+            params,
+            initial_state,
+        )
+
+
+def run_episodes(
+    policy: Policy,
+    task: Task,
+    uncertainty: Uncertainty | None = None,
+    *,
+    episodes: int = 1000,
+    variation: str = "static",
+    horizon: int | None = None,
+    seed: int = 0,
+    params: TensorDictBase | None = None,
+    initial_state: torch.Tensor | None = None,
+    record: Sequence[str] = ("state",),
+    **env_kwargs: Any,
+) -> Episodes:
+    """Runs ``episodes`` episodes of ``policy`` as one batch on the exact simulator.
+
+    The env is :class:`~torchrl_prorl.envs.ProbabilisticEnv` with ``batch_size=(episodes,)``:
+    each episode has its own φ (drawn from Φ unless ``params`` is given), and observation and
+    control noise are drawn every step. The batch keeps stepping after an episode has ended; its
+    later steps are masked out (see :class:`Episodes`). The policy runs under ``torch.no_grad()``
+    and :class:`~torchrl.envs.utils.ExplorationType.DETERMINISTIC`.
+
+    Args:
+        policy: reads ``"observation"`` and writes ``"action"`` in the format of
+            ``torchrl.envs.GymEnv(task.gym_id)``.
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        episodes: E, the number of episodes.
+        variation: ``"static"``, ``"drift"`` or ``"abrupt"`` (see
+            :class:`~torchrl_prorl.envs.base.TaskEnv`).
+        horizon: T, the steps per episode; defaults to ``task.horizon``.
+        seed: seed of the env's draws.
+        params: φ of every episode, a TensorDict of batch ``[E]`` giving each of
+            ``task.physics_parameters``; drawn from Φ if ``None``.
+        initial_state: the initial states ``[E, state_dim]``; drawn from p0 if ``None``.
+        record: keys recorded after every step: ``"state"`` (required), ``"observation"``,
+            ``"params"`` (φ of the step, which moves under drift), ``"action"``.
+        env_kwargs: other keyword arguments of the env (``drift_std``, ``change_step``,
+            ``dtype``, ``device``).
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_right = TensorDictModule(
+        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> result = run_episodes(push_right, CartPole(), episodes=8, horizon=50)
+        >>> result.states.shape, bool((result.returns == result.lengths - 1).all())
+        (torch.Size([8, 50, 4]), True)
+    """
+    _check_episodes(episodes)
+    horizon = _check_horizon(task, horizon)
+    record = _check_record(record)
+    if variation not in VARIATIONS:
+        raise ValueError(f"variation must be one of {VARIATIONS}, got {variation!r}")
+    env = ProbabilisticEnv(
+        task, uncertainty, batch_size=(episodes,), variation=variation, seed=seed, **env_kwargs
+    )
+    needs = policy_transforms(policy) if isinstance(policy, nn.Module) else None
+    if needs is not None:  # a policy with memory: InitTracker and its state's primer
+        env = TransformedEnv(env, needs)
+    given = TensorDict(batch_size=[episodes], device=env.device)
+    if params is not None:
+        _check_params(task, params, episodes)
+        given["params"] = params
+    if initial_state is not None:
+        if initial_state.shape != (episodes, task.state_dim):
+            raise ValueError(
+                f"initial_state must have shape [{episodes}, {task.state_dim}], "
+                f"got {list(initial_state.shape)}"
+            )
+        given["state"] = initial_state
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.reset(given, set_state=initial_state is not None)
+        start = td.select("params", "state").clone()
+        recorder = _Recorder(episodes, env.device)
+        for _ in range(horizon):
+            td = env.step(policy(td))
+            step = TensorDict({k: _recorded(td, k) for k in record}, batch_size=[episodes])
+            recorder.add(td["next", "reward"][..., 0], step, td["next", "done"][..., 0])
+            td = step_mdp(td)
+    return recorder.episodes(start["params"], start["state"])

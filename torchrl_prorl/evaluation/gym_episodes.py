@@ -1,0 +1,286 @@
+"""Episodes of a policy on gymnasium's own env under Φ, and the score of any gymnasium policy."""
+from __future__ import annotations
+
+from functools import partial
+from typing import Any, Callable, Sequence
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from torchrl_prorl.envs import UncertainPhysics
+from torchrl_prorl.envs.gym_bridge import GYM_IDS
+from torchrl_prorl.evaluation.episodes import (
+    Episodes,
+    Policy,
+    _check_episodes,
+    _check_horizon,
+    _check_params,
+    _check_record,
+    _Recorder,
+)
+from torchrl_prorl.evaluation.summary import summarize
+from torchrl_prorl.sampling import PhiSampler
+from torchrl_prorl.tasks import Task, make_task
+from torchrl_prorl.uncertainty import Uncertainty
+
+__all__ = ["run_gym_episodes", "score_policy"]
+
+# what a gymnasium episode can record after every step
+_GYM_RECORD = ("state", "observation", "control", "action")
+
+# gymnasium's batched action for the observations [E, obs_dim] of a step (the first if the flag
+# is set), and the action to record
+_Actor = Callable[[np.ndarray, bool], tuple[Any, torch.Tensor]]
+
+
+def _tensordict_actor(policy: Policy, task: Task, episodes: int) -> _Actor:
+    """A TorchRL policy as an actor: ``"is_init"`` at the first step, and what the policy
+    writes under ``"next"`` (a recurrent state) read back at the root, as ``step_mdp`` does."""
+    spec = task.action_spec((episodes,))
+    carried: TensorDictBase | None = None
+
+    def act(observation: np.ndarray, first: bool) -> tuple[np.ndarray, torch.Tensor]:
+        nonlocal carried
+        td = TensorDict(
+            observation=torch.from_numpy(observation),
+            is_init=torch.full((episodes, 1), first),
+            batch_size=[episodes],
+        )
+        if carried is not None:
+            td.update(carried)
+        td = policy(td)
+        carried = td.get("next", None)
+        return spec.to_numpy(td["action"]), td["action"]
+
+    return act
+
+
+def _gym_episodes(
+    act: _Actor,
+    make_env: Callable[[int], gym.Env],
+    task: Task,
+    uncertainty: Uncertainty | None,
+    *,
+    episodes: int,
+    horizon: int,
+    seed: int,
+    params: TensorDictBase | None,
+    initial_state: torch.Tensor | None,
+    record: Sequence[str],
+) -> Episodes:
+    """One episode on each sub-env of a ``SyncVectorEnv`` of ``make_env(noise_seed)``."""
+    # φ and the initial states as run_episodes' reset draws them with the same seed: φ, p0,
+    # then the first observation's noise, which fixes where the noise seeds below come from
+    sampler = PhiSampler(task, uncertainty, seed=seed)
+    drawn_params = sampler.draw_params((episodes,))
+    drawn_state = sampler.initial_state((episodes,))
+    sampler.draw_observation_noise((episodes,))
+    if params is None:
+        params = drawn_params
+    _check_params(task, params, episodes)
+    if initial_state is None:
+        initial_state = drawn_state
+    # each sub-env draws its noise from its own stream, all fixed by the seed
+    noise_seeds = torch.randint(2**62, (episodes,), generator=sampler.rng).tolist()
+    envs = gym.vector.SyncVectorEnv([partial(make_env, s) for s in noise_seeds])
+    envs.reset()  # a masked reset below needs every sub-env's observation
+    for i in range(episodes):
+        phi = {n: float(params[n][i]) for n in task.physics_parameters}
+        options = {"reset_mask": np.arange(episodes) == i, "params": phi}
+        observation, _ = envs.reset(options={**options, "state": initial_state[i].tolist()})
+    recorder = _Recorder(episodes)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        for t in range(horizon):
+            if not recorder.alive.any():
+                break  # the sub-envs reset themselves: the steps left would be masked out
+            gym_action, action = act(observation, t == 0)
+            observation, _, terminated, truncated, info = envs.step(gym_action)
+            # the paper's reward, of the true state reached under the applied control
+            state = task.wrap(torch.from_numpy(info["state"]))
+            control = torch.from_numpy(info["control"]).unsqueeze(-1)
+            reached = {
+                "state": state,
+                "observation": torch.from_numpy(observation),
+                "control": control,
+                "action": action,
+            }
+            step = TensorDict({k: reached[k] for k in record}, batch_size=[episodes])
+            done = torch.from_numpy(terminated | truncated)
+            recorder.add(task.reward(state, control)[..., 0].to(torch.float32), step, done)
+    envs.close()
+    recorder.pad(horizon)
+    return recorder.episodes(params, initial_state)
+
+
+def run_gym_episodes(
+    policy: Policy,
+    task: Task,
+    uncertainty: Uncertainty | None = None,
+    *,
+    episodes: int = 100,
+    horizon: int | None = None,
+    seed: int = 0,
+    params: TensorDictBase | None = None,
+    initial_state: torch.Tensor | None = None,
+    record: Sequence[str] = ("state",),
+    **env_kwargs: Any,
+) -> Episodes:
+    """Runs ``episodes`` episodes of ``policy`` as one batch on gymnasium's own env.
+
+    Each episode has its own sub-env of a ``gymnasium.vector.SyncVectorEnv``, gymnasium's
+    ``task.gym_id`` wrapped in :class:`~torchrl_prorl.envs.gym_bridge.UncertainPhysics` (φ
+    applied, the noise model of the exact simulator) and truncated at ``horizon``; the policy
+    sees the ``[E, observation_dim]`` observations of all sub-envs in one call per step. Every
+    episode starts from a reset that sets its φ and initial state. Unless given, those are drawn
+    as :func:`run_episodes` draws them with the same ``seed`` and ``episodes``, so both runs
+    meet the same φ and initial states; the noise differs (each sub-env draws its own, from a
+    seed drawn from ``seed``). The reward is the paper's, ``task.reward`` of the true state
+    reached under the applied control (gymnasium's own differs: CartPole's is 1 on the failing
+    step too), so the result reads exactly as :func:`run_episodes`'s.
+
+    A policy with memory works as on a TorchRL env: it sees ``"is_init"`` (True at the first
+    step) and, at the root, what it wrote under ``"next"`` on the previous step.
+
+    Args:
+        policy: as in :func:`run_episodes`; it sees the batch ``[E]`` of observations.
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        episodes: the number of episodes.
+        horizon: the steps per episode; defaults to ``task.horizon``.
+        seed: seed of the φ, initial-state and noise draws.
+        params: φ of every episode, as in :func:`run_episodes`.
+        initial_state: the initial states ``[E, state_dim]``.
+        record: keys recorded after every step: ``"state"`` (required),
+            ``"observation"``, ``"control"`` (the applied control, noise included),
+            ``"action"`` (the policy's).
+        env_kwargs: other keyword arguments of
+            :class:`~torchrl_prorl.envs.gym_bridge.UncertainPhysics` (``variation``,
+            ``drift_std``, ``change_step``).
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.evaluation import run_episodes
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_right = TensorDictModule(
+        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> exact = run_episodes(push_right, CartPole(), episodes=3, seed=1)
+        >>> gym = run_gym_episodes(push_right, CartPole(), episodes=3, seed=1)
+        >>> torch.equal(gym.params["masscart"], exact.params["masscart"])
+        True
+    """
+    _check_episodes(episodes)
+    horizon = _check_horizon(task, horizon)
+    record = _check_gym_record(record)
+
+    def make_env(noise_seed: int) -> gym.Env:
+        env = gym.make(task.gym_id, max_episode_steps=horizon, disable_env_checker=True)
+        return UncertainPhysics(env, task, uncertainty, seed=noise_seed, **env_kwargs)
+
+    return _gym_episodes(
+        _tensordict_actor(policy, task, episodes),
+        make_env,
+        task,
+        uncertainty,
+        episodes=episodes,
+        horizon=horizon,
+        seed=seed,
+        params=params,
+        initial_state=initial_state,
+        record=record,
+    )
+
+
+def _check_gym_record(record: Sequence[str]) -> tuple[str, ...]:
+    record = _check_record(record)
+    unknown = [k for k in record if k not in _GYM_RECORD]
+    if unknown:
+        raise ValueError(
+            f"record keys {unknown} are not recorded on gymnasium; allowed: {_GYM_RECORD}"
+        )
+    return record
+
+
+
+def score_policy(
+    policy: Callable[[np.ndarray], Any],
+    env_id: str,
+    *,
+    episodes: int = 100,
+    horizon: int | None = None,
+    seed: int = 0,
+    batched: bool = False,
+    confidence: float = 0.95,
+    **env_kwargs: Any,
+) -> dict[str, float]:
+    """Scores any gymnasium policy under Φ as this package's validation scores its own.
+
+    Runs ``episodes`` episodes, one on each sub-env of a ``SyncVectorEnv`` of
+    ``gym.make(env_id, **env_kwargs)``, with the φ and initial states that
+    :func:`run_episodes` draws with the same ``seed`` (as :func:`run_gym_episodes` does), and
+    returns their :func:`summarize`: ``success_rate``, ``success_lower`` (the Clopper-Pearson
+    bound at ``confidence``), the return's mean, std, 5th percentile, min and max and, for
+    Pendulum, the steps to the first maximum reward and to stabilisation (mean, median, 95th
+    percentile). Success and return use the paper's reward, not gymnasium's.
+
+    Args:
+        policy: maps an observation (a float32 array) to an action of the env's action space
+            (CartPole: 0 or 1; Pendulum: a torque array of shape ``(1,)``). With
+            ``batched=True`` it maps the ``[episodes, observation_dim]`` observations of a
+            step to a batch of actions instead, in one call.
+        env_id: one of :data:`~torchrl_prorl.envs.gym_bridge.GYM_IDS`, e.g.
+            ``"torchrl_prorl/Pendulum-v1"``.
+
+    Keyword Args:
+        episodes: the number of episodes (realizations of Φ).
+        horizon: the steps per episode; defaults to the task's (200).
+        seed: seed of the φ, initial-state and noise draws.
+        batched: whether ``policy`` takes the whole batch of observations.
+        confidence: the confidence of ``success_lower``.
+        env_kwargs: the keyword arguments of the id: ``uncertainty`` (Φ), ``variation``
+            (``"static"``, ``"drift"``, ``"abrupt"``), ``drift_std``, ``change_step``.
+
+    Examples:
+        >>> def balance(obs):  # push towards the side the pole leans to
+        ...     return int(obs[2] + 0.5 * obs[3] > 0)
+        >>> scores = score_policy(balance, "torchrl_prorl/CartPole-v1", episodes=20)
+        >>> scores["episodes"], 0.0 <= scores["success_lower"] <= scores["success_rate"]
+        (20, True)
+    """
+    if env_id not in GYM_IDS:
+        raise ValueError(f"env_id must be one of {sorted(GYM_IDS)}, got {env_id!r}")
+    _check_episodes(episodes)
+    task = make_task(GYM_IDS[env_id])
+    horizon = _check_horizon(task, horizon)
+
+    def make_env(noise_seed: int) -> gym.Env:
+        return gym.make(env_id, max_episode_steps=horizon, seed=noise_seed, **env_kwargs)
+
+    def act(observation: np.ndarray, first: bool) -> tuple[Any, torch.Tensor]:
+        if batched:
+            action = np.asarray(policy(observation))
+        else:
+            action = np.stack([np.asarray(policy(o)) for o in observation])
+        return action, torch.as_tensor(action)
+
+    result = _gym_episodes(
+        act,
+        make_env,
+        task,
+        env_kwargs.get("uncertainty"),
+        episodes=episodes,
+        horizon=horizon,
+        seed=seed,
+        params=None,
+        initial_state=None,
+        record=("state",),
+    )
+    return summarize(result, task, confidence=confidence)

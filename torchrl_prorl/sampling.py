@@ -1,0 +1,164 @@
+"""The Φ sampler: a task's uncertainty split by kind, drawn with one generator, varied in time.
+
+Every part that draws from Φ uses it, so that they split Φ the same way and draw in the same
+order: the envs (:class:`~torchrl_prorl.envs.base.TaskEnv`), the data sources
+(:class:`~torchrl_prorl.data.TransitionSource`), the gymnasium bridge and the evaluation.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+
+from torchrl_prorl.tasks import Task
+from torchrl_prorl.uncertainty import Kind, Uncertainty
+
+__all__ = ["PhiSampler", "VARIATIONS"]
+
+#: How φ may change within an episode (see :class:`PhiSampler`'s ``variation``).
+VARIATIONS = ("static", "drift", "abrupt")
+
+
+class PhiSampler:
+    """Draws φ, control noise and observation noise from a task's Φ with one generator.
+
+    Φ is split by kind: the physics parameters the task's step reads (physical and
+    environmental, :attr:`dynamics`), the noise added to the applied control
+    (:attr:`control`) and the measurement noise of the observed coordinates
+    (:attr:`observation`). Every draw uses :attr:`rng`, in the order of the calls.
+
+    Args:
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        variation: how :meth:`vary` moves φ within an episode: ``"static"`` (fixed),
+            ``"drift"`` (a random walk of ``drift_std`` σ per step, clipped to each parameter's
+            interval) or ``"abrupt"`` (φ redrawn from Φ once, at step ``change_step``).
+        drift_std: random-walk step in units of each parameter's std.
+        change_step: the step of the abrupt change.
+        dtype: floating dtype of the draws.
+        device: torch device of the draws.
+        seed: seed of :attr:`rng`; ``None`` draws one from torch's global generator.
+
+    Attributes:
+        dynamics, control, observation: the parts of Φ, each an
+            :class:`~torchrl_prorl.Uncertainty`.
+        rng: the generator of every draw.
+
+    Examples:
+        >>> from torchrl_prorl.sampling import PhiSampler
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> sampler = PhiSampler(Pendulum(), variation="drift", seed=0)
+        >>> phi = sampler.draw_params((3,))
+        >>> sorted(phi.keys()), sampler.draw_control_noise((3,)).shape
+        (['g', 'l', 'm'], torch.Size([3]))
+        >>> moved = sampler.vary(phi, torch.zeros(3, 1, dtype=torch.int64))
+        >>> bool((moved["m"] != phi["m"]).all())
+        True
+    """
+
+    def __init__(
+        self,
+        task: Task,
+        uncertainty: Uncertainty | None = None,
+        *,
+        variation: str = "static",
+        drift_std: float = 0.05,
+        change_step: int = 100,
+        dtype: torch.dtype = torch.float32,
+        device=None,
+        seed: int | None = None,
+    ) -> None:
+        uncertainty = uncertainty if uncertainty is not None else task.default_uncertainty()
+        if not isinstance(uncertainty, Uncertainty):
+            raise TypeError(f"uncertainty must be an Uncertainty, got {type(uncertainty).__name__}")
+        task.check_uncertainty(uncertainty)
+        if variation not in VARIATIONS:
+            raise ValueError(f"variation must be one of {VARIATIONS}, got {variation!r}")
+        if drift_std < 0:
+            raise ValueError(f"drift_std must be >= 0, got {drift_std}")
+        if change_step < 0:
+            raise ValueError(f"change_step must be >= 0, got {change_step}")
+        if dtype not in (torch.float32, torch.float64):
+            raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
+        self.task = task
+        self.uncertainty = uncertainty
+        self.variation = variation
+        self.drift_std = float(drift_std)
+        self.change_step = int(change_step)
+        self.dtype = dtype
+        self.device = device
+        self.dynamics = Uncertainty(uncertainty[n] for n in task.physics_parameters)
+        self.control = Uncertainty([uncertainty[task.control_noise]])
+        self.observation = uncertainty.select(Kind.OBSERVATION)
+        dists = [p.distribution for p in self.dynamics.parameters.values()]
+        self._std = torch.tensor([d.std for d in dists], dtype=dtype, device=device)
+        self._low = torch.tensor([d.low for d in dists], dtype=dtype, device=device)
+        self._high = torch.tensor([d.high for d in dists], dtype=dtype, device=device)
+        if seed is None:
+            seed = int(torch.empty((), dtype=torch.int64).random_().item())
+        self.manual_seed(seed)
+
+    def manual_seed(self, seed: int | None) -> None:
+        """Starts :attr:`rng` afresh from ``seed`` (``None``: 0)."""
+        self.rng = torch.Generator(device=self.device)
+        self.rng.manual_seed(int(seed) if seed is not None else 0)
+
+    # -- draws ------------------------------------------------------------------------------
+
+    def _draw(self, phi: Uncertainty, shape: Sequence[int]) -> TensorDict:
+        return phi.sample(shape, generator=self.rng, dtype=self.dtype, device=self.device)
+
+    def draw_params(self, shape: Sequence[int]) -> TensorDict:
+        """Draws the physics parameters φ, a TensorDict of batch ``shape``."""
+        return self._draw(self.dynamics, shape)
+
+    def draw_control_noise(self, shape: Sequence[int]) -> torch.Tensor:
+        """Draws the noise added to the applied control, a tensor of ``shape``."""
+        return self._draw(self.control, shape)[self.task.control_noise]
+
+    def draw_observation_noise(self, shape: Sequence[int]) -> TensorDict:
+        """Draws the measurement noise of every observed state coordinate."""
+        return self._draw(self.observation, shape)
+
+    def initial_state(self, shape: Sequence[int]) -> torch.Tensor:
+        """Draws states from the task's p0 with :attr:`rng`."""
+        return self.task.initial_state(shape, generator=self.rng, dtype=self.dtype, device=self.device)
+
+    # -- φ as one tensor, and its moves -----------------------------------------------------
+
+    def stack(self, params: TensorDictBase) -> torch.Tensor:
+        """φ as one tensor ``[*batch, len(task.physics_parameters)]``."""
+        return torch.stack([params[n] for n in self.task.physics_parameters], -1)
+
+    def unstack(self, values: torch.Tensor, batch_size: Sequence[int]) -> TensorDict:
+        """The inverse of :meth:`stack`."""
+        return TensorDict(
+            dict(zip(self.task.physics_parameters, values.unbind(-1))), batch_size=batch_size
+        )
+
+    def perturb(self, values: torch.Tensor, scale: float) -> torch.Tensor:
+        """``values`` (:meth:`stack`'s) plus Gaussian steps of ``scale`` σ of each parameter,
+        clipped to Φ's intervals."""
+        step = torch.randn(values.shape, generator=self.rng, dtype=self.dtype, device=self.device)
+        return torch.minimum(torch.maximum(values + scale * self._std * step, self._low), self._high)
+
+    def vary(self, params: TensorDictBase, t: torch.Tensor) -> TensorDictBase:
+        """φ for the coming step ``t`` (``[*batch, 1]``) under :attr:`variation`."""
+        if self.variation == "static":
+            return params
+        values = self.stack(params)
+        if self.variation == "drift":
+            values = self.perturb(values, self.drift_std)
+        else:
+            fresh = self.stack(self.draw_params(values.shape[:-1]))
+            values = torch.where(t == self.change_step, fresh, values)
+        return self.unstack(values, params.batch_size)
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(task={self.task!r}, variation={self.variation!r}, "
+            f"dtype={self.dtype})"
+        )
