@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 from tensordict import TensorDict
-from torchrl.data import LazyTensorStorage, ReplayBuffer, Unbounded
+from torchrl.data import Composite, LazyTensorStorage, ReplayBuffer, Unbounded
 from torchrl.envs import RewardSum, StepCounter, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
@@ -346,3 +346,32 @@ def test_reward_shaping_names_what_it_reads():
     td = TensorDict(reward=torch.ones(2, 1), task_reward=torch.tensor([[0.0], [float("nan")]]), batch_size=[2])
     with pytest.raises(ValueError, match=r"'task_reward' must be finite, got \[nan\]"):
         shaping(td)
+
+
+def test_reward_key_is_resolved_from_the_parent_env():
+    from torchrl.envs import Compose, RenameTransform
+
+    base = ProbabilisticEnv(CartPole(), batch_size=(3,), num_realizations=8, seed=0)
+    rel = ReliabilityTransform(1.0)
+    assert rel.reward_key == "reward"  # no parent yet
+    env = TransformedEnv(
+        base, Compose(RenameTransform(["reward"], ["score"], create_copy=False), rel, RewardSum())
+    )
+    assert rel.reward_key == "score" and env.reward_keys == ["score"]
+    check_env_specs(env)
+    td = env.rollout(4)
+    assert "reward" not in td["next"].keys()
+    score = td["next", "score"]
+    assert ((score >= 0) & (score <= 1)).all() and score.dtype == torch.float32
+    # the task reward kept beside it is the chosen realization's, 0 or 1 for CartPole
+    assert set(td["next", "task_reward"].unique().tolist()) <= {0.0, 1.0}
+
+
+def test_reward_key_given_and_ambiguous():
+    spec = Composite(
+        a=Unbounded(shape=(2, 1)), b=Unbounded(shape=(2, 1)), shape=(2,)
+    )
+    with pytest.raises(KeyError, match="pass reward_key"):
+        ReliabilityTransform(1.0).transform_reward_spec(spec.clone())
+    out = ReliabilityTransform(1.0, reward_key="b").transform_reward_spec(spec.clone())
+    assert set(out.keys()) == {"a", "b"}

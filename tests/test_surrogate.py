@@ -48,6 +48,7 @@ def test_check_env_specs(model, batch_size, num_realizations, hold):
     td = _rollout(env)
     assert td["next", "surrogate_nonfinite"].shape == (*batch_size, 5, 1)
     assert not td["next", "surrogate_nonfinite"].any() and env.nonfinite_count == 0
+    assert env.is_surrogate
     if num_realizations is not None:
         rz = td["next", "realizations", "state"]
         assert rz.shape == (*batch_size, 5, num_realizations, model.task.state_dim)

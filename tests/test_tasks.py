@@ -451,3 +451,63 @@ def test_a_nonfinite_state_is_a_failure(task):
     if task.discrete:  # the paper's reward: 0 for a failure state, not 1
         u = torch.zeros(3, 1)
         assert task.reward(state, u)[:, 0].tolist() == [0.0, 0.0, 1.0]
+
+
+# -- what evaluation, maps, plots and controllers read from the task -------------------------
+
+
+def test_cartpole_success_is_a_return_of_195_of_200_scaled_to_the_horizon():
+    task = CartPole()
+    rewards = torch.zeros(3, 200)
+    rewards[0, :195] = 1
+    rewards[1, :194] = 1
+    states = torch.zeros(3, 200, 4)
+    assert task.success(states, rewards).tolist() == [True, False, False]
+    assert task.success_return(100) == 97.5
+    returns = torch.tensor([[200.0, 190.0], [195.0, 194.0]])  # cell means 195 and 194.5
+    assert task.map_passes(returns, returns > 0, 200).tolist() == [True, False]
+
+
+def test_pendulum_success_holds_the_target_from_half_the_horizon():
+    task = Pendulum()
+    states = torch.zeros(3, 200, 2)
+    states[1, :101, 0] = 1.0  # upright only from step 101: too late
+    states[2, 150, 0] = 2 * math.pi  # wraps to upright: still inside
+    assert task.success(states, torch.zeros(3, 200)).tolist() == [True, False, True]
+    assert task.in_target(torch.tensor([[0.099, 0.0], [-0.101, 0.0]])).tolist() == [True, False]
+    assert task.success_return(200) is None
+    ok = torch.tensor([[True, True], [True, False]])
+    assert task.map_passes(torch.zeros(2, 2), ok, 200).tolist() == [True, False]
+
+
+def test_state_estimates_and_actions_for_a_control():
+    cp, pd = CartPole(), Pendulum()
+    theta = torch.tensor([0.3, -2.0])
+    state = torch.stack((theta, torch.tensor([1.0, -4.0])), -1)
+    assert torch.allclose(pd.estimate_state(pd.observe_clean(state)), state)
+    assert torch.equal(cp.action_for(torch.tensor([[-0.1], [2.0]])), torch.tensor([[1, 0], [0, 1]]))
+    assert pd.action_for(torch.tensor([[-5.0], [1.0]])).tolist() == [[-2.0], [1.0]]
+    for task in (cp, pd):
+        action = task.action_for(torch.ones(3, 1))
+        task.check_action(action)  # in the format of the task's action spec
+
+
+def test_labels_and_default_maps_come_from_the_task():
+    assert CartPole().label("gravity") == "gravity [m/s²]" and CartPole().label("t") == "t"
+    for task in (CartPole(), Pendulum()):
+        for pair in task.reward_maps:
+            assert set(pair) <= set(task.physics_parameters)
+
+
+def test_a_task_without_the_optional_rules_says_which_one_is_missing():
+    class Bare(Pendulum):
+        name = "bare"
+
+    for method in ("success", "in_target", "estimate_state", "pump_control"):
+        setattr(Bare, method, getattr(__import__("torchrl_prorl").Task, method))
+    bare = Bare()
+    assert not bare.provides("success") and Pendulum().provides("success")
+    with pytest.raises(NotImplementedError, match=r"'bare' \(Bare\) defines no success rule"):
+        bare.success(torch.zeros(1, 2, 2), torch.zeros(1, 2))
+    with pytest.raises(NotImplementedError, match="Task.estimate_state"):
+        bare.estimate_state(torch.zeros(1, 3))

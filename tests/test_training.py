@@ -7,12 +7,12 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.collectors import Collector
-from torchrl.envs import RewardSum, StepCounter, TransformedEnv
+from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
-from torchrl_prorl import ProbabilisticEnv
+from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform
 from torchrl_prorl.policy import make_actor_critic, policy_transforms
 from torchrl_prorl.tasks import CartPole, Pendulum
-from torchrl_prorl.training import PPO, collect, worst_episodes
+from torchrl_prorl.training import PPO, collect, env_generators, worst_episodes
 
 
 def _batch(done: torch.Tensor, reward: torch.Tensor) -> TensorDict:
@@ -135,3 +135,14 @@ def test_update_trains_a_history_actor_on_its_stored_windows():
     before = [p.detach().clone() for p in actor.parameters()]
     ppo.update(batch)
     assert any(not torch.equal(a, p) for a, p in zip(before, actor.parameters()))
+
+
+def test_env_generators_finds_the_env_and_transform_generators_by_name():
+    base = ProbabilisticEnv(CartPole(), batch_size=(2,), num_realizations=4, seed=0)
+    rel = ReliabilityTransform(1.0, seed=0)
+    # the reliability transform need not come first
+    env = TransformedEnv(base, Compose(StepCounter(10), rel, RewardSum()))
+    found = env_generators(env)
+    assert len(found) == 2 and found[0] is base.rng and found[1] is rel.generator
+    assert env_generators(base) == (base.rng,)
+    assert not base.is_surrogate

@@ -17,6 +17,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from torch import nn
 
+from torchrl_prorl import keys
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
 
@@ -173,7 +174,7 @@ class _SwingUp(nn.Module):
 
 
 def _module(core: nn.Module, oracle: bool) -> TensorDictModule:
-    in_keys = ["observation", "params"] if oracle else ["observation"]
+    in_keys = [keys.OBSERVATION, keys.PARAMS] if oracle else [keys.OBSERVATION]
     return TensorDictModule(core, in_keys=in_keys, out_keys=["action"])
 
 

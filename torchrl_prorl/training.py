@@ -11,14 +11,23 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torch import nn
-from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
+from torchrl.envs import Compose, EnvBase, ExplorationType, TransformedEnv, set_exploration_type
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from torchrl_prorl._io import atomic_torch_save, checked_torch_load
 from torchrl_prorl.policy import probabilistic_actor
 
-__all__ = ["PPO", "collect", "worst_episodes", "save_checkpoint", "load_checkpoint", "rng_state", "set_rng_state"]
+__all__ = [
+    "PPO",
+    "collect",
+    "worst_episodes",
+    "save_checkpoint",
+    "load_checkpoint",
+    "env_generators",
+    "rng_state",
+    "set_rng_state",
+]
 
 
 def collect(
@@ -257,6 +266,31 @@ def worst_episodes(batch: TensorDictBase, epsilon: float) -> torch.Tensor:
     keep = max(1, math.ceil(epsilon * candidates.numel() - 1e-9))
     worst = candidates[torch.argsort(returns[candidates], stable=True)[:keep]]
     return torch.isin(ids, worst)
+
+
+def env_generators(env: EnvBase) -> tuple[torch.Generator, ...]:
+    """The generators of an env's own draws, whose states a checkpoint keeps: the base env's
+    ``rng`` (a :class:`~torchrl_prorl.envs.base.TaskEnv`'s), then the ``generator`` of each
+    transform that has one (a :class:`~torchrl_prorl.ReliabilityTransform`'s), in order.
+
+    Examples:
+        >>> from torchrl.envs import Compose, RewardSum, TransformedEnv
+        >>> from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> base = ProbabilisticEnv(CartPole(), batch_size=(2,), num_realizations=4, seed=0)
+        >>> rel = ReliabilityTransform(1.0, seed=0)
+        >>> env = TransformedEnv(base, Compose(rel, RewardSum()))
+        >>> env_generators(env) == (base.rng, rel.generator)
+        True
+    """
+    base = env.base_env if isinstance(env, TransformedEnv) else env
+    found = [base.rng] if isinstance(getattr(base, "rng", None), torch.Generator) else []
+    if isinstance(env, TransformedEnv):
+        transforms = env.transform if isinstance(env.transform, Compose) else [env.transform]
+        found += [
+            t.generator for t in transforms if isinstance(getattr(t, "generator", None), torch.Generator)
+        ]
+    return tuple(found)
 
 
 def rng_state(*generators: torch.Generator) -> dict[str, Any]:

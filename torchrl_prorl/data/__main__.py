@@ -24,7 +24,7 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
         prog="python -m torchrl_prorl.data",
         description="Generate a one-step transition dataset of a task's exact physics under Φ.",
     )
-    parser.add_argument("--task", choices=sorted(TASKS), default="cartpole")
+    parser.add_argument("--task", choices=sorted(TASKS), required=True)
     parser.add_argument("--source", choices=sorted(SOURCES), default="lhs",
                         help="Latin hypercube (default) or random-policy rollouts")
     parser.add_argument("--n", type=int, default=20000, help="number of transitions")

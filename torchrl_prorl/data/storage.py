@@ -31,6 +31,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyTensorStorage, ReplayBuffer, TensorStorage
 
+from torchrl_prorl import keys
 from torchrl_prorl.sampling import PhiSampler
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
@@ -55,11 +56,11 @@ logger = logging.getLogger(__name__)
 FORMAT_VERSION = 1
 #: The keys every transition holds, as sources produce them and datasets store them.
 TRANSITION_KEYS = (
-    "state",
+    keys.STATE,
     "action",
-    "control",
-    "params",
-    ("next", "state"),
+    keys.CONTROL,
+    keys.PARAMS,
+    ("next", keys.STATE),
     ("next", "reward"),
     ("next", "terminated"),
 )

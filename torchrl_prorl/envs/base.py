@@ -9,6 +9,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from torchrl_prorl import keys
 from torchrl_prorl.sampling import VARIATIONS, PhiSampler
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.tasks.base import check_finite
@@ -86,6 +87,8 @@ class TaskEnv(EnvBase):
 
     batch_locked = True
     _supports_set_state = True
+    #: whether the transition is a learned model's (:class:`~torchrl_prorl.SurrogateEnv`)
+    is_surrogate = False
 
     def __init__(
         self,
@@ -169,12 +172,12 @@ class TaskEnv(EnvBase):
             device=dev,
         )
         observation = state.clone()
-        observation["observation"] = Unbounded(
+        observation[keys.OBSERVATION] = Unbounded(
             shape=(*B, self.task.observation_dim), dtype=dt, device=dev
         )
         if self.num_realizations is not None:
             K = (*B, self.num_realizations)
-            observation["realizations"] = Composite(
+            observation[keys.REALIZATIONS] = Composite(
                 state=Unbounded(shape=(*K, self.task.state_dim), dtype=dt, device=dev),
                 observation=Unbounded(shape=(*K, self.task.observation_dim), dtype=dt, device=dev),
                 reward=Unbounded(shape=(*K, 1), dtype=dt, device=dev),
@@ -183,8 +186,8 @@ class TaskEnv(EnvBase):
                 device=dev,
             )
             if self.hold_realizations:
-                state["realization_params"] = params_spec(K)
-                observation["realization_params"] = params_spec(K)
+                state[keys.REALIZATION_PARAMS] = params_spec(K)
+                observation[keys.REALIZATION_PARAMS] = params_spec(K)
         self.observation_spec = observation
         self.state_spec = state
         self.action_spec = self.task.action_spec(B).to(dev)
@@ -259,7 +262,7 @@ class TaskEnv(EnvBase):
         return realizations, valid
 
     def _check_step_input(self, tensordict: TensorDictBase) -> None:
-        missing = [k for k in ("state", "params", "t", "action") if k not in tensordict.keys()]
+        missing = [k for k in (keys.STATE, keys.PARAMS, keys.STEP, "action") if k not in tensordict.keys()]
         if missing:
             raise KeyError(
                 f"{type(self).__name__}.step needs the entries 'state', 'params', 't' (written by "
@@ -268,11 +271,11 @@ class TaskEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         self._check_step_input(tensordict)
-        state, action = tensordict["state"], tensordict["action"]
+        state, action = tensordict[keys.STATE], tensordict["action"]
         self.task.check_state(state)
-        t = tensordict["t"]
+        t = tensordict[keys.STEP]
         phi = self.phi_sampler
-        params = phi.vary(tensordict["params"], t)
+        params = phi.vary(tensordict[keys.PARAMS], t)
         control = self.task.control(action, phi.draw_control_noise(state.shape[:-1]))
         next_state, valid = self._transition(state, control, params)
         observation_noise = phi.draw_observation_noise(state.shape[:-1])
@@ -290,12 +293,12 @@ class TaskEnv(EnvBase):
         )
         realized = None
         if self.num_realizations is not None:
-            held = tensordict.get("realization_params", None) if self.hold_realizations else None
-            out["realizations"], realized = self._realizations(
+            held = tensordict.get(keys.REALIZATION_PARAMS, None) if self.hold_realizations else None
+            out[keys.REALIZATIONS], realized = self._realizations(
                 state, action, held, params, observation_noise
             )
             if held is not None:
-                out["realization_params"] = held
+                out[keys.REALIZATION_PARAMS] = held
         self._flag_invalid(out, valid, realized)
         return out
 
@@ -314,13 +317,13 @@ class TaskEnv(EnvBase):
 
     def _initial(self, given: TensorDictBase, B, set_state: bool) -> TensorDictBase:
         B = torch.Size(B)
-        if "params" in given.keys():
-            self.task.check_params(given["params"], "reset params")
-            params = given["params"].select(*self.task.physics_parameters).to(self.dtype).clone()
+        if keys.PARAMS in given.keys():
+            self.task.check_params(given[keys.PARAMS], "reset params")
+            params = given[keys.PARAMS].select(*self.task.physics_parameters).to(self.dtype).clone()
         else:
             params = self.phi_sampler.draw_params(B)
-        if set_state and "state" in given.keys():
-            state = given["state"].to(self.dtype).clone()
+        if set_state and keys.STATE in given.keys():
+            state = given[keys.STATE].to(self.dtype).clone()
             self.task.check_state(state)
             check_finite(state, "the state given to reset(set_state=True)")
         else:
@@ -339,7 +342,7 @@ class TaskEnv(EnvBase):
             shape = (*B, self.num_realizations)
             zeros = torch.zeros(*shape, 1, dtype=self.dtype, device=self.device)
             rz_state = state.unsqueeze(-2).expand(*shape, state.shape[-1]).clone()
-            out["realizations"] = TensorDict(
+            out[keys.REALIZATIONS] = TensorDict(
                 state=rz_state,
                 observation=self.task.observe_clean(rz_state),
                 reward=zeros,
@@ -347,5 +350,5 @@ class TaskEnv(EnvBase):
                 batch_size=shape,
             )
             if self.hold_realizations:
-                out["realization_params"] = self.phi_sampler.draw_params(shape)
+                out[keys.REALIZATION_PARAMS] = self.phi_sampler.draw_params(shape)
         return out

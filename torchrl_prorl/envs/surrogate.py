@@ -8,6 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Categorical
 
+from torchrl_prorl import keys
 from torchrl_prorl.envs.base import TaskEnv, Transition
 from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.uncertainty import Uncertainty
@@ -16,7 +17,7 @@ __all__ = ["SurrogateEnv"]
 
 logger = logging.getLogger(__name__)
 
-NONFINITE_KEY = "surrogate_nonfinite"
+NONFINITE_KEY = keys.SURROGATE_NONFINITE
 
 
 class SurrogateEnv(TaskEnv):
@@ -50,6 +51,8 @@ class SurrogateEnv(TaskEnv):
 
     Attributes:
         nonfinite_count: non-finite predicted rows so far (steps and realizations).
+        is_surrogate: ``True`` (``False`` on the exact env): what a recipe reads to tell the
+            two apart.
 
     Examples:
         >>> from torchrl.envs.utils import check_env_specs
@@ -63,6 +66,8 @@ class SurrogateEnv(TaskEnv):
         >>> td["next", "realizations", "state"].shape, env.nonfinite_count
         (torch.Size([8, 5, 16, 2]), 0)
     """
+
+    is_surrogate = True
 
     def __init__(
         self, model: DynamicsModel, uncertainty: Uncertainty | None = None, **kwargs: Any
@@ -118,7 +123,7 @@ class SurrogateEnv(TaskEnv):
     ) -> None:
         flagged = self._fail(td, valid)
         if realized is not None:
-            flagged = flagged | self._fail(td["realizations"], realized).any(-2)
+            flagged = flagged | self._fail(td[keys.REALIZATIONS], realized).any(-2)
         td[NONFINITE_KEY] = flagged
 
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:

@@ -17,6 +17,7 @@ from torch import nn
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
+from torchrl_prorl import keys
 from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
 from torchrl_prorl.policy import policy_transforms
 from torchrl_prorl.tasks import Task
@@ -69,7 +70,7 @@ class Episodes:
     @property
     def states(self) -> torch.Tensor:
         """The state reached by every step, ``[E, T, state_dim]``."""
-        return self.trajectory["state"]
+        return self.trajectory[keys.STATE]
 
     @property
     def episodes(self) -> int:
@@ -105,7 +106,7 @@ def _episodes(
 
 def _check_record(record: Sequence[str]) -> tuple[str, ...]:
     record = tuple(record)
-    if "state" not in record:
+    if keys.STATE not in record:
         raise ValueError(f"record must include 'state' (success is judged on it), got {record}")
     return record
 
@@ -192,7 +193,7 @@ def run_episodes(
     seed: int = 0,
     params: TensorDictBase | None = None,
     initial_state: torch.Tensor | None = None,
-    record: Sequence[str] = ("state",),
+    record: Sequence[str] = (keys.STATE,),
     **env_kwargs: Any,
 ) -> Episodes:
     """Runs ``episodes`` episodes of ``policy`` as one batch on the exact simulator.
@@ -250,21 +251,21 @@ def run_episodes(
     given = TensorDict(batch_size=[episodes], device=env.device)
     if params is not None:
         _check_params(task, params, episodes)
-        given["params"] = params
+        given[keys.PARAMS] = params
     if initial_state is not None:
         if initial_state.shape != (episodes, task.state_dim):
             raise ValueError(
                 f"initial_state must have shape [{episodes}, {task.state_dim}], "
                 f"got {list(initial_state.shape)}"
             )
-        given["state"] = initial_state
+        given[keys.STATE] = initial_state
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         td = env.reset(given, set_state=initial_state is not None)
-        start = td.select("params", "state").clone()
+        start = td.select(keys.PARAMS, keys.STATE).clone()
         recorder = _Recorder(episodes, env.device)
         for _ in range(horizon):
             td = env.step(policy(td))
             step = TensorDict({k: _recorded(td, k) for k in record}, batch_size=[episodes])
             recorder.add(td["next", "reward"][..., 0], step, td["next", "done"][..., 0])
             td = step_mdp(td)
-    return recorder.episodes(start["params"], start["state"])
+    return recorder.episodes(start[keys.PARAMS], start[keys.STATE])

@@ -10,6 +10,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from torchrl_prorl import keys
 from torchrl_prorl.envs import UncertainPhysics
 from torchrl_prorl.envs.gym_bridge import GYM_IDS
 from torchrl_prorl.evaluation.episodes import (
@@ -29,7 +30,7 @@ from torchrl_prorl.uncertainty import Uncertainty
 __all__ = ["run_gym_episodes", "score_policy"]
 
 # what a gymnasium episode can record after every step
-_GYM_RECORD = ("state", "observation", "control", "action")
+_GYM_RECORD = (keys.STATE, keys.OBSERVATION, keys.CONTROL, "action")
 
 # gymnasium's batched action for the observations [E, obs_dim] of a step (the first if the flag
 # is set), and the action to record
@@ -102,9 +103,9 @@ def _gym_episodes(
             state = task.wrap(torch.from_numpy(info["state"]))
             control = torch.from_numpy(info["control"]).unsqueeze(-1)
             reached = {
-                "state": state,
-                "observation": torch.from_numpy(observation),
-                "control": control,
+                keys.STATE: state,
+                keys.OBSERVATION: torch.from_numpy(observation),
+                keys.CONTROL: control,
                 "action": action,
             }
             step = TensorDict({k: reached[k] for k in record}, batch_size=[episodes])
@@ -125,7 +126,7 @@ def run_gym_episodes(
     seed: int = 0,
     params: TensorDictBase | None = None,
     initial_state: torch.Tensor | None = None,
-    record: Sequence[str] = ("state",),
+    record: Sequence[str] = (keys.STATE,),
     **env_kwargs: Any,
 ) -> Episodes:
     """Runs ``episodes`` episodes of ``policy`` as one batch on gymnasium's own env.
@@ -281,6 +282,6 @@ def score_policy(
         seed=seed,
         params=None,
         initial_state=None,
-        record=("state",),
+        record=(keys.STATE,),
     )
     return summarize(result, task, confidence=confidence)

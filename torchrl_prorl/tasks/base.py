@@ -186,7 +186,7 @@ class Task(ABC):
                 end its last state repeats).
             rewards: the counted reward of every step, ``[E, T]`` (0 after the end).
         """
-        raise self._lacks("success", "a success rule")
+        raise self._lacks("success", "success rule")
 
     def success_return(self, horizon: int) -> float | None:
         """The return at or above which an episode of ``horizon`` steps succeeds, or ``None``
@@ -202,38 +202,38 @@ class Task(ABC):
 
     def in_target(self, state: torch.Tensor) -> torch.Tensor:
         """Whether each state lies in the target set of :attr:`target`, ``[*batch]`` bool."""
-        raise self._lacks("in_target", "a target set")
+        raise self._lacks("in_target", "target set")
 
     def estimate_state(self, observation: torch.Tensor) -> torch.Tensor:
         """The state a controller estimates from an observation (the measurement inverted)."""
-        raise self._lacks("estimate_state", "an observation -> state estimate")
+        raise self._lacks("estimate_state", "observation -> state estimate")
 
     def action_for(self, control: torch.Tensor) -> torch.Tensor:
         """The action, in :meth:`action_spec`'s format, that applies the control nearest to a
         desired ``control`` ``[*batch, 1]``."""
-        raise self._lacks("action_for", "an action for a desired control")
+        raise self._lacks("action_for", "action for a desired control")
 
     def pump_control(self, state: torch.Tensor, params: Params, gain: float) -> torch.Tensor:
         """The energy-pumping control ``[*batch]`` that drives the energy under ``params``
         towards that of the rest state (:func:`~torchrl_prorl.controllers.swing_up_policy`)."""
-        raise self._lacks("pump_control", "an energy-pumping swing-up")
+        raise self._lacks("pump_control", "energy-pumping swing-up")
 
     def apply_gym_physics(self, env: Any, params: Mapping[str, float]) -> None:
         """Sets ``params`` (and the task's constants) on gymnasium's unwrapped ``env`` so that
         its step is :meth:`step` under ``params``."""
-        raise self._lacks("apply_gym_physics", "a gymnasium bridge")
+        raise self._lacks("apply_gym_physics", "gymnasium bridge")
 
     def gym_action(self, env: Any, control: float) -> Any:
         """The action of gymnasium's unwrapped ``env`` that applies ``control``."""
-        raise self._lacks("gym_action", "a gymnasium bridge")
+        raise self._lacks("gym_action", "gymnasium bridge")
 
     def gym_action_space(self) -> Any:
         """The gymnasium action space a policy of this task acts in."""
-        raise self._lacks("gym_action_space", "a gymnasium bridge")
+        raise self._lacks("gym_action_space", "gymnasium bridge")
 
     def action_from_gym(self, action: Any) -> torch.Tensor:
         """The action tensor (:meth:`action_spec`'s format, unbatched) of a gymnasium action."""
-        raise self._lacks("action_from_gym", "a gymnasium bridge")
+        raise self._lacks("action_from_gym", "gymnasium bridge")
 
     def provides(self, method: str) -> bool:
         """Whether this task defines the optional ``method`` (e.g. ``"pump_control"``)."""

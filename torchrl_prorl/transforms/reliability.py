@@ -4,10 +4,11 @@ from __future__ import annotations
 import math
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import NestedKey, TensorDictBase
 from torchrl.data import Composite, TensorSpec, Unbounded
 from torchrl.envs.transforms import Transform
 
+from torchrl_prorl import keys
 from torchrl_prorl.tasks.base import check_finite
 from torchrl_prorl.transforms.kde import check_bandwidth, kde_exceedance, kde_mode, standardize
 
@@ -19,10 +20,10 @@ ESTIMATORS = ("empirical", "kde")
 NEXT_STATE_RULES = ("mode", "mean", "median", "sample", "env")
 #: The uncertainty estimates :class:`ReliabilityTransform` can write beside the reliability.
 INTERVALS = ("stderr", "wilson")
-_REALIZATION_KEYS = ("state", "observation", "reward", "terminated")
+_REALIZATION_KEYS = (keys.STATE, keys.OBSERVATION, "reward", "terminated")
 _INTERVAL_KEYS = {
-    "stderr": ("reliability_stderr",),
-    "wilson": ("reliability_low", "reliability_high"),
+    "stderr": (keys.RELIABILITY_STDERR,),
+    "wilson": (keys.RELIABILITY_LOW, keys.RELIABILITY_HIGH),
 }
 _Z95 = 1.959963984540054  # Φ⁻¹(0.975)
 
@@ -88,7 +89,9 @@ class ReliabilityTransform(Transform):
       ``"reliability_low"`` / ``"reliability_high"``.
 
     The new keys are registered in the observation spec (a second reward-spec leaf would become
-    a second reward key) and are zeros at reset.
+    a second reward key) and are zeros at reset. The reward it replaces is the parent env's
+    reward key, resolved from its reward spec as TorchRL's ``RewardSum`` does (``"reward"``
+    when the transform has no parent, e.g. in a replay buffer), unless ``reward_key`` is given.
 
     The next-state rules:
 
@@ -127,6 +130,11 @@ class ReliabilityTransform(Transform):
         chunk_size: kernel evaluations per chunk of the mode's K × K computation.
         seed: seed of the generator of ``next_state="sample"``; ``None`` draws one from
             torch's global generator.
+        reward_key: the reward to replace; ``None`` resolves it from the parent env.
+
+    Attributes:
+        generator: the generator of ``next_state="sample"`` (save and restore its state to
+            resume a run exactly).
 
     Examples:
         >>> from torchrl.envs import Compose, RewardSum, TransformedEnv
@@ -157,9 +165,10 @@ class ReliabilityTransform(Transform):
         bandwidth: str | float = "scott",
         interval: str = "stderr",
         keep_realizations: bool = False,
-        selection_key: str = "observation",
+        selection_key: str = keys.OBSERVATION,
         chunk_size: int = 2**18,
         seed: int | None = None,
+        reward_key: NestedKey | None = None,
     ) -> None:
         if isinstance(threshold, bool) or not isinstance(threshold, (int, float)):
             raise TypeError(f"threshold must be a float, got {type(threshold).__name__}")
@@ -185,11 +194,12 @@ class ReliabilityTransform(Transform):
         self.selection_key = selection_key
         self.chunk_size = chunk_size
         self.interval_keys = _INTERVAL_KEYS[interval]
+        self._reward_key = reward_key
         self._read_keys = tuple(dict.fromkeys((*_REALIZATION_KEYS, selection_key)))
         super().__init__(
-            in_keys=[("realizations", k) for k in self._read_keys],
+            in_keys=[(keys.REALIZATIONS, k) for k in self._read_keys],
             out_keys=[
-                "reward", "state", "observation", "terminated", "done", "task_reward",
+                reward_key or "reward", keys.STATE, keys.OBSERVATION, "terminated", "done", keys.TASK_REWARD,
                 *self.interval_keys,
             ],
         )
@@ -197,11 +207,33 @@ class ReliabilityTransform(Transform):
             seed = int(torch.empty((), dtype=torch.int64).random_().item())
         self.generator = torch.Generator().manual_seed(int(seed))
 
+    @property
+    def reward_key(self) -> NestedKey:
+        """The reward this transform replaces: given, else the parent env's reward key."""
+        if self._reward_key is None:
+            parent = self.parent
+            if parent is None:
+                return "reward"
+            self._resolve_reward_key(parent.full_reward_spec)
+        return self._reward_key
+
+    def _resolve_reward_key(self, reward_spec: Composite) -> NestedKey:
+        if self._reward_key is None:
+            leaves = list(reward_spec.keys(True, True))
+            if len(leaves) != 1:
+                raise KeyError(
+                    f"{type(self).__name__} replaces the env's one reward, but its reward spec "
+                    f"has the keys {leaves}: pass reward_key= to choose one"
+                )
+            self._reward_key = leaves[0]
+            self.out_keys = [self._reward_key, *self.out_keys[1:]]
+        return self._reward_key
+
     # -- data -------------------------------------------------------------------------------
 
     def _realizations(self, next_tensordict: TensorDictBase) -> dict[str, torch.Tensor]:
         """The realization entries, checked against ``[*batch, K, ...]``."""
-        rz = next_tensordict.get("realizations", None)
+        rz = next_tensordict.get(keys.REALIZATIONS, None)
         if rz is None:
             raise KeyError(
                 f"{type(self).__name__} reads ('next', 'realizations', ...), which is missing: "
@@ -218,7 +250,7 @@ class ReliabilityTransform(Transform):
                     f"{list(self._read_keys)}"
                 )
             shape = tuple(value.shape)
-            if key in ("state", "observation"):
+            if key in (keys.STATE, keys.OBSERVATION):
                 width = next_tensordict.get(key).shape[-1]
                 expected, ok = f"[*batch, K, {width}]", shape[-1:] == (width,)
             elif key in ("reward", "terminated"):
@@ -256,11 +288,11 @@ class ReliabilityTransform(Transform):
 
     def _uncertainty(self, p: torch.Tensor, K: int) -> dict[str, torch.Tensor]:
         if self.interval == "stderr":
-            return {"reliability_stderr": (p * (1 - p) / K).clamp_min(0).sqrt()}
+            return {keys.RELIABILITY_STDERR: (p * (1 - p) / K).clamp_min(0).sqrt()}
         z2 = _Z95**2
         center = (p + z2 / (2 * K)) / (1 + z2 / K)
         half = _Z95 / (1 + z2 / K) * (p * (1 - p) / K + z2 / (4 * K * K)).clamp_min(0).sqrt()
-        return {"reliability_low": center - half, "reliability_high": center + half}
+        return {keys.RELIABILITY_LOW: center - half, keys.RELIABILITY_HIGH: center + half}
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         rz = self._realizations(next_tensordict)
@@ -269,12 +301,17 @@ class ReliabilityTransform(Transform):
         p = reliability(
             reward[..., 0], self.threshold, estimator=self.estimator, bandwidth=self.bandwidth
         ).unsqueeze(-1)
+        reward_key = self.reward_key
         if self.next_state == "env":
             next_tensordict.update(
-                {"reward": p, "task_reward": next_tensordict.get("reward"), **self._uncertainty(p, K)}
+                {
+                    keys.TASK_REWARD: next_tensordict.get(reward_key),
+                    **self._uncertainty(p, K),
+                }
             )
+            next_tensordict.set(reward_key, p)
             if not self.keep_realizations:
-                del next_tensordict["realizations"]
+                del next_tensordict[keys.REALIZATIONS]
             return next_tensordict
         index = self._select(rz)[..., None, None]
 
@@ -284,32 +321,32 @@ class ReliabilityTransform(Transform):
         terminated = chosen(rz["terminated"]).bool()
         truncated = next_tensordict.get("truncated", None)
         done = terminated | truncated.bool() if truncated is not None else terminated.clone()
+        next_tensordict.set(reward_key, p)
         next_tensordict.update(
             {
-                "reward": p,
-                "state": chosen(rz["state"]),
-                "observation": chosen(rz["observation"]),
+                keys.STATE: chosen(rz[keys.STATE]),
+                keys.OBSERVATION: chosen(rz[keys.OBSERVATION]),
                 "terminated": terminated,
                 "done": done,
-                "task_reward": chosen(reward),
+                keys.TASK_REWARD: chosen(reward),
                 **self._uncertainty(p, K),
             }
         )
         if not self.keep_realizations:
-            del next_tensordict["realizations"]
+            del next_tensordict[keys.REALIZATIONS]
         return next_tensordict
 
     def _reset(
         self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
     ) -> TensorDictBase:
-        dtype = self.parent.full_reward_spec["reward"].dtype
+        dtype = self.parent.full_reward_spec[self.reward_key].dtype
         zero = torch.zeros(
             (*tensordict_reset.batch_size, 1), dtype=dtype, device=tensordict_reset.device
         )
-        for key in ("task_reward", *self.interval_keys):
+        for key in (keys.TASK_REWARD, *self.interval_keys):
             tensordict_reset.set(key, zero.clone())
         if not self.keep_realizations:
-            tensordict_reset.pop("realizations", None)
+            tensordict_reset.pop(keys.REALIZATIONS, None)
         return tensordict_reset
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -322,13 +359,13 @@ class ReliabilityTransform(Transform):
             return self._call(tensordict)
         tensordict.set("next", self._call(tensordict.get("next")))
         if not self.keep_realizations:
-            tensordict.pop("realizations", None)
+            tensordict.pop(keys.REALIZATIONS, None)
         return tensordict
 
     # -- specs ------------------------------------------------------------------------------
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        rz = observation_spec.get("realizations", None)
+        rz = observation_spec.get(keys.REALIZATIONS, None)
         missing = [k for k in _REALIZATION_KEYS if rz is None or k not in rz.keys()]
         if missing:
             raise KeyError(
@@ -341,16 +378,17 @@ class ReliabilityTransform(Transform):
             dtype=rz["reward"].dtype,
             device=observation_spec.device,
         )
-        for key in ("task_reward", *self.interval_keys):
+        for key in (keys.TASK_REWARD, *self.interval_keys):
             observation_spec[key] = leaf.clone()
         if not self.keep_realizations:
-            del observation_spec["realizations"]
+            del observation_spec[keys.REALIZATIONS]
         return observation_spec
 
     def transform_reward_spec(self, reward_spec: TensorSpec) -> TensorSpec:
         # a Bounded [0, 1] reward spec would break RewardSum
-        old = reward_spec["reward"]
-        reward_spec["reward"] = Unbounded(shape=old.shape, dtype=old.dtype, device=old.device)
+        key = self._resolve_reward_key(reward_spec)
+        old = reward_spec[key]
+        reward_spec[key] = Unbounded(shape=old.shape, dtype=old.dtype, device=old.device)
         return reward_spec
 
     def __repr__(self) -> str:

@@ -6,6 +6,7 @@ import math
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
+from torchrl_prorl import keys
 from torchrl_prorl.tasks.base import check_finite
 
 __all__ = ["RewardShaping"]
@@ -49,7 +50,7 @@ class RewardShaping(Transform):
         *,
         scale: float = 1.0,
         base_weight: float = 1.0,
-        in_key: str = "task_reward",
+        in_key: str = keys.TASK_REWARD,
         reward_key: str = "reward",
     ) -> None:
         if not math.isfinite(weight):
