@@ -5,7 +5,7 @@ import torch
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 
 from torchrl_prorl.data import LatinHypercubeSource
-from torchrl_prorl.models import DynamicsModel, FitReport, RewardModel
+from torchrl_prorl.models import DynamicsModel, FitReport
 from torchrl_prorl.tasks import CartPole, Pendulum, angle_normalize
 
 TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
@@ -130,9 +130,9 @@ def test_mismatched_task_raises(tmp_path):
     cartpole.save(tmp_path / "cartpole.pt")
     with pytest.raises(ValueError, match="'cartpole' with 9 inputs.*'pendulum' needs 7 inputs"):
         DynamicsModel.load(tmp_path / "cartpole.pt", task=Pendulum())
-    RewardModel(CartPole()).save(tmp_path / "reward.pt")
-    with pytest.raises(ValueError, match="holds a RewardModel, not a DynamicsModel"):
-        DynamicsModel.load(tmp_path / "reward.pt")
+    torch.save({"class": "PolicyModule"}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="holds a PolicyModule, not a DynamicsModel"):
+        DynamicsModel.load(tmp_path / "other.pt")
     params = CartPole().default_uncertainty().nominal((2,)).exclude("gravity")
     with pytest.raises(ValueError, match=r"missing \['gravity'\]"):
         cartpole(torch.zeros(2, 4), torch.zeros(2, 1), params)
@@ -176,20 +176,6 @@ def test_a_parameter_fixed_in_phi_stays_finite():
     with torch.no_grad():
         out = model(torch.zeros(3, 4), torch.ones(3, 1), task.default_uncertainty().sample((3,)))
     assert out.isfinite().all()
-
-
-def test_reward_model_learns_the_pendulum_reward():
-    task = Pendulum()
-    torch.manual_seed(0)
-    model = RewardModel(task)
-    report = _fit(model, LatinHypercubeSource(task, seed=0).make_buffer(2000))
-    assert list(report.nrmse) == ["reward"] and report.nrmse["reward"] < 0.3
-    test = LatinHypercubeSource(task, seed=1).sample(500)
-    with torch.no_grad():
-        predicted = model(test["next", "state"], test["control"])
-    truth = test["next", "reward"]
-    assert (predicted - truth).pow(2).mean() < 0.1 * (truth - truth.mean()).pow(2).mean()
-    assert predicted.max() <= 0  # clamped to the rewards seen in training
 
 
 @pytest.mark.parametrize("key", [("state",), ("next", "state"), ("control",)])

@@ -2,7 +2,7 @@
 from torchrl_prorl.data import LatinHypercubeSource, RandomRolloutSource
 from torchrl_prorl.envs import ProbabilisticEnv, SurrogateEnv, UncertainPhysics, make_gym_env
 from torchrl_prorl.evaluation import score_policy
-from torchrl_prorl.models import DynamicsModel, RewardModel
+from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.policy import load_policy
 from torchrl_prorl.transforms import ReliabilityTransform, RewardShaping
 from torchrl_prorl.tasks import CartPole, Pendulum, Task, make_task
@@ -19,7 +19,6 @@ __all__ = [
     "ProbabilisticEnv",
     "RandomRolloutSource",
     "ReliabilityTransform",
-    "RewardModel",
     "RewardShaping",
     "SurrogateEnv",
     "Task",

@@ -468,11 +468,6 @@ class Uncertainty:
         return "\n".join([f"{type(self).__name__}(", *lines, ")"])
 
 
-def truncated_relative(mean: float, rel_std: float, lo: float = 0.1, hi: float = 1.9) -> TruncatedNormal:
-    """N(mean, (rel_std·mean)²) truncated to ``[lo·mean, hi·mean]``, symmetric about the mean."""
-    return TruncatedNormal(mean, rel_std * mean, lo * mean, hi * mean)
-
-
 def noise(std: float) -> TruncatedNormal:
     """Zero-mean Gaussian noise; a std of 0 turns it off."""
     return TruncatedNormal(0.0, std)

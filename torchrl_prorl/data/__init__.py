@@ -1,14 +1,13 @@
 """The one-step transition datasets the dynamics model learns from, and their replay buffers."""
 from torchrl_prorl.data.lhs import LatinHypercubeSource
 from torchrl_prorl.data.rollout import RandomRolloutSource
+from torchrl_prorl.data.source import TransitionSource, make_transitions
 from torchrl_prorl.data.storage import (
     FORMAT_VERSION,
     TRANSITION_KEYS,
     DatasetError,
-    TransitionSource,
     load_buffer,
     load_dataset,
-    make_transitions,
     read_metadata,
     save_dataset,
 )

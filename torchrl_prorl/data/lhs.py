@@ -6,7 +6,7 @@ from scipy.stats import qmc
 from tensordict import TensorDict
 
 from torchrl_prorl._progress import progress_bar
-from torchrl_prorl.data.storage import TransitionSource, make_transitions
+from torchrl_prorl.data.source import TransitionSource, make_transitions
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
 

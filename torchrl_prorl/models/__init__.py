@@ -1,4 +1,5 @@
-"""The dynamics network (and an optional reward network) and their training."""
-from torchrl_prorl.models.dynamics import DynamicsModel, FitReport, RewardModel
+"""The learned dynamics f̂(s, u, φ) → s' and its training."""
+from torchrl_prorl.models.dynamics import DynamicsModel
+from torchrl_prorl.models.fit import FitReport
 
-__all__ = ["DynamicsModel", "FitReport", "RewardModel"]
+__all__ = ["DynamicsModel", "FitReport"]
