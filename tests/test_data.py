@@ -21,11 +21,11 @@ from torchrl_prorl.data import (
 )
 from torchrl_prorl.data import storage
 from torchrl_prorl.data.__main__ import main
-from torchrl_prorl.tasks import CartPole, Pendulum
+from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum
 from torchrl_prorl.uncertainty import Uncertainty
 
-TASKS = [CartPole(), Pendulum()]
-IDS = ["cartpole", "pendulum"]
+TASKS = [CartPole(), Pendulum(), Acrobot()]
+IDS = [t.name for t in TASKS]
 
 
 def _is_permutation(index: torch.Tensor, n: int) -> bool:
@@ -67,10 +67,14 @@ def test_mapped_marginals_fill_equal_probability_strata(task, n):
         bounds = phi[name].distribution.icdf(levels)
         assert _is_permutation(_strata(td["params", name], bounds), n), name
     if task.discrete:
-        pushes = td["action"].argmax(-1)
+        choices = td["action"].argmax(-1)
         assert td["action"].sum(-1).eq(1).all()
-        assert pushes.sum().item() in (n // 2, (n + 1) // 2)
-        noise = td["control"][:, 0] - (2 * pushes - 1) * task.force_mag
+        # each choice is an interval of 1/k of the action's column: n / k strata, give or take
+        # the two it shares with its neighbours
+        k = td["action"].shape[-1]
+        counts = torch.bincount(choices, minlength=k)
+        assert ((counts >= n // k - 1) & (counts <= -(-n // k) + 1)).all(), counts
+        noise = td["control"][:, 0] - task.control(td["action"], torch.zeros(n, dtype=td["control"].dtype))[:, 0]
     else:
         bounds = task.control_low[0] + levels * (task.control_high[0] - task.control_low[0])
         assert _is_permutation(_strata(td["action"][:, 0], bounds), n)

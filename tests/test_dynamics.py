@@ -8,6 +8,9 @@ from torchrl_prorl.data import LatinHypercubeSource
 from torchrl_prorl.models import DynamicsModel, FitReport
 from torchrl_prorl.tasks import CartPole, Pendulum, angle_normalize
 
+# Acrobot is left out of the fitted tests: one 0.2 s Runge-Kutta step of two coupled links is far
+# harder for the small network than these budgets (20 epochs on 2,000 points leave its
+# theta2 error at 0.95 of predicting no change).
 TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
 
 

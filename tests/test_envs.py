@@ -14,9 +14,10 @@ from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 from torchrl.envs.utils import RandomPolicy, check_env_specs, step_mdp
 
 from torchrl_prorl import CartPole, Fixed, Kind, Pendulum
+from torchrl_prorl.tasks import Acrobot
 from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
 
-TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
+TASKS = {"cartpole": CartPole, "pendulum": Pendulum, "acrobot": Acrobot}
 
 
 @pytest.fixture(autouse=True)
@@ -31,12 +32,14 @@ def make_env(task: str = "pendulum", **kwargs) -> ProbabilisticEnv:
 
 
 def deterministic_policy(td: TensorDict) -> TensorDict:
-    """An action that depends only on the step index, so rollouts differ only through the env."""
+    """An action that depends only on the step index, so rollouts differ only through the env:
+    the action whose control is nearest sin(t) (CartPole: a push left on even steps)."""
     t = td["t"]
-    if td["observation"].shape[-1] == 4:  # CartPole: push left on even steps
+    task = next(cls() for cls in TASKS.values() if cls().observation_dim == td["observation"].shape[-1])
+    if isinstance(task, CartPole):
         td["action"] = torch.cat((t % 2 == 0, t % 2 == 1), -1).long()
     else:
-        td["action"] = torch.sin(t.float())
+        td["action"] = task.action_for(torch.sin(t.float()))
     return td
 
 
@@ -307,10 +310,7 @@ def test_observation_noise_is_present_and_has_its_std(task):
     for data in (td, env.step(td)["next"]):
         state, obs = data["state"].double(), data["observation"].double()
         assert (obs != t.observe_clean(state)).double().mean() > 0.999
-        if task == "cartpole":
-            measured = obs
-        else:
-            measured = torch.stack((torch.atan2(obs[:, 1], obs[:, 0]), obs[:, 2]), -1)
+        measured = t.estimate_state(obs)
         error = measured - state
         if t.angle_dims:
             error[:, list(t.angle_dims)] = (

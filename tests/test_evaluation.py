@@ -27,7 +27,7 @@ from torchrl_prorl.evaluation import (
     validate,
 )
 from torchrl_prorl.controllers import lqr_policy, swing_up_policy
-from torchrl_prorl.tasks import CartPole, Pendulum
+from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum
 from torchrl_prorl.uncertainty import Fixed, Kind
 
 
@@ -470,3 +470,22 @@ def test_plots_write_pngs(tmp_path, cartpole_map):
     assert all(_is_png(p) for p in paths)
     with pytest.raises(ValueError, match="target set"):
         plot_stabilisation(result, CartPole(), tmp_path / "no.png")
+
+
+def test_a_third_task_validates_with_its_own_success_rule():
+    task = Acrobot()
+    # pump energy through the actuated joint: torque along its velocity
+    pump = TensorDictModule(
+        lambda obs: task.action_for(torch.sign(obs[..., 5:6])), ["observation"], ["action"]
+    )
+    idle = TensorDictModule(
+        lambda obs: task.action_for(torch.zeros_like(obs[..., :1])), ["observation"], ["action"]
+    )
+    metrics = validate(pump, task, checks=[("static", 40)], gym_episodes=8, horizon=300)
+    assert metrics["static_40/success_rate"] > 0.8
+    assert metrics["gym_8/success_rate"] > 0.5
+    assert metrics["static_40/length_mean"] < 300  # episodes end at the goal
+    still = run_episodes(idle, task, episodes=8, horizon=300)
+    assert not success(still, task).any() and (still.lengths == 300).all()
+    assert default_maps(task) == (("mass_1", "mass_2"), ("length_1", "length_2"))
+    assert "stabilise_step_mean" not in summarize(still, task)  # no target set to stay in

@@ -1,4 +1,4 @@
-"""The torch physics agree with gymnasium's own CartPole-v1 and Pendulum-v1, step for step.
+"""The torch physics agree with gymnasium's own CartPole-v1, Pendulum-v1 and Acrobot-v1, step for step.
 
 From N random (state, action, φ) points per task (states in the task's LHS box, φ and the control
 noise drawn from the paper's Φ) one gymnasium step is taken with φ applied to the unwrapped env
@@ -14,6 +14,8 @@ Rewards differ by definition, and the test pins down how:
   ``task.reward(next_state, u)``.
 - CartPole: gymnasium gives 1.0 on every step, the terminating one included; the paper gives 0
   to a failure state. So ``gym_reward * (1 - gym_terminated) == task.reward(next_state, u)``.
+- Acrobot: gymnasium's reward is already of the state reached (0 at the goal, -1 elsewhere), so
+  ``gym_reward == task.reward(next_state, u)``.
 """
 import gymnasium as gym
 import numpy as np
@@ -21,7 +23,7 @@ import pytest
 import torch
 
 from torchrl_prorl.envs.gym_bridge import apply_control, apply_physics
-from torchrl_prorl.tasks import CartPole, Pendulum, angle_normalize
+from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum, angle_normalize
 
 N = 1000
 TOL = 1e-6  # float64 agreement is ~1e-12; a wrong formula or parameter is off by far more
@@ -33,7 +35,8 @@ def _points(task, seed):
     state = low + torch.rand(N, task.state_dim, generator=g, dtype=torch.float64) * (high - low)
     phi = task.default_uncertainty().sample((N,), generator=g, dtype=torch.float64)
     if task.discrete:
-        action = torch.nn.functional.one_hot(torch.randint(2, (N,), generator=g), 2)
+        n = task.action_spec().space.n
+        action = torch.nn.functional.one_hot(torch.randint(n, (N,), generator=g), n)
     else:
         action = (torch.rand(N, 1, generator=g, dtype=torch.float64) * 2 - 1) * task.max_torque
     control = task.control(action, phi[task.control_noise])
@@ -68,7 +71,7 @@ def _state_error(task, a, b):
     return diff.abs().max().item()
 
 
-@pytest.mark.parametrize("task", [CartPole(), Pendulum()], ids=lambda t: t.name)
+@pytest.mark.parametrize("task", [CartPole(), Pendulum(), Acrobot()], ids=lambda t: t.name)
 def test_torch_physics_agree_with_gymnasium(task):
     state, phi, control = _points(task, seed=0)
     gym_next, gym_reward, gym_term = _gym_steps(task, state, phi, control)
@@ -77,7 +80,9 @@ def test_torch_physics_agree_with_gymnasium(task):
     assert _state_error(task, ours, gym_next) < TOL
     assert torch.equal(task.terminated(ours), gym_term)
     if task.discrete:
-        paper_reward = gym_reward * (~gym_term).to(gym_reward.dtype)
+        paper_reward = gym_reward
+        if isinstance(task, CartPole):
+            paper_reward = gym_reward * (~gym_term).to(gym_reward.dtype)
         torch.testing.assert_close(task.reward(ours, control), paper_reward, rtol=0, atol=0)
         # both branches of the reward were exercised
         assert 0 < gym_term.sum() < N
@@ -87,7 +92,13 @@ def test_torch_physics_agree_with_gymnasium(task):
         assert (control.abs() > task.max_torque).any()
 
 
-@pytest.mark.parametrize("task", [CartPole(), Pendulum()], ids=lambda t: t.name)
+# The largest float32 error of one step. Acrobot's one Runge-Kutta step of 0.2 s at up to 28 rad/s
+# amplifies the float32 roundings inside it by up to ~1e4 (measured over these points: median
+# 9e-7, 99th percentile 6e-5, largest 1.2e-3, where both links spin near their speed limits).
+FLOAT32_TOL = {"cartpole": 1e-5, "pendulum": 1e-5, "acrobot": 1e-2}
+
+
+@pytest.mark.parametrize("task", [CartPole(), Pendulum(), Acrobot()], ids=lambda t: t.name)
 def test_float32_physics_agree_with_float64(task):
     state, phi, control = _points(task, seed=1)
     exact = task.step(state, control, phi)
@@ -95,4 +106,7 @@ def test_float32_physics_agree_with_float64(task):
     assert single.dtype == torch.float32
     # a few float32 roundings (eps 1.2e-7) of terms of order |s| + tau·|acc| <= ~10
     err = _state_error(task, single.double(), exact)
-    assert err < 1e-5, err
+    assert err < FLOAT32_TOL[task.name], err
+    diff = single.double() - exact
+    diff[:, list(task.angle_dims)] = angle_normalize(diff[:, list(task.angle_dims)])
+    assert diff.abs().amax(-1).quantile(0.99) < 1e-4

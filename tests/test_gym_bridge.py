@@ -13,10 +13,10 @@ from torchrl.envs.utils import check_env_specs
 
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.envs.gym_bridge import GYM_IDS, UncertainPhysics, make_gym_env
-from torchrl_prorl.tasks import CartPole, Pendulum, angle_normalize, make_task
+from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum, angle_normalize, make_task
 from torchrl_prorl.uncertainty import Fixed
 
-TASKS = [CartPole(), Pendulum()]
+TASKS = [CartPole(), Pendulum(), Acrobot()]
 ids = lambda t: t.name  # noqa: E731
 
 
@@ -39,6 +39,12 @@ def _unwrapped_params(task, env):
         assert u.polemass_length == u.masspole * u.length
         return dict(
             masscart=u.masscart, masspole=u.masspole, pole_length=2 * u.length, gravity=u.gravity
+        )
+    if isinstance(task, Acrobot):
+        assert u.LINK_COM_POS_1 == u.LINK_LENGTH_1 / 2 and u.LINK_COM_POS_2 == u.LINK_LENGTH_2 / 2
+        return dict(
+            mass_1=u.LINK_MASS_1, mass_2=u.LINK_MASS_2,
+            length_1=u.LINK_LENGTH_1, length_2=u.LINK_LENGTH_2,
         )
     return dict(m=u.m, l=u.l, g=u.g)
 
@@ -109,18 +115,15 @@ def test_noise_has_configured_std(task):
 
 def _measured(task, obs):
     """The noisy state behind an observation."""
-    if isinstance(task, Pendulum):
-        return np.array([math.atan2(obs[1], obs[0]), obs[2]])
-    return obs.astype(np.float64)
+    return task.estimate_state(torch.as_tensor(obs, dtype=torch.float64)).numpy()
 
 
 def _clean_control(task, action):
-    if isinstance(task, CartPole):
-        return task.force_mag if action == 1 else -task.force_mag
-    return float(action[0])  # sampled from the action space: within the torque limits
+    # sampled from the action space: within the control limits
+    return float(task.control(task.action_from_gym(action), torch.zeros((), dtype=torch.float64)))
 
 
-@pytest.mark.parametrize("task", TASKS, ids=ids)
+@pytest.mark.parametrize("task", TASKS[:2], ids=ids)
 def test_noisy_control_is_what_gymnasium_applies(task):
     phi = _noise_free(task).replace(**{task.control_noise: Fixed(0.5)})
     env = UncertainPhysics(gym.make(task.gym_id), task, phi, seed=0)
@@ -320,3 +323,20 @@ def test_make_vec_gives_each_sub_env_its_own_phi(task, n):
             np.testing.assert_array_equal(again["params"][p], first["params"][p])
         envs.step(np.stack([envs.single_action_space.sample() for _ in range(n)]))
         envs.close()
+
+
+@pytest.mark.parametrize("task", TASKS, ids=ids)
+def test_a_bridged_step_is_the_task_step_under_its_noisy_control_and_params(task):
+    env = UncertainPhysics(gym.make(task.gym_id), task, seed=1)
+    _, info = env.reset(seed=1)
+    for action in _random_actions(env, 20):
+        before = torch.as_tensor(np.asarray(env.unwrapped.state, dtype=np.float64))
+        _, _, terminated, truncated, info = env.step(action)
+        params = {n: torch.tensor(v, dtype=torch.float64) for n, v in info["params"].items()}
+        control = torch.tensor([[info["control"]]], dtype=torch.float64)
+        ours = task.step(before[None], control, params)[0]
+        diff = ours - torch.as_tensor(info["state"], dtype=torch.float64)
+        diff[list(task.angle_dims)] = angle_normalize(diff[list(task.angle_dims)])
+        assert diff.abs().max() < 1e-6
+        if terminated or truncated:
+            break

@@ -10,10 +10,10 @@ from torchrl.envs.utils import check_env_specs
 from torchrl_prorl.data import LatinHypercubeSource
 from torchrl_prorl.envs.surrogate import SurrogateEnv
 from torchrl_prorl.models import DynamicsModel
-from torchrl_prorl.tasks import CartPole, Pendulum
+from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum
 from torchrl_prorl.uncertainty import Fixed
 
-TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
+TASKS = {"cartpole": CartPole, "pendulum": Pendulum, "acrobot": Acrobot}
 
 
 @pytest.fixture(scope="module", params=sorted(TASKS))
@@ -147,7 +147,7 @@ def test_runs_under_a_collector_with_transforms(model, with_policy):
         policy = TensorDictModule(actor, in_keys=["observation"], out_keys=["action"])
         if task.discrete:
             policy = TensorDictModule(
-                lambda obs: torch.nn.functional.one_hot(actor(obs).argmax(-1), 2),
+                lambda obs: torch.nn.functional.one_hot(actor(obs).argmax(-1), actor.out_features),
                 in_keys=["observation"],
                 out_keys=["action"],
             )

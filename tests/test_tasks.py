@@ -8,9 +8,10 @@ import pytest
 import torch
 
 from torchrl_prorl import CartPole, Pendulum, make_task
+from torchrl_prorl.tasks import Acrobot
 from torchrl_prorl.uncertainty import Fixed, Parameter, TruncatedNormal, Uncertainty
 
-TASKS = [CartPole(), Pendulum()]
+TASKS = [CartPole(), Pendulum(), Acrobot()]
 SHAPES = [(), (5,), (2, 3)]
 DTYPES = [torch.float32, torch.float64]
 THETA_LIMIT = 12 * 2 * math.pi / 360
@@ -285,7 +286,7 @@ def test_presets_follow_the_paper():
         (lambda: CartPole(force_mag=0.0), "force_mag must be > 0, got 0.0"),
         (lambda: Pendulum(max_torque=-1.0), "max_torque must be > 0, got -1.0"),
         (lambda: Pendulum(max_speed=0.0), "max_speed must be > 0, got 0.0"),
-        (lambda: make_task("acrobot"), "unknown task 'acrobot'"),
+        (lambda: make_task("double_pendulum"), "unknown task 'double_pendulum'"),
     ],
 )
 def test_bad_construction_raises(make, match):
@@ -511,3 +512,35 @@ def test_a_task_without_the_optional_rules_says_which_one_is_missing():
         bare.success(torch.zeros(1, 2, 2), torch.zeros(1, 2))
     with pytest.raises(NotImplementedError, match="Task.estimate_state"):
         bare.estimate_state(torch.zeros(1, 3))
+
+
+# -- Acrobot, the third task: nothing outside its file knows it ------------------------------
+
+
+def test_acrobot_goal_is_the_tip_above_the_bar_and_ends_the_episode():
+    task = Acrobot()
+    up = torch.tensor([math.pi, 0.0, 0.0, 0.0])  # both links straight up: tip 2 above the pivot
+    down = torch.zeros(4)
+    level = torch.tensor([math.pi / 2, 0.0, 0.0, 0.0])  # horizontal: tip at the pivot's height
+    nan = torch.tensor([float("nan"), 0.0, 0.0, 0.0])
+    states = torch.stack([up, down, level, nan])
+    u = torch.zeros(4, 1)
+    assert task.terminated(states).squeeze(-1).tolist() == [True, False, False, True]
+    assert task.reward(states, u).squeeze(-1).tolist() == [0.0, -1.0, -1.0, -1.0]
+    episodes = states[:, None].expand(4, 3, 4)
+    assert task.success(episodes, torch.zeros(4, 3)).tolist() == [True, False, False, False]
+    assert make_task("acrobot").gym_id == "Acrobot-v1"
+
+
+def test_acrobot_observation_state_estimate_and_actions():
+    task = Acrobot()
+    state = torch.tensor([[0.5, -2.5, 3.0, -7.0]])
+    obs = task.observe_clean(state)
+    expected = torch.tensor([[0.5, -2.5]])
+    assert torch.allclose(obs[:, [0, 2]], expected.cos()) and torch.allclose(obs[:, [1, 3]], expected.sin())
+    assert torch.equal(obs[:, 4:], state[:, 2:])
+    assert torch.allclose(task.estimate_state(obs), state)
+    torque = task.control(task.action_for(torch.tensor([[-3.0], [0.2], [0.7]])), torch.zeros(3))
+    assert torque.squeeze(-1).tolist() == [-1.0, 0.0, 1.0]
+    with pytest.raises(ValueError, match="one-hot"):
+        task.control(torch.tensor([[1, 1, 0]]), torch.zeros(1))

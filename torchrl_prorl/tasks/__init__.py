@@ -1,14 +1,15 @@
 """Tasks: the analytic side of each problem and its exact batched physics."""
+from torchrl_prorl.tasks.acrobot import Acrobot
 from torchrl_prorl.tasks.base import Task, angle_normalize
 from torchrl_prorl.tasks.cartpole import CartPole
 from torchrl_prorl.tasks.pendulum import Pendulum
 
 #: The registered tasks by name, as :func:`make_task` and the recipes' ``task=`` look them up.
-TASKS = {"cartpole": CartPole, "pendulum": Pendulum}
+TASKS = {"cartpole": CartPole, "pendulum": Pendulum, "acrobot": Acrobot}
 
 
 def make_task(name: str, **kwargs) -> Task:
-    """The task registered under ``name`` ("cartpole" or "pendulum") in :data:`TASKS`.
+    """The task registered under ``name`` (e.g. "cartpole") in :data:`TASKS`.
 
     Args:
         name: the task's name.
@@ -24,4 +25,4 @@ def make_task(name: str, **kwargs) -> Task:
     return TASKS[name](**kwargs)
 
 
-__all__ = ["Task", "CartPole", "Pendulum", "TASKS", "make_task", "angle_normalize"]
+__all__ = ["Task", "Acrobot", "CartPole", "Pendulum", "TASKS", "make_task", "angle_normalize"]
