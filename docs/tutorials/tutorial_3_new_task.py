@@ -4,9 +4,12 @@ Add a new probabilistic task: MountainCarContinuous
 
 A task is the analytic side of a problem: its state layout, the physics as a batched torch step,
 the reward, the failure (or goal) states, p0, the control an action applies, the box the Latin
-hypercube covers, its uncertainty Φ and its reward threshold. Subclass
-:class:`~torchrl_prorl.tasks.base.Task`, and every other part of the package (the exact env, the
-LHS data, the surrogate, the reliability transform, PPO, validation) works on it unchanged.
+hypercube covers, its uncertainty Φ and its reward threshold, and what validation needs of it:
+its success rule (and, optionally, reward maps, units, a target set, a state estimate for
+classical controllers, a gymnasium binding). Subclass :class:`~torchrl_prorl.tasks.base.Task`,
+and every other part of the package (the exact env, the LHS data, the surrogate, the reliability
+transform, PPO, validation) works on it unchanged. The package's own third task,
+:class:`~torchrl_prorl.tasks.Acrobot`, was added the same way: one file under ``tasks/``.
 
 This tutorial adds gymnasium's ``MountainCarContinuous-v0``, checks its physics against
 gymnasium step for step, and runs PRO-RL on it end to end at a tiny budget.
@@ -41,7 +44,9 @@ torch.manual_seed(0)
 # negative reward and any step that does has one above 90, so the threshold ``r ≥ 50`` makes the
 # step's reliability the probability of reaching the goal at that step. The LHS box is the whole
 # state space, so no bound has to be guessed. The horizon is shortened from gymnasium's 999 steps
-# to 300, which a sensible controller needs less than half of.
+# to 300, which a sensible controller needs less than half of. An episode succeeds when it
+# reaches the goal within the horizon: the task's own :meth:`~torchrl_prorl.tasks.Task.success`,
+# which validation reads. Its reward maps and units label the validation's plots.
 GOAL = 0.45
 MIN_POSITION, MAX_POSITION, MAX_SPEED = -1.2, 0.6, 0.07
 
@@ -64,6 +69,7 @@ class MountainCarContinuous(Task):
     reward_scale = 100.0
     horizon = 300
     discrete = False
+    reward_maps = (("power", "hill"),)
 
     def default_uncertainty(self) -> Uncertainty:
         return Uncertainty(
@@ -112,6 +118,10 @@ class MountainCarContinuous(Task):
     def initial_state(self, shape, generator=None, dtype=torch.float32, device=None):
         position = -0.6 + 0.2 * torch.rand(*shape, generator=generator, dtype=dtype, device=device)
         return torch.stack([position, torch.zeros_like(position)], -1)
+
+    def success(self, states: torch.Tensor, rewards: torch.Tensor) -> torch.Tensor:
+        # the goal ends an episode, whose last state repeats after its end
+        return self.terminated(states)[..., 0].any(-1)
 
 
 task = MountainCarContinuous()
@@ -227,25 +237,28 @@ torch.set_num_threads(1)
 # %%
 # 4. Validation on the exact simulator
 # ------------------------------------
-# :func:`~torchrl_prorl.evaluation.run_episodes` runs any task under sampled φ. The success
-# criterion is the task's own: here, reaching the goal within the horizon. The certificate is
-# the Clopper-Pearson lower bound on the probability of success under Φ.
-from torchrl_prorl.evaluation import clopper_pearson_lower, run_episodes
-
-
-def reached_goal(result) -> torch.Tensor:
-    return task.terminated(result.states)[..., 0].any(-1)
-
+# :func:`~torchrl_prorl.evaluation.run_episodes` runs any task under sampled φ, and
+# :func:`~torchrl_prorl.evaluation.summarize` judges each episode by the task's own success rule
+# (``MountainCarContinuous.success`` above: reaching the goal within the horizon). The
+# certificate is the Clopper-Pearson lower bound on the probability of success under Φ.
+from torchrl_prorl.evaluation import reward_map, run_episodes, success, summarize
 
 for label, policy in (("PPO, tiny budget", actor), ("energy pumping", pump)):
     for variation in ("static", "drift"):
         result = run_episodes(policy, task, episodes=200, variation=variation, seed=1)
-        ok = reached_goal(result)
-        bound = clopper_pearson_lower(int(ok.sum()), result.episodes)
+        summary = summarize(result, task)
         print(
-            f"{label:17s} {variation:7s} success {ok.double().mean():.3f}  "
-            f"95% lower bound {bound:.3f}  mean return {result.returns.mean():7.2f}"
+            f"{label:17s} {variation:7s} success {summary['success_rate']:.3f}  "
+            f"95% lower bound {summary['success_lower']:.3f}  "
+            f"mean return {summary['return_mean']:7.2f}"
         )
+
+# %%
+# The task's reward map, over its own parameter pair: the fraction of each cell's episodes that
+# reach the goal under the energy-pumping controller (a cell passes when all of them do).
+(x, y), = task.reward_maps
+grid = reward_map(pump, task, x, y, n=5, episodes_per_cell=4, seed=0)
+print("cells passing:", grid.fraction_passing)
 
 # %%
 # Where the energy-pumping controller is slow: the episode length against the motor's power.
@@ -253,7 +266,7 @@ import matplotlib.pyplot as plt
 
 result = run_episodes(pump, task, episodes=400, seed=2)
 fig, ax = plt.subplots(figsize=(5, 3.2))
-ax.scatter(result.params["power"] * 1e3, result.lengths, s=6, c=reached_goal(result), cmap="coolwarm_r")
+ax.scatter(result.params["power"] * 1e3, result.lengths, s=6, c=success(result, task), cmap="coolwarm_r")
 ax.set_xlabel("power [×10⁻³]")
 ax.set_ylabel("steps to the goal")
 ax.set_title("energy pumping under Φ (red: goal not reached)")
