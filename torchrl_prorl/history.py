@@ -22,10 +22,12 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.data import Unbounded
 from torchrl.envs import TensorDictPrimer
 
+from torchrl_prorl import keys
+
 __all__ = ["HISTORY_KEY", "HistoryStart", "HistoryPush", "check_window"]
 
 #: The root entry holding the window ``[*batch, H, observation_dim + action_dim]``.
-HISTORY_KEY = "history"
+HISTORY_KEY = keys.HISTORY
 INIT_KEY = "is_init"
 
 
@@ -145,12 +147,12 @@ class HistoryPush(_Window):
 
     def __init__(self, length: int, observation_dim: int, action_dim: int) -> None:
         super().__init__(length, observation_dim, action_dim)
-        self.in_keys = ["observation", "action", HISTORY_KEY]
+        self.in_keys = [keys.OBSERVATION, "action", HISTORY_KEY]
         self.out_keys = [("next", HISTORY_KEY)]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         history = tensordict.get(HISTORY_KEY)
-        observation = tensordict.get("observation")
+        observation = tensordict.get(keys.OBSERVATION)
         self._check(history, observation.shape[:-1])
         action = tensordict.get("action").to(history.dtype)
         step = torch.cat([observation.to(history.dtype), action], -1).unsqueeze(-2)

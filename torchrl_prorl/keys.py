@@ -14,6 +14,7 @@ Examples:
 
 __all__ = [
     "CONTROL",
+    "HISTORY",
     "OBSERVATION",
     "PARAMS",
     "REALIZATIONS",
@@ -48,5 +49,7 @@ RELIABILITY_STDERR = "reliability_stderr"
 #: The bounds of the reliability's 95% Wilson score interval.
 RELIABILITY_LOW = "reliability_low"
 RELIABILITY_HIGH = "reliability_high"
+#: The window of past observations and actions a history policy carries (its recurrent state).
+HISTORY = "history"
 #: Whether the surrogate's prediction of a step (or of one of its realizations) was not finite.
 SURROGATE_NONFINITE = "surrogate_nonfinite"

@@ -22,6 +22,7 @@ from torchrl.envs import ExplorationType, Transform
 from torchrl.modules import MLP, OneHotCategorical, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.modules.utils import get_env_transforms_from_module, get_primers_from_module
 
+from torchrl_prorl import keys
 from torchrl_prorl._io import atomic_torch_save, checked_torch_load
 from torchrl_prorl.history import HISTORY_KEY, HistoryPush, HistoryStart, check_window
 from torchrl_prorl.tasks import Task, make_task
@@ -191,13 +192,13 @@ def make_actor_critic(
     n_out = spec.space.n if task.discrete else 2 * action_dim
     if policy == "history":
         check_window(window)
-        in_keys = ["observation", HISTORY_KEY]
+        in_keys = [keys.OBSERVATION, HISTORY_KEY]
         in_features = obs_dim + window * (obs_dim + action_dim)
 
         def features() -> nn.Module:
             return _WindowFeatures(task.observation_scale, _action_scale(task), task.name)
     else:
-        in_keys, in_features = ["observation"], obs_dim
+        in_keys, in_features = [keys.OBSERVATION], obs_dim
 
         def features() -> nn.Module:
             return _Scale(task.observation_scale, task.name)
@@ -216,7 +217,7 @@ def make_actor_critic(
         )
     else:
         actor_net = TensorDictModule(_Net(features(), _mlp(in_features, n_out, hidden, activation)), in_keys, ["actor_out"])
-        params = [("params", n) for n in task.physics_parameters] if critic_params else []
+        params = [(keys.PARAMS, n) for n in task.physics_parameters] if critic_params else []
         critic_net = TensorDictModule(
             _Net(features(), _mlp(in_features + len(params), 1, hidden, activation), len(params)),
             [*in_keys, *params],

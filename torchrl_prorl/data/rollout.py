@@ -4,6 +4,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
+from torchrl_prorl import keys
 from torchrl_prorl._progress import progress_bar
 from torchrl_prorl.data.source import TransitionSource, make_transitions
 from torchrl_prorl.tasks import Task
@@ -92,7 +93,7 @@ class RandomRolloutSource(TransitionSource):
                 restart = td["next", "terminated"].squeeze(-1) | (t >= self.task.horizon)
                 fresh_state = phi.initial_state(B)
                 fresh_params = phi.draw_params(B)
-                state = torch.where(restart.unsqueeze(-1), fresh_state, td["next", "state"])
-                params = fresh_params.where(restart, td["params"])
+                state = torch.where(restart.unsqueeze(-1), fresh_state, td["next", keys.STATE])
+                params = fresh_params.where(restart, td[keys.PARAMS])
                 t = torch.where(restart, 0, t)
         return torch.cat(steps)[:n]

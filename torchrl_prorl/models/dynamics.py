@@ -189,16 +189,16 @@ class DynamicsModel(nn.Module):
         return change
 
     def _examples(self, data: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        state = data["state"]
+        state = data[keys.STATE]
         if self.log_params:
-            small = {n: float(data["params", n].min()) for n in self.task.physics_parameters}
+            small = {n: float(data[keys.PARAMS, n].min()) for n in self.task.physics_parameters}
             if not all(v > 0 for v in small.values()):
                 raise ValueError(
                     "with log_params every physics parameter must be > 0, got smallest values "
                     f"{small}"
                 )
-        x = self._features(state, data["control"], data["params"])
-        return x, self.delta(state, data["next", "state"]), state
+        x = self._features(state, data[keys.CONTROL], data[keys.PARAMS])
+        return x, self.delta(state, data["next", keys.STATE]), state
 
     def forward(
         self, state: torch.Tensor, control: torch.Tensor, params: Mapping[str, torch.Tensor]
