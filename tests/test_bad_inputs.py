@@ -123,7 +123,7 @@ CASES = [
     # -- tasks ------------------------------------------------------------------------------
     ("torque-limit", lambda t: Pendulum(max_torque=-1.0), ValueError, "-1.0"),
     ("force-zero", lambda t: CartPole(force_mag=0), ValueError, "got 0"),
-    ("task-unknown", lambda t: make_task("acrobot"), ValueError, "'acrobot'"),
+    ("task-unknown", lambda t: make_task("double_pendulum"), ValueError, "'double_pendulum'"),
     ("mass-negative", lambda t: PENDULUM.check_uncertainty(_phi(m=TruncatedNormal(-1, 0.1, -1.9, -0.1))), ValueError, "-1.9"),
     ("length-zero", lambda t: PENDULUM.check_uncertainty(_phi(l=Fixed(0.0))), ValueError, "reaches 0.0"),
     ("mass-untruncated", lambda t: PENDULUM.check_uncertainty(_phi(m=TruncatedNormal(1.0, 0.3))), ValueError, "-inf"),

@@ -346,7 +346,7 @@ def test_score_policy_one_observation_at_a_time_equals_batched():
     one = score_policy(lambda obs: batched(obs[None])[0], env_id, variation="drift", **kwargs)
     assert one == score_policy(batched, env_id, batched=True, variation="drift", **kwargs)
     assert one != score_policy(batched, env_id, batched=True, **kwargs)  # static
-    with pytest.raises(ValueError, match="env_id must be one of .'torchrl_prorl/CartPole-v1'"):
+    with pytest.raises(ValueError, match=r"env_id must be one of \[.*'torchrl_prorl/CartPole-v1'"):
         score_policy(batched, "Pendulum-v1")
 
 

@@ -159,7 +159,9 @@ class _LQR(nn.Module):
 
 
 class _SwingUp(nn.Module):
-    def __init__(self, task: Task, lqr: _LQR, uncertainty: Uncertainty, gain: float, switch_angle: float) -> None:
+    def __init__(
+        self, task: Task, lqr: _LQR, uncertainty: Uncertainty, gain: float, switch_angle: float
+    ) -> None:
         super().__init__()
         self.task, self.lqr, self.gain, self.switch_angle = task, lqr, gain, switch_angle
         self.nominal = uncertainty.nominal(())
@@ -202,8 +204,9 @@ def lqr_policy(
 
     The gain comes from :func:`linearize` and :func:`dlqr` with the state costs ``diag(q)`` and
     the control cost ``r``. The controller sees only the (noisy) observation, as a learned
-    policy does: it estimates the state with the task's :meth:`~torchrl_prorl.tasks.Task.estimate_state`
-    and applies the LQR control through :meth:`~torchrl_prorl.tasks.Task.action_for` (CartPole:
+    policy does: it estimates the state with the task's
+    :meth:`~torchrl_prorl.tasks.base.Task.estimate_state` and applies the LQR control through
+    :meth:`~torchrl_prorl.tasks.base.Task.action_for` (CartPole:
     the push towards the sign of the LQR force, bang-bang; Pendulum: the torque clipped to its
     limit).
 
@@ -249,11 +252,11 @@ def swing_up_policy(
 ) -> TensorDictModule:
     """Energy-pumping swing-up that hands over to :func:`lqr_policy` near the top.
 
-    Away from upright the task's :meth:`~torchrl_prorl.tasks.Task.pump_control` drives the
+    Away from upright the task's :meth:`~torchrl_prorl.tasks.base.Task.pump_control` drives the
     energy towards that of the upright rest state (Åström & Furuta, 2000; Pendulum: the torque
     ``gain · (E* − E) · θ̇``, clipped to the torque limit, with
-    ``E = θ̇²/2 + (3g / 2l)(cos θ − 1)`` and ``E* = 0``); within ``switch_angle`` of upright (in
-    every angle coordinate) the LQR takes over. The energy uses the nominal φ, or each
+    ``E = θ̇²/2 + (3g / 2l)(cos θ − 1)`` and ``E* = 0``); within ``switch_angle`` of upright
+    (in every angle coordinate) the LQR takes over. The energy uses the nominal φ, or each
     episode's own with ``oracle=True``.
 
     Args:

@@ -46,8 +46,9 @@ REALIZATION_PARAMS = "realization_params"
 TASK_REWARD = "task_reward"
 #: The standard error of the reliability estimate.
 RELIABILITY_STDERR = "reliability_stderr"
-#: The bounds of the reliability's 95% Wilson score interval.
+#: The lower bound of the reliability's 95% Wilson score interval.
 RELIABILITY_LOW = "reliability_low"
+#: The upper bound of the reliability's 95% Wilson score interval.
 RELIABILITY_HIGH = "reliability_high"
 #: The window of past observations and actions a history policy carries (its recurrent state).
 HISTORY = "history"

@@ -125,7 +125,9 @@ class PhiSampler:
 
     def initial_state(self, shape: Sequence[int]) -> torch.Tensor:
         """Draws states from the task's p0 with :attr:`rng`."""
-        return self.task.initial_state(shape, generator=self.rng, dtype=self.dtype, device=self.device)
+        return self.task.initial_state(
+            shape, generator=self.rng, dtype=self.dtype, device=self.device
+        )
 
     # -- φ as one tensor, and its moves -----------------------------------------------------
 
@@ -143,7 +145,8 @@ class PhiSampler:
         """``values`` (:meth:`stack`'s) plus Gaussian steps of ``scale`` σ of each parameter,
         clipped to Φ's intervals."""
         step = torch.randn(values.shape, generator=self.rng, dtype=self.dtype, device=self.device)
-        return torch.minimum(torch.maximum(values + scale * self._std * step, self._low), self._high)
+        moved = values + scale * self._std * step
+        return torch.minimum(torch.maximum(moved, self._low), self._high)
 
     def vary(self, params: TensorDictBase, t: torch.Tensor) -> TensorDictBase:
         """φ for the coming step ``t`` (``[*batch, 1]``) under :attr:`variation`."""

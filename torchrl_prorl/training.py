@@ -288,7 +288,9 @@ def env_generators(env: EnvBase) -> tuple[torch.Generator, ...]:
     if isinstance(env, TransformedEnv):
         transforms = env.transform if isinstance(env.transform, Compose) else [env.transform]
         found += [
-            t.generator for t in transforms if isinstance(getattr(t, "generator", None), torch.Generator)
+            t.generator
+            for t in transforms
+            if isinstance(getattr(t, "generator", None), torch.Generator)
         ]
     return tuple(found)
 

@@ -9,7 +9,7 @@ its success rule (and, optionally, reward maps, units, a target set, a state est
 classical controllers, a gymnasium binding). Subclass :class:`~torchrl_prorl.tasks.base.Task`,
 and every other part of the package (the exact env, the LHS data, the surrogate, the reliability
 transform, PPO, validation) works on it unchanged. The package's own third task,
-:class:`~torchrl_prorl.tasks.Acrobot`, was added the same way: one file under ``tasks/``.
+:class:`~torchrl_prorl.tasks.acrobot.Acrobot`, was added the same way: one file under ``tasks/``.
 
 This tutorial adds gymnasium's ``MountainCarContinuous-v0``, checks its physics against
 gymnasium step for step, and runs PRO-RL on it end to end at a tiny budget.
@@ -45,7 +45,7 @@ torch.manual_seed(0)
 # step's reliability the probability of reaching the goal at that step. The LHS box is the whole
 # state space, so no bound has to be guessed. The horizon is shortened from gymnasium's 999 steps
 # to 300, which a sensible controller needs less than half of. An episode succeeds when it
-# reaches the goal within the horizon: the task's own :meth:`~torchrl_prorl.tasks.Task.success`,
+# reaches the goal within the horizon: the task's own :meth:`~torchrl_prorl.tasks.base.Task.success`,
 # which validation reads. Its reward maps and units label the validation's plots.
 GOAL = 0.45
 MIN_POSITION, MAX_POSITION, MAX_SPEED = -1.2, 0.6, 0.07

@@ -74,7 +74,9 @@ class LatinHypercubeSource(TransitionSource):
             f"action_{i}" for i in range(self._action_dim)
         )
         phi = self.phi_sampler
-        self._phi = Uncertainty([*phi.dynamics.parameters.values(), *phi.control.parameters.values()])
+        self._phi = Uncertainty(
+            [*phi.dynamics.parameters.values(), *phi.control.parameters.values()]
+        )
         self.columns: tuple[str, ...] = (*task.state_names, *action_names, *self._phi.names)
         self.sampler = qmc.LatinHypercube(len(self.columns), scramble=self.scramble, rng=self.seed)
 

@@ -1,4 +1,5 @@
-"""The transition dataset: its format, saving and loading (its sources: :mod:`~torchrl_prorl.data.source`).
+"""The transition dataset: its format, saving and loading (its sources:
+:mod:`~torchrl_prorl.data.source`).
 
 A dataset is a TensorDict of N one-step transitions of a task's exact physics:
 

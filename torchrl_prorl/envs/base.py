@@ -15,7 +15,7 @@ from torchrl_prorl.tasks import Task
 from torchrl_prorl.tasks.base import check_finite
 from torchrl_prorl.uncertainty import Uncertainty
 
-__all__ = ["TaskEnv", "Transition", "VARIATIONS"]
+__all__ = ["TaskEnv", "Transition"]
 
 
 class Transition(NamedTuple):
@@ -25,6 +25,16 @@ class Transition(NamedTuple):
         state: the next state ``[*batch, state_dim]``.
         valid: whether each row's next state is a valid prediction, ``[*batch, 1]`` bool, or
             ``None`` when every row is (the exact physics); see :meth:`TaskEnv._flag_invalid`.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.envs import ProbabilisticEnv
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> env = ProbabilisticEnv(Pendulum(), seed=0)
+        >>> phi = env.phi_sampler.draw_params((2,))
+        >>> state, valid = env._transition(torch.zeros(2, 2), torch.ones(2, 1), phi)
+        >>> state.shape, valid  # the exact physics: every row valid
+        (torch.Size([2, 2]), None)
     """
 
     state: torch.Tensor
@@ -32,7 +42,7 @@ class Transition(NamedTuple):
 
 
 class TaskEnv(EnvBase):
-    """A stateless env over a :class:`~torchrl_prorl.tasks.Task` and its uncertainty Φ.
+    """A stateless env over a :class:`~torchrl_prorl.tasks.base.Task` and its uncertainty Φ.
 
     The tensordict carries the true ``"state"``, the noisy ``"observation"`` the policy sees,
     the episode's physical/environmental parameters under ``"params"`` and the step index
@@ -262,7 +272,8 @@ class TaskEnv(EnvBase):
         return realizations, valid
 
     def _check_step_input(self, tensordict: TensorDictBase) -> None:
-        missing = [k for k in (keys.STATE, keys.PARAMS, keys.STEP, "action") if k not in tensordict.keys()]
+        needed = (keys.STATE, keys.PARAMS, keys.STEP, "action")
+        missing = [k for k in needed if k not in tensordict.keys()]
         if missing:
             raise KeyError(
                 f"{type(self).__name__}.step needs the entries 'state', 'params', 't' (written by "

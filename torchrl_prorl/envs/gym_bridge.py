@@ -43,7 +43,7 @@ def _check_bridge(env: gym.Env, task: Task) -> None:
 def apply_physics(env: gym.Env, task: Task, params: Mapping[str, float]) -> None:
     """Sets the physics parameters ``params`` of ``task`` on gymnasium's unwrapped ``env``.
 
-    The task's :meth:`~torchrl_prorl.tasks.Task.apply_gym_physics` also recomputes derived
+    The task's :meth:`~torchrl_prorl.tasks.base.Task.apply_gym_physics` also recomputes derived
     attributes and sets the task's constants (e.g. CartPole's ``total_mass`` and ``tau``), so
     that gymnasium's step is ``task.step`` under ``params``.
 
@@ -68,7 +68,7 @@ def apply_physics(env: gym.Env, task: Task, params: Mapping[str, float]) -> None
 def apply_control(env: gym.Env, task: Task, control: float) -> Any:
     """The gymnasium action that applies the (noisy) ``control`` of ``task`` to ``env``.
 
-    The task's :meth:`~torchrl_prorl.tasks.Task.gym_action` builds it (CartPole pushes with
+    The task's :meth:`~torchrl_prorl.tasks.base.Task.gym_action` builds it (CartPole pushes with
     ``±force_mag``: ``force_mag`` is set to ``|control|`` and the action is ``control > 0``;
     Pendulum takes the torque itself).
 
@@ -313,7 +313,9 @@ def make_gym_env(task: Task, uncertainty: Uncertainty | None = None, **kwargs) -
 #: :data:`~torchrl_prorl.tasks.TASKS`: ``"torchrl_prorl/CartPole-v1"``,
 #: ``"torchrl_prorl/Pendulum-v1"``.
 GYM_IDS: dict[str, str] = {
-    f"torchrl_prorl/{cls.gym_id}": name for name, cls in TASKS.items() if cls.gym_env_class is not None
+    f"torchrl_prorl/{cls.gym_id}": name
+    for name, cls in TASKS.items()
+    if cls.gym_env_class is not None
 }
 
 

@@ -16,7 +16,7 @@ __all__ = ["RewardMap", "reward_map", "default_maps"]
 
 def default_maps(task: Task) -> tuple[tuple[str, str], ...]:
     """The parameter pairs the task's reward maps cover (:attr:`Task.reward_maps
-    <torchrl_prorl.tasks.Task>`; the paper's: CartPole (masscart, masspole) and (pole_length,
+    <torchrl_prorl.tasks.base.Task>`; the paper's: CartPole (masscart, masspole) and (pole_length,
     gravity); Pendulum (m, l)); ``()`` for a task without maps.
 
     Examples:
@@ -32,14 +32,14 @@ class RewardMap:
     """A policy's returns on a grid over two parameters; every array is indexed ``[i_x, i_y]``.
 
     A cell passes by the task's rule (:meth:`Task.map_passes
-    <torchrl_prorl.tasks.Task.map_passes>`): for CartPole when its mean return is at least 195
+    <torchrl_prorl.tasks.base.Task.map_passes>`): for CartPole when its mean return is at least 195
     (of 200, scaled to the horizon), for Pendulum when every one of its episodes succeeds
     (:func:`~torchrl_prorl.evaluation.success`).
 
     Attributes:
         x, y: the parameter names.
         x_label, y_label: the axis labels, the names with their units (:meth:`Task.label
-            <torchrl_prorl.tasks.Task.label>`).
+            <torchrl_prorl.tasks.base.Task.label>`).
         x_values, y_values: the axes, ``[n]``.
         params: φ of every cell, ``[n, n]`` (the parameters not mapped at their nominal value).
         mean_return: the mean return of each cell's episodes, ``[n, n]``.

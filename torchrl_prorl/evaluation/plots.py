@@ -89,7 +89,7 @@ def plot_returns(
 ) -> Path:
     """A histogram of the episode returns, with the task's success return marked where success
     is a threshold on the return (:meth:`Task.success_return
-    <torchrl_prorl.tasks.Task.success_return>`, CartPole's).
+    <torchrl_prorl.tasks.base.Task.success_return>`, CartPole's).
 
     Args:
         result: the episodes.

@@ -47,7 +47,7 @@ def stabilise_step(theta: torch.Tensor, tolerance: float = 0.1) -> torch.Tensor:
 
 def time_to_stabilise(result: Episodes, task: Task) -> tuple[torch.Tensor, torch.Tensor]:
     """Per episode, :func:`first_max_step` and the step from which the state stays in the task's
-    target set (:meth:`Task.in_target <torchrl_prorl.tasks.Task.in_target>`; the paper's Fig. 6
+    target set (:meth:`Task.in_target <torchrl_prorl.tasks.base.Task.in_target>`; the paper's Fig. 6
     for Pendulum).
 
     Args:
@@ -79,7 +79,7 @@ def time_to_stabilise(result: Episodes, task: Task) -> tuple[torch.Tensor, torch
 
 def success(result: Episodes, task: Task) -> torch.Tensor:
     """Whether each episode succeeded by the task's rule (:meth:`Task.success
-    <torchrl_prorl.tasks.Task.success>`), ``[E]`` bool.
+    <torchrl_prorl.tasks.base.Task.success>`), ``[E]`` bool.
 
     CartPole: a return of at least 195 of 200 (97.5% of the horizon). Pendulum: ``|theta| <
     0.1`` rad holds from step 100 of 200 (half the horizon) to the end.

@@ -1,4 +1,4 @@
-"""The learned one-step dynamics f̂(s, u, φ) → s' (its training: :mod:`~torchrl_prorl.models.fit`)."""
+"""The learned one-step dynamics f̂(s, u, φ) → s' (its training: :mod:`.fit`)."""
 from __future__ import annotations
 
 import math

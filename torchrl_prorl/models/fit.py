@@ -16,7 +16,7 @@ from torchrl_prorl._progress import progress_bar
 if TYPE_CHECKING:
     from torchrl_prorl.models.dynamics import DynamicsModel
 
-__all__ = ["FitReport", "SCHEDULES", "fit"]
+__all__ = ["FitReport", "SCHEDULES"]
 
 _LOSSES = {"huber": nn.functional.huber_loss, "mse": nn.functional.mse_loss}
 #: The learning-rate schedules of :meth:`DynamicsModel.fit <torchrl_prorl.DynamicsModel.fit>`.

@@ -1,4 +1,4 @@
-"""Acrobot swing-up under uncertain links, with gymnasium's ``Acrobot-v1`` physics in batched torch."""
+"""Acrobot swing-up under uncertain links, gymnasium's ``Acrobot-v1`` physics in batched torch."""
 from __future__ import annotations
 
 import math

@@ -199,7 +199,8 @@ class ReliabilityTransform(Transform):
         super().__init__(
             in_keys=[(keys.REALIZATIONS, k) for k in self._read_keys],
             out_keys=[
-                reward_key or "reward", keys.STATE, keys.OBSERVATION, "terminated", "done", keys.TASK_REWARD,
+                reward_key or "reward", keys.STATE, keys.OBSERVATION, "terminated", "done",
+                keys.TASK_REWARD,
                 *self.interval_keys,
             ],
         )
