@@ -140,8 +140,8 @@ class DynamicsModel(nn.Module):
         return {
             "hidden": list(self.hidden),
             "activation": self.activation,
-            "log_params": self.log_params,
             "clamp": self.clamp,
+            "log_params": self.log_params,
         }
 
     @property
