@@ -27,7 +27,7 @@ from torchrl_prorl.evaluation import (
     validate,
 )
 from torchrl_prorl.controllers import lqr_policy, swing_up_policy
-from torchrl_prorl.tasks import CartPole, Pendulum
+from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum
 from torchrl_prorl.uncertainty import Fixed, Kind
 
 
@@ -239,7 +239,7 @@ def test_pendulum_success_and_summary_on_synthetic_trajectories():
     assert summary["stabilise_step_mean"] == pytest.approx(100.25)
     assert summary["stabilise_step_median"] == pytest.approx(100.5)
     assert summary["stabilise_step_p95"] == pytest.approx(101 + 0.85 * 99)
-    with pytest.raises(ValueError, match="pendulum"):
+    with pytest.raises(ValueError, match="'cartpole' has none"):
         time_to_stabilise(result, CartPole())
 
 
@@ -346,7 +346,7 @@ def test_score_policy_one_observation_at_a_time_equals_batched():
     one = score_policy(lambda obs: batched(obs[None])[0], env_id, variation="drift", **kwargs)
     assert one == score_policy(batched, env_id, batched=True, variation="drift", **kwargs)
     assert one != score_policy(batched, env_id, batched=True, **kwargs)  # static
-    with pytest.raises(ValueError, match="env_id must be one of .'torchrl_prorl/CartPole-v1'"):
+    with pytest.raises(ValueError, match=r"env_id must be one of \[.*'torchrl_prorl/CartPole-v1'"):
         score_policy(batched, "Pendulum-v1")
 
 
@@ -468,5 +468,24 @@ def test_plots_write_pngs(tmp_path, cartpole_map):
         plot_stabilisation(result, task, tmp_path / "stabilise.png"),
     ]
     assert all(_is_png(p) for p in paths)
-    with pytest.raises(ValueError, match="pendulum"):
+    with pytest.raises(ValueError, match="target set"):
         plot_stabilisation(result, CartPole(), tmp_path / "no.png")
+
+
+def test_a_third_task_validates_with_its_own_success_rule():
+    task = Acrobot()
+    # pump energy through the actuated joint: torque along its velocity
+    pump = TensorDictModule(
+        lambda obs: task.action_for(torch.sign(obs[..., 5:6])), ["observation"], ["action"]
+    )
+    idle = TensorDictModule(
+        lambda obs: task.action_for(torch.zeros_like(obs[..., :1])), ["observation"], ["action"]
+    )
+    metrics = validate(pump, task, checks=[("static", 40)], gym_episodes=8, horizon=300)
+    assert metrics["static_40/success_rate"] > 0.8
+    assert metrics["gym_8/success_rate"] > 0.5
+    assert metrics["static_40/length_mean"] < 300  # episodes end at the goal
+    still = run_episodes(idle, task, episodes=8, horizon=300)
+    assert not success(still, task).any() and (still.lengths == 300).all()
+    assert default_maps(task) == (("mass_1", "mass_2"), ("length_1", "length_2"))
+    assert "stabilise_step_mean" not in summarize(still, task)  # no target set to stay in

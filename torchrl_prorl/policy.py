@@ -29,6 +29,7 @@ from torchrl.modules import (
 )
 from torchrl.modules.utils import get_env_transforms_from_module, get_primers_from_module
 
+from torchrl_prorl import keys
 from torchrl_prorl._io import atomic_torch_save, checked_torch_load
 from torchrl_prorl.history import HISTORY_KEY, HistoryPush, HistoryStart, check_window
 from torchrl_prorl.tasks import Task, make_task
@@ -48,10 +49,10 @@ __all__ = [
 #: The policy kinds of :func:`make_actor_critic`.
 POLICIES = ("mlp", "history", "recurrent", "osi")
 #: The root entry holding a ``"recurrent"`` policy's GRU state ``[*batch, 1, hidden[0]]``.
-RECURRENT_KEY = "recurrent_state"
+RECURRENT_KEY = keys.RECURRENT_STATE
 #: The entry an ``"osi"`` policy's estimator writes: the estimated log φ
 #: ``[*batch, len(task.physics_parameters)]``.
-ESTIMATE_KEY = "phi_estimate"
+ESTIMATE_KEY = keys.PHI_ESTIMATE
 
 _FORMAT = "torchrl_prorl.policy/1"
 #: The activations of the actor and critic networks, by name.
@@ -247,13 +248,13 @@ def make_actor_critic(
             raise ValueError("policy='recurrent' needs separate networks (shared=False)")
     if policy != "mlp":
         check_window(window)
-        in_keys = ["observation", HISTORY_KEY]
+        in_keys = [keys.OBSERVATION, HISTORY_KEY]
         in_features = obs_dim + window * (obs_dim + action_dim)
 
         def features() -> nn.Module:
             return _WindowFeatures(task.observation_scale, _action_scale(task), task.name)
     else:
-        in_keys, in_features = ["observation"], obs_dim
+        in_keys, in_features = [keys.OBSERVATION], obs_dim
 
         def features() -> nn.Module:
             return _Scale(task.observation_scale, task.name)
@@ -271,7 +272,7 @@ def make_actor_critic(
             _Net(features(), _mlp(in_features, n_params, hidden, activation)), in_keys, [ESTIMATE_KEY]
         )
         estimator.parameter_names = tuple(task.physics_parameters)  # the order of its outputs
-        in_keys, in_features = ["observation", ESTIMATE_KEY], obs_dim + n_params
+        in_keys, in_features = [keys.OBSERVATION, ESTIMATE_KEY], obs_dim + n_params
 
         def features() -> nn.Module:
             return _EstimateFeatures(task.observation_scale, task.name)
@@ -300,7 +301,7 @@ def make_actor_critic(
             )
         else:
             actor_net = TensorDictModule(_Net(features(), _mlp(in_features, n_out, hidden, activation)), in_keys, ["actor_out"])
-        params = [("params", n) for n in task.physics_parameters] if critic_params else []
+        params = [(keys.PARAMS, n) for n in task.physics_parameters] if critic_params else []
         critic_net = TensorDictModule(
             _Net(critic_features(), _mlp(critic_in + len(params), 1, hidden, activation), len(params)),
             [*critic_keys, *params],

@@ -1,67 +1,31 @@
-"""The learned one-step dynamics f̂(s, u, φ) → s', an optional reward network, and training."""
+"""The learned one-step dynamics f̂(s, u, φ) → s' (its training: :mod:`.fit`)."""
 from __future__ import annotations
 
 import math
 import os
-import time
-from abc import abstractmethod
-from contextlib import contextmanager
-from dataclasses import dataclass
-from typing import Iterator, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import torch
 from tensordict import TensorDictBase
 from torch import nn
 from torchrl.data import ReplayBuffer
 from torchrl.modules import MLP
+
+from torchrl_prorl import keys
 from torchrl_prorl._io import atomic_torch_save, checked_torch_load
-from torchrl_prorl._progress import progress_bar
+from torchrl_prorl.models import fit as _fit
+from torchrl_prorl.models.fit import SCHEDULES, FitReport  # noqa: F401 (SCHEDULES: see below)
 from torchrl_prorl.tasks import Task, angle_normalize, make_task
 
-__all__ = ["DynamicsModel", "RewardModel", "FitReport"]
+__all__ = ["DynamicsModel"]
 
-#: The hidden-layer activations of the dynamics and reward networks, by name.
+#: The hidden-layer activations of the dynamics network, by name.
 ACTIVATIONS = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU, "silu": nn.SiLU}
-_LOSSES = {"huber": nn.functional.huber_loss, "mse": nn.functional.mse_loss}
-#: The learning-rate schedules of :meth:`DynamicsModel.fit`.
-SCHEDULES = ("constant", "cosine")
+# SCHEDULES lives in models.fit; recipes import it from here, which keeps working one release
 # The normalisation buffers that are finite in every trained model (the clamp range may be inf).
 _FINITE_BUFFERS = ("in_loc", "in_scale", "out_loc", "out_scale")
 # Rows per network call: larger calls fault fresh activation pages every time (TORCHRL_NOTES).
 _CHUNK = 65536
-
-
-@dataclass
-class FitReport:
-    """What :meth:`DynamicsModel.fit` measured.
-
-    Attributes:
-        nrmse: per output coordinate, the held-out RMSE divided by the std of the true target
-            (for the dynamics, the true state change); 0 is perfect, 1 is no better than
-            predicting the mean change.
-        loss: the mean training loss of every epoch, in normalised units.
-        holdout_loss: the held-out loss after every epoch, in normalised units.
-        num_train: transitions trained on.
-        num_holdout: transitions held out.
-        steps: optimiser steps taken.
-        seconds: wall-clock training time.
-
-    Examples:
-        >>> from torchrl_prorl import DynamicsModel, LatinHypercubeSource
-        >>> from torchrl_prorl.tasks import Pendulum
-        >>> buffer = LatinHypercubeSource(Pendulum(), seed=0).make_buffer(200)
-        >>> report = DynamicsModel(Pendulum()).fit(buffer, epochs=2, progress=False)
-        >>> sorted(report.nrmse), len(report.loss), report.num_train + report.num_holdout
-        (['theta', 'theta_dot'], 2, 200)
-    """
-
-    nrmse: dict[str, float]
-    loss: list[float]
-    holdout_loss: list[float]
-    num_train: int
-    num_holdout: int
-    steps: int
-    seconds: float
 
 
 def _state_feature_names(task: Task) -> list[str]:
@@ -89,30 +53,58 @@ def _control_feature(control: torch.Tensor, batch: torch.Size) -> torch.Tensor:
     return control.expand(*batch, 1)
 
 
-@contextmanager
-def _intra_op_threads(n: int | None) -> Iterator[None]:
-    before = torch.get_num_threads()
-    if n is not None:
-        torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
+class DynamicsModel(nn.Module):
+    """The surrogate of a task's one-step physics, f̂(s, u, φ) → s'.
 
+    A fully connected network (by default the paper's: two hidden layers of 32, ELU, identity
+    output) reads the state, the applied control (control noise included) and the task's
+    physics parameters, in the order of ``task.physics_parameters``. Angle coordinates
+    (``task.angle_dims``) enter as their cosine and sine, so nothing jumps at ±π. The network
+    predicts the state change Δs (for angles the wrapped difference); :meth:`forward` adds it
+    to the state and wraps the angles. Inputs and targets are normalised with statistics of the
+    training data, stored as buffers next to the weights. The forward is one batched call
+    over any leading shape, evaluated in chunks of 64k rows. With ``clamp``, the next state
+    ``state + Δs`` is clamped to its range in the training data, in training as in prediction,
+    except on the angles.
 
-class _TaskRegressor(nn.Module):
-    """An MLP from a task's raw features to raw targets, normalised with training statistics.
+    Two input/output choices, both on by default, make the small network accurate where the
+    physics are stiff (short poles, light pendulums): physical parameters are positive scale
+    factors that act through products and ratios, so ``log_params`` feeds their logarithms;
+    and ``clamp`` clamps each predicted next-state coordinate (not the angles) to its range in
+    the training data, in training and prediction, which reproduces a saturation of the
+    physics (Pendulum's ±8 rad/s) exactly and keeps predictions inside the data's support.
 
-    A subclass names its inputs and outputs and says how a batch of transitions becomes
-    features, targets and the offset the clamp applies to (:meth:`_examples`); fitting,
-    chunked evaluation, clamping, saving and loading are shared. With ``clamp``, the quantity
-    ``offset + target`` (the next state, or the reward) is clamped to its range in the training
-    data, in training as in prediction, except on the :attr:`_periodic` outputs (angles).
+    Args:
+        task: the task whose physics the model learns.
+
+    Keyword Args:
+        hidden: widths of the hidden layers.
+        activation: ``"elu"``, ``"tanh"``, ``"relu"`` or ``"silu"``.
+        log_params: feed ``log(φ)`` instead of φ (every physics parameter must be > 0).
+        clamp: clamp predicted next states to the training data's range.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.models import DynamicsModel
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> task = Pendulum()
+        >>> model = DynamicsModel(task)
+        >>> model.input_names
+        ['theta_dot', 'cos_theta', 'sin_theta', 'control', 'log_m', 'log_l', 'log_g']
+        >>> params = task.default_uncertainty().nominal((5, 3))
+        >>> model(torch.zeros(5, 3, 2), torch.zeros(5, 3, 1), params).shape
+        torch.Size([5, 3, 2])
     """
 
-    _periodic: tuple[int, ...] = ()
-
-    def __init__(self, task: Task, *, hidden: Sequence[int], activation: str, clamp: bool) -> None:
+    def __init__(
+        self,
+        task: Task,
+        *,
+        hidden: Sequence[int] = (32, 32),
+        activation: str = "elu",
+        log_params: bool = True,
+        clamp: bool = True,
+    ) -> None:
         super().__init__()
         if not isinstance(task, Task):
             raise TypeError(f"task must be a Task, got {type(task).__name__}")
@@ -127,6 +119,7 @@ class _TaskRegressor(nn.Module):
         self.hidden = hidden
         self.activation = activation
         self.clamp = bool(clamp)
+        self.log_params = bool(log_params)
         n_in, n_out = len(self.input_names), len(self.output_names)
         self.net = MLP(
             in_features=n_in,
@@ -142,23 +135,83 @@ class _TaskRegressor(nn.Module):
         self.register_buffer("out_low", torch.full((n_out,), -math.inf))
         self.register_buffer("out_high", torch.full((n_out,), math.inf))
 
-    @property
-    @abstractmethod
-    def input_names(self) -> list[str]:
-        """The names of the network's input features, in order."""
-
-    @property
-    @abstractmethod
-    def output_names(self) -> list[str]:
-        """The names of the network's targets, in order."""
-
-    @abstractmethod
-    def _examples(self, data: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Raw features ``[N, inputs]``, targets and clamp offsets ``[N, outputs]``."""
-
     def _config(self) -> dict:
         """The keyword arguments that rebuild this architecture."""
-        return {"hidden": list(self.hidden), "activation": self.activation, "clamp": self.clamp}
+        return {
+            "hidden": list(self.hidden),
+            "activation": self.activation,
+            "clamp": self.clamp,
+            "log_params": self.log_params,
+        }
+
+    @property
+    def input_names(self) -> list[str]:
+        prefix = "log_" if self.log_params else ""
+        params = [prefix + n for n in self.task.physics_parameters]
+        return [*_state_feature_names(self.task), "control", *params]
+
+    @property
+    def output_names(self) -> list[str]:
+        return list(self.task.state_names)
+
+    def _params(self, params: Mapping[str, torch.Tensor], like: torch.Tensor) -> torch.Tensor:
+        names = self.task.physics_parameters
+        missing = [n for n in names if n not in params.keys()]
+        if missing:
+            raise ValueError(
+                f"params of {self.task.name} must hold the physics parameters {list(names)}, "
+                f"missing {missing}"
+            )
+        phi = torch.stack(torch.broadcast_tensors(*(params[n] for n in names)), -1).to(like)
+        return phi.log() if self.log_params else phi
+
+    def _features(
+        self, state: torch.Tensor, control: torch.Tensor, params: Mapping[str, torch.Tensor]
+    ) -> torch.Tensor:
+        self.task.check_state(state)
+        batch = state.shape[:-1]
+        phi = self._params(params, state)
+        return torch.cat(
+            [
+                *_state_features(self.task, state),
+                _control_feature(control, batch).to(state),
+                phi.expand(*batch, phi.shape[-1]),
+            ],
+            -1,
+        )
+
+    def delta(self, state: torch.Tensor, next_state: torch.Tensor) -> torch.Tensor:
+        """The state change the network predicts: ``next_state - state``, angles wrapped."""
+        change = next_state - state
+        if self.task.angle_dims:
+            dims = list(self.task.angle_dims)
+            change[..., dims] = angle_normalize(change[..., dims])
+        return change
+
+    def _examples(self, data: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        state = data[keys.STATE]
+        if self.log_params:
+            small = {n: float(data[keys.PARAMS, n].min()) for n in self.task.physics_parameters}
+            if not all(v > 0 for v in small.values()):
+                raise ValueError(
+                    "with log_params every physics parameter must be > 0, got smallest values "
+                    f"{small}"
+                )
+        x = self._features(state, data[keys.CONTROL], data[keys.PARAMS])
+        return x, self.delta(state, data["next", keys.STATE]), state
+
+    def forward(
+        self, state: torch.Tensor, control: torch.Tensor, params: Mapping[str, torch.Tensor]
+    ) -> torch.Tensor:
+        """The predicted next state ``[*batch, state_dim]``.
+
+        Args:
+            state: ``[*batch, state_dim]``.
+            control: the applied control ``[*batch, 1]``.
+            params: every physics parameter, each broadcastable to ``[*batch]``.
+        """
+        change = self._regress(self._features(state, control, params), state)
+        return self.task.wrap(state + change.to(state.dtype))
 
     def _output(self, z: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
         """Raw targets from the network's normalised output ``z``, clamped if asked."""
@@ -195,7 +248,7 @@ class _TaskRegressor(nn.Module):
         bounded = offset + y
         self.out_low.copy_(bounded.amin(0))
         self.out_high.copy_(bounded.amax(0))
-        periodic = list(self._periodic)
+        periodic = list(self.task.angle_dims)
         self.out_low[periodic] = -math.inf
         self.out_high[periodic] = math.inf
 
@@ -261,84 +314,20 @@ class _TaskRegressor(nn.Module):
             ValueError: if a transition has a non-finite feature or target.
             FloatingPointError: if the training loss becomes non-finite.
         """
-        for name, value in (("epochs", epochs), ("batch_size", batch_size)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be an int >= 1, got {value!r}")
-        if loss not in _LOSSES:
-            raise ValueError(f"loss must be one of {sorted(_LOSSES)}, got {loss!r}")
-        if schedule not in SCHEDULES:
-            raise ValueError(f"schedule must be one of {SCHEDULES}, got {schedule!r}")
-        if not 0 < holdout < 1:
-            raise ValueError(f"holdout must lie in (0, 1), got {holdout}")
-        if not lr > 0 or not weight_decay >= 0:
-            raise ValueError(f"lr must be > 0 and weight_decay >= 0, got {lr} and {weight_decay}")
-        if num_threads is not None and (
-            isinstance(num_threads, bool) or not isinstance(num_threads, int) or num_threads < 1
-        ):
-            raise ValueError(f"num_threads must be an int >= 1 or None, got {num_threads!r}")
-        with _intra_op_threads(num_threads):
-            n = len(buffer)
-            n_holdout = max(1, round(holdout * n))
-            if n - n_holdout < 2:
-                raise ValueError(f"buffer must hold at least 3 transitions to split, got {n}")
-            start = time.perf_counter()
-            x, y, offset = (v.to(self.in_loc) for v in self._examples(buffer[:]))
-            self._check_examples(x, y)
-            generator = torch.Generator().manual_seed(seed)
-            order = torch.randperm(n, generator=generator)
-            train, held = order[n_holdout:], order[:n_holdout]
-            self._set_statistics(x[train], y[train], offset[train])
-            xn = (x - self.in_loc) / self.in_scale
-            yn = y / self.out_scale  # the losses depend on differences only: loc cancels
-
-            def batch_loss(idx: torch.Tensor) -> torch.Tensor:
-                z = self._output(self.net(xn[idx]), offset[idx])
-                return criterion(z / self.out_scale, yn[idx])
-
-            criterion = _LOSSES[loss]
-            optimizer = torch.optim.Adam(
-                self.net.parameters(), lr=lr, weight_decay=weight_decay, fused=True
-            )
-            steps_per_epoch = math.ceil(len(train) / batch_size)
-            scheduler = (
-                torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, epochs * steps_per_epoch)
-                if schedule == "cosine"
-                else None
-            )
-            curve, held_curve = [], []
-            desc = f"fit {type(self).__name__}({self.task.name})"
-            bar = progress_bar(range(epochs), desc=desc, progress=progress)
-            for _ in bar:
-                total = torch.zeros((), dtype=x.dtype)
-                for idx in train[torch.randperm(len(train), generator=generator)].split(batch_size):
-                    value = batch_loss(idx)
-                    optimizer.zero_grad(set_to_none=True)
-                    value.backward()
-                    optimizer.step()
-                    if scheduler is not None:
-                        scheduler.step()
-                    total += value.detach() * len(idx)
-                with torch.no_grad():
-                    held_curve.append(batch_loss(held).item())
-                curve.append(total.item() / len(train))
-                if not math.isfinite(curve[-1]):
-                    raise FloatingPointError(
-                        f"fitting {type(self).__name__} diverged: the loss of epoch {len(curve)} "
-                        f"is {curve[-1]}; lower lr (got {lr})"
-                    )
-                bar.set_postfix(loss=curve[-1], holdout=held_curve[-1])
-            with torch.no_grad():
-                error = self._regress(x[held], offset[held]) - y[held]
-                nrmse = error.pow(2).mean(0).sqrt() / y[held].std(0).clamp_min(1e-12)
-            return FitReport(
-                nrmse=dict(zip(self.output_names, nrmse.tolist())),
-                loss=curve,
-                holdout_loss=held_curve,
-                num_train=len(train),
-                num_holdout=n_holdout,
-                steps=epochs * steps_per_epoch,
-                seconds=time.perf_counter() - start,
-            )
+        return _fit.fit(
+            self,
+            buffer,
+            epochs=epochs,
+            batch_size=batch_size,
+            lr=lr,
+            weight_decay=weight_decay,
+            loss=loss,
+            schedule=schedule,
+            holdout=holdout,
+            seed=seed,
+            num_threads=num_threads,
+            progress=progress,
+        )
 
     def save(self, path: str | os.PathLike) -> None:
         """Writes weights, normalisation, architecture and task name to ``path`` atomically."""
@@ -388,191 +377,3 @@ class _TaskRegressor(nn.Module):
 
     def extra_repr(self) -> str:
         return f"task={self.task.name}, inputs={self.input_names}, outputs={self.output_names}"
-
-
-class DynamicsModel(_TaskRegressor):
-    """The surrogate of a task's one-step physics, f̂(s, u, φ) → s'.
-
-    A fully connected network (by default the paper's: two hidden layers of 32, ELU, identity
-    output) reads the state, the applied control (control noise included) and the task's
-    physics parameters, in the order of ``task.physics_parameters``. Angle coordinates
-    (``task.angle_dims``) enter as their cosine and sine, so nothing jumps at ±π. The network
-    predicts the state change Δs (for angles the wrapped difference); :meth:`forward` adds it
-    to the state and wraps the angles. Inputs and targets are normalised with statistics of the
-    training data, stored as buffers next to the weights. The forward is one batched call
-    over any leading shape, evaluated in chunks of 64k rows.
-
-    Two input/output choices, both on by default, make the small network accurate where the
-    physics are stiff (short poles, light pendulums): physical parameters are positive scale
-    factors that act through products and ratios, so ``log_params`` feeds their logarithms;
-    and ``clamp`` clamps each predicted next-state coordinate (not the angles) to its range in
-    the training data, in training and prediction, which reproduces a saturation of the
-    physics (Pendulum's ±8 rad/s) exactly and keeps predictions inside the data's support.
-
-    Args:
-        task: the task whose physics the model learns.
-
-    Keyword Args:
-        hidden: widths of the hidden layers.
-        activation: ``"elu"``, ``"tanh"``, ``"relu"`` or ``"silu"``.
-        log_params: feed ``log(φ)`` instead of φ (every physics parameter must be > 0).
-        clamp: clamp predicted next states to the training data's range.
-
-    Examples:
-        >>> import torch
-        >>> from torchrl_prorl.models import DynamicsModel
-        >>> from torchrl_prorl.tasks import Pendulum
-        >>> task = Pendulum()
-        >>> model = DynamicsModel(task)
-        >>> model.input_names
-        ['theta_dot', 'cos_theta', 'sin_theta', 'control', 'log_m', 'log_l', 'log_g']
-        >>> params = task.default_uncertainty().nominal((5, 3))
-        >>> model(torch.zeros(5, 3, 2), torch.zeros(5, 3, 1), params).shape
-        torch.Size([5, 3, 2])
-    """
-
-    def __init__(
-        self,
-        task: Task,
-        *,
-        hidden: Sequence[int] = (32, 32),
-        activation: str = "elu",
-        log_params: bool = True,
-        clamp: bool = True,
-    ) -> None:
-        self.log_params = bool(log_params)
-        super().__init__(task, hidden=hidden, activation=activation, clamp=clamp)
-
-    @property
-    def _periodic(self) -> tuple[int, ...]:
-        return tuple(self.task.angle_dims)
-
-    def _config(self) -> dict:
-        return {**super()._config(), "log_params": self.log_params}
-
-    @property
-    def input_names(self) -> list[str]:
-        prefix = "log_" if self.log_params else ""
-        params = [prefix + n for n in self.task.physics_parameters]
-        return [*_state_feature_names(self.task), "control", *params]
-
-    @property
-    def output_names(self) -> list[str]:
-        return list(self.task.state_names)
-
-    def _params(self, params: Mapping[str, torch.Tensor], like: torch.Tensor) -> torch.Tensor:
-        names = self.task.physics_parameters
-        missing = [n for n in names if n not in params.keys()]
-        if missing:
-            raise ValueError(
-                f"params of {self.task.name} must hold the physics parameters {list(names)}, "
-                f"missing {missing}"
-            )
-        phi = torch.stack(torch.broadcast_tensors(*(params[n] for n in names)), -1).to(like)
-        return phi.log() if self.log_params else phi
-
-    def _features(
-        self, state: torch.Tensor, control: torch.Tensor, params: Mapping[str, torch.Tensor]
-    ) -> torch.Tensor:
-        self.task.check_state(state)
-        batch = state.shape[:-1]
-        phi = self._params(params, state)
-        return torch.cat(
-            [
-                *_state_features(self.task, state),
-                _control_feature(control, batch).to(state),
-                phi.expand(*batch, phi.shape[-1]),
-            ],
-            -1,
-        )
-
-    def delta(self, state: torch.Tensor, next_state: torch.Tensor) -> torch.Tensor:
-        """The state change the network predicts: ``next_state - state``, angles wrapped."""
-        change = next_state - state
-        if self.task.angle_dims:
-            dims = list(self.task.angle_dims)
-            change[..., dims] = angle_normalize(change[..., dims])
-        return change
-
-    def _examples(self, data: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        state = data["state"]
-        if self.log_params:
-            small = {n: float(data["params", n].min()) for n in self.task.physics_parameters}
-            if not all(v > 0 for v in small.values()):
-                raise ValueError(
-                    "with log_params every physics parameter must be > 0, got smallest values "
-                    f"{small}"
-                )
-        x = self._features(state, data["control"], data["params"])
-        return x, self.delta(state, data["next", "state"]), state
-
-    def forward(
-        self, state: torch.Tensor, control: torch.Tensor, params: Mapping[str, torch.Tensor]
-    ) -> torch.Tensor:
-        """The predicted next state ``[*batch, state_dim]``.
-
-        Args:
-            state: ``[*batch, state_dim]``.
-            control: the applied control ``[*batch, 1]``.
-            params: every physics parameter, each broadcastable to ``[*batch]``.
-        """
-        change = self._regress(self._features(state, control, params), state)
-        return self.task.wrap(state + change.to(state.dtype))
-
-
-class RewardModel(_TaskRegressor):
-    """A learned reward r̂(s', u) for a task whose reward is not analytic.
-
-    The paper allows one; the tasks here have analytic rewards, so PRO-RL uses
-    ``task.reward``. The network reads the state reached (angles as cosine and sine) and the
-    applied control, and is trained on ``("next", "reward")``; with ``clamp`` its prediction
-    stays within the rewards seen in training.
-
-    Args:
-        task: the task.
-
-    Keyword Args:
-        hidden: widths of the hidden layers.
-        activation: ``"elu"``, ``"tanh"``, ``"relu"`` or ``"silu"``.
-        clamp: clamp predicted rewards to the training data's range.
-
-    Examples:
-        >>> import torch
-        >>> from torchrl_prorl.models import RewardModel
-        >>> from torchrl_prorl.tasks import Pendulum
-        >>> RewardModel(Pendulum())(torch.zeros(4, 2), torch.zeros(4, 1)).shape
-        torch.Size([4, 1])
-    """
-
-    def __init__(
-        self,
-        task: Task,
-        *,
-        hidden: Sequence[int] = (32, 32),
-        activation: str = "elu",
-        clamp: bool = True,
-    ) -> None:
-        super().__init__(task, hidden=hidden, activation=activation, clamp=clamp)
-
-    @property
-    def input_names(self) -> list[str]:
-        return [*_state_feature_names(self.task), "control"]
-
-    @property
-    def output_names(self) -> list[str]:
-        return ["reward"]
-
-    def _features(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        self.task.check_state(state)
-        control = _control_feature(control, state.shape[:-1]).to(state)
-        return torch.cat([*_state_features(self.task, state), control], -1)
-
-    def _examples(self, data: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        x = self._features(data["next", "state"], data["control"])
-        reward = data["next", "reward"].to(x)
-        return x, reward, torch.zeros_like(reward)
-
-    def forward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        """The predicted reward ``[*batch, 1]`` of reaching ``state`` under ``control``."""
-        zero = state.new_zeros(1)
-        return self._regress(self._features(state, control), zero).to(state.dtype)
