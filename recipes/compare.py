@@ -62,6 +62,8 @@ class Row:
 
 
 METHODS = ("PRO-RL", "PPO nominal", "PPO DR", "EPOpt-PPO")
+#: the tasks with a PRO-RL recipe (recipes/prorl/config_<task>.yaml)
+TASKS = tuple(sorted(p.stem.removeprefix("config_") for p in (RECIPES / "prorl").glob("config_*.yaml")))
 POLICIES = ("mlp", "history", "recurrent", "osi")  # torchrl_prorl.policy.POLICIES
 
 
@@ -78,10 +80,20 @@ def _with_policy(name: str, policy: str) -> str:
 
 
 def _references(task: str) -> list[tuple[str, tuple[str, ...]]]:
-    if task == "cartpole":
-        return [("LQR (nominal)", ("controller=lqr",)), ("LQR (oracle)", ("controller=lqr", "oracle=true"))]
-    return [("swing-up + LQR (nominal)", ("controller=swing_up",)),
-            ("swing-up + LQR (oracle)", ("controller=swing_up", "oracle=true"))]
+    """The classical controllers the task supports (``torchrl_prorl.controllers``), nominal and
+    oracle: a swing-up where the task defines an energy pump, else an LQR where it defines a
+    state estimate and LQR costs, else none."""
+    from torchrl_prorl.tasks import make_task
+
+    spec = make_task(task)
+    if spec.provides("pump_control"):
+        name, controller = "swing-up + LQR", "swing_up"
+    elif spec.provides("estimate_state") and spec.lqr_state_costs is not None:
+        name, controller = "LQR", "lqr"
+    else:
+        return []
+    return [(f"{name} (nominal)", (f"controller={controller}",)),
+            (f"{name} (oracle)", (f"controller={controller}", "oracle=true"))]
 
 
 def methods_study(tasks, seeds, methods, policies=("mlp",)) -> list[Run]:
@@ -378,7 +390,7 @@ def plot_ablations(rows: list[Row], root: Path) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--study", choices=("methods", "ablations"), default="methods")
-    parser.add_argument("--tasks", nargs="+", default=["cartpole", "pendulum"], choices=["cartpole", "pendulum"])
+    parser.add_argument("--tasks", nargs="+", default=["cartpole", "pendulum"], choices=TASKS)
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--methods", nargs="+", default=[*METHODS, "references"])
     parser.add_argument("--groups", nargs="+", help="only these ablation groups (ablations study)")
@@ -393,7 +405,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.threads < 1:
         parser.error("--threads must be >= 1")
-    known = {name for task in ("cartpole", "pendulum") for name, *_ in _methods(task)} | {"references"}
+    known = {name for task in TASKS for name, *_ in _methods(task)} | {"references"}
     if unknown := set(args.methods) - known:
         parser.error(f"unknown methods {sorted(unknown)}; choose from {sorted(known)}")
     root = args.root

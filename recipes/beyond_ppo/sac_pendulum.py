@@ -20,7 +20,7 @@ def main(cfg: DictConfig) -> None:
     from prorl_recipes.run import print_report
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    metrics = run_sac(cfg, run_dir)
+    metrics = run_sac(cfg, run_dir, "pendulum")
     print_report(metrics, "SAC pendulum", run_dir)
 
 

@@ -21,7 +21,7 @@ Rule = tuple[Callable[[Any], bool], str]  # (the test a value passes, what it al
 # The choices of the library's tables (torchrl_prorl's TASKS, SOURCES, ...), named here so that
 # a bad setting fails before torch and torchrl are imported; tests/test_recipe_config.py holds
 # each to its table.
-TASKS = ("cartpole", "pendulum")
+TASKS = ("acrobot", "cartpole", "pendulum")
 SOURCES = ("lhs", "random")
 SURROGATE_ACTIVATIONS = ("elu", "tanh", "relu", "silu")
 SCHEDULES = ("constant", "cosine")

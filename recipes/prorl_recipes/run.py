@@ -183,7 +183,7 @@ def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool =
     metrics = validate(actor, task, checks=checks, gym_episodes=gym_episodes, seed=seed)
     episodes = run_episodes(actor, task, episodes=n, seed=seed + 1)  # the static_{n} check again
     plot_returns(episodes, task, run_dir / "returns.png")
-    if task.name == "pendulum":
+    if task.target is not None:  # a task with a target set to settle in (Pendulum's upright)
         plot_stabilisation(episodes, task, run_dir / "stabilisation.png")
     for x, y in default_maps(task):
         grid = reward_map(

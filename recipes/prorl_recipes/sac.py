@@ -43,7 +43,7 @@ SAC_KEYS = (
 )
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
-log = logging.getLogger("sac_pendulum")
+log = logging.getLogger("sac")
 
 
 class QValueNet(nn.Module):
@@ -88,9 +88,9 @@ def make_sac(cfg: DictConfig, task: Task, device) -> tuple[nn.Module, SACLoss, S
     return actor, loss, SoftUpdate(loss, tau=cfg.target_update.tau)
 
 
-def run_sac(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
-    """Runs the whole recipe in ``run_dir``; returns the final metrics."""
-    task, device = start_run(cfg, run_dir, "pendulum")
+def run_sac(cfg: DictConfig, run_dir: Path, task_name: str) -> dict[str, float]:
+    """Runs the whole recipe for ``task_name`` in ``run_dir``; returns the final metrics."""
+    task, device = start_run(cfg, run_dir, task_name)
     t_start, clock = time.perf_counter(), Stopwatch()
 
     log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)

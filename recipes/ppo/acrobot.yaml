@@ -1,0 +1,50 @@
+# The PPO settings every Acrobot recipe shares (PRO-RL and the baselines compose this file),
+# so that methods differ only in the env, the reward and the episode selection.
+defaults:
+  - /shared/evaluation@evaluation
+  - /policy@policy: mlp        # mlp | history | recurrent | osi
+  - _self_
+
+task: acrobot
+seed: 0
+device: cpu          # "cuda" moves the networks and the losses (and any surrogate) to the GPU
+threads: 2           # torch intra-op threads
+resume: false        # continue the run in the output directory from its checkpoint
+overwrite: false     # allow reusing an output directory that holds another run
+
+env:
+  num_envs: 128              # envs stepped in parallel
+  max_steps: 500             # gymnasium's Acrobot-v1 limit
+
+network:
+  hidden: [64, 64]
+  activation: tanh
+  shared: false
+  critic_params: false       # the critic also reads the episode's true φ (asymmetric actor-critic)
+
+collector:
+  frames_per_batch: 3200     # num_envs x 25 steps of each env per batch; episodes run on
+  reset_each_batch: false    # true: every batch starts new episodes (EPOpt ranks whole ones)
+  total_frames: 320000
+
+loss:
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_epsilon: 0.2
+  ppo_epochs: 10
+  mini_batch_size: 400       # 8 minibatches an epoch
+  entropy_coeff: 0.01
+  critic_coeff: 0.5
+  loss_critic_type: smooth_l1
+
+optim:
+  lr: 3.0e-4
+  anneal_lr: true
+  max_grad_norm: 0.5
+
+checkpoint:
+  every: 5                   # iterations between checkpoints
+  stop_after: 0              # >0: stop after this many iterations of this invocation (resume later)
+
+logger:
+  backend: csv               # csv | tensorboard | wandb | "" (none)

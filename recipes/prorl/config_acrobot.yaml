@@ -1,0 +1,33 @@
+# @package _global_
+# PRO-RL on Acrobot: every setting can be overridden on the command line (key=value).
+# The PPO, network and evaluation settings come from ../ppo/acrobot.yaml, shared with the baselines;
+# the data and surrogate settings from ../shared/, shared with SAC.
+defaults:
+  - /prorl_schema          # the settings and their types (prorl_recipes.config)
+  - /ppo/acrobot@_here_
+  - /shared/data@data
+  - /shared/surrogate@surrogate
+  - _self_
+
+env:
+  num_realizations: 16       # K, realizations of Φ per step
+  hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)
+  realization_spread: null   # null: the K realizations from all of Φ (Eq. 6); s: around the episode's φ, s·σ
+
+reliability:
+  threshold: 0.0             # r_threshold: the step is reliable where it reaches the goal (reward 0)
+  estimator: empirical       # empirical | kde
+  next_state: env            # mode (the paper) | mean | median | sample | env (the episode's own φ)
+  bandwidth: scott           # scott | silverman
+  shaping: 0.0               # weight of the task reward added to the reliability (0 = the paper)
+  weight: 1.0                # of the reliability in the reward (0 with shaping 1: the plain task reward)
+
+logger:
+  exp_name: prorl_acrobot
+
+hydra:
+  run:
+    dir: outputs/${task}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${task}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
