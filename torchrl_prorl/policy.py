@@ -232,6 +232,8 @@ def make_actor_critic(
         >>> actor(td)["next", "recurrent_state"].shape, critic(td)["state_value"].shape
         (torch.Size([5, 1, 32]), torch.Size([5, 1]))
         >>> actor, critic = make_actor_critic(Pendulum(), policy="osi", window=4)
+        >>> td = TensorDict(observation=torch.zeros(5, 3), is_init=torch.ones(5, 1, dtype=torch.bool),
+        ...                 batch_size=[5])
         >>> actor(td)["phi_estimate"].shape, critic(td)["state_value"].shape  # log m, l, g
         (torch.Size([5, 3]), torch.Size([5, 1]))
     """

@@ -2,7 +2,7 @@
 # so that methods differ only in the env, the reward and the episode selection.
 defaults:
   - /shared/evaluation@evaluation
-  - /policy@policy: mlp        # mlp | history (policy=history on the command line)
+  - /policy@policy: osi        # mlp | history | recurrent | osi (the default: UP-OSI)
   - _self_
 
 task: pendulum

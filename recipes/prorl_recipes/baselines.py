@@ -54,7 +54,7 @@ def run_baseline(cfg: DictConfig, run_dir: Path, recipe_task: str) -> dict[str, 
         return None if iteration < cfg.epopt.warmup else worst_episodes(batch, cfg.epopt.epsilon)
 
     select = epopt if cfg.method == "epopt" else None
-    actor = train_ppo(cfg, task, train_env, (train_env.base_env.rng,), run_dir, device, name=cfg.method, clock=clock, select=select)
+    actor = train_ppo(cfg, task, train_env, run_dir, device, name=cfg.method, clock=clock, select=select)
     if actor is None:
         return {}
     frames = float(training_frames(cfg))  # every training frame is a real-simulator transition

@@ -17,7 +17,15 @@ from torchrl.record.loggers import generate_exp_name, get_logger
 from torchrl_prorl.evaluation import run_episodes, summarize
 from torchrl_prorl.policy import make_actor_critic, policy_transforms
 from torchrl_prorl.tasks import Task
-from torchrl_prorl.training import PPO, collect, load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from torchrl_prorl.training import (
+    PPO,
+    collect,
+    env_generators,
+    load_checkpoint,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+)
 
 from .run import Stopwatch, continue_clock, elapsed_s, network_settings, on_cpu, scalars
 
@@ -63,7 +71,6 @@ def train_ppo(
     cfg: DictConfig,
     task: Task,
     train_env: TransformedEnv,
-    generators: tuple[torch.Generator, ...],
     run_dir: Path,
     device: torch.device,
     *,
@@ -77,13 +84,15 @@ def train_ppo(
     :func:`~torchrl_prorl.training.collect`; episodes run on across batches unless
     ``collector.reset_each_batch`` (EPOpt ranks whole episodes). ``select(batch, iteration)``
     may return a ``[B, T]`` mask of the frames an update trains on (EPOpt's episode
-    selection); ``None`` trains on the whole batch. ``generators`` are the env's own
-    generators, whose states the checkpoints keep with the env's carried tensordict. Time
+    selection); ``None`` trains on the whole batch. The env's own generators
+    (:func:`~torchrl_prorl.training.env_generators`) are kept in the checkpoints with the env's
+    carried tensordict. Time
     goes to ``clock`` under ``collect``, ``update`` and ``evaluation``. Returns the trained
     actor, or ``None`` when ``checkpoint.stop_after`` stopped the run early.
     """
     actor, critic = make_actor_critic(task, **network_settings(cfg))
     actor, critic = actor.to(device), critic.to(device)
+    generators = env_generators(train_env)  # the env's draws, kept in every checkpoint
     needs = policy_transforms(actor)
     if needs is not None:
         train_env.append_transform(needs)
@@ -113,7 +122,7 @@ def train_ppo(
     stop = total
     if cfg.checkpoint.stop_after > 0:
         stop = min(total, start_iter + cfg.checkpoint.stop_after)
-    surrogate = hasattr(train_env.base_env, "nonfinite_count")
+    surrogate = train_env.base_env.is_surrogate
     # logged when the checkpoint that holds them is written: after a crash the iterations since
     # the last checkpoint run again on resume, and each is logged once
     pending: list[tuple[dict[str, float], int]] = []

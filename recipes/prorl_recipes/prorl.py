@@ -12,7 +12,6 @@ import logging
 import time
 from pathlib import Path
 
-import torch
 from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
@@ -90,11 +89,6 @@ def make_train_env(cfg: DictConfig, task, model: DynamicsModel, device) -> Trans
     return TransformedEnv(env, Compose(*transforms))
 
 
-def _generators(env: TransformedEnv) -> tuple[torch.Generator, ...]:
-    """The generators whose states a checkpoint keeps: the surrogate's and the transform's."""
-    return env.base_env.rng, env.transform[0].generator
-
-
 def run_prorl(cfg: DictConfig, run_dir: Path, recipe_task: str) -> dict[str, float]:
     """Runs the whole PRO-RL recipe for ``recipe_task`` in ``run_dir``; returns the final metrics."""
     task, device = start_run(cfg, run_dir, recipe_task)
@@ -108,7 +102,7 @@ def run_prorl(cfg: DictConfig, run_dir: Path, recipe_task: str) -> dict[str, flo
     log.info("surrogate held-out normalised RMSE: %s", {k.split("_", 1)[1]: round(v, 4) for k, v in surrogate_stats.items()})
     log.info("stage 3/4: PPO on the surrogate, K=%d realizations per step", cfg.env.num_realizations)
     train_env = make_train_env(cfg, task, model, device)
-    actor = train_ppo(cfg, task, train_env, _generators(train_env), run_dir, device, name="PRO-RL", clock=clock)
+    actor = train_ppo(cfg, task, train_env, run_dir, device, name="PRO-RL", clock=clock)
     if actor is None:
         return {}
     log.info("stage 4/4: validation")
