@@ -204,6 +204,7 @@ SETTINGS = [
     ("lr-zero", "prorl/config_cartpole", "optim.lr=0.0", ValueError, "0.0"),
     ("network-activation", "prorl/config_pendulum", "network.activation=gelu", ValueError, "'gelu'"),
     ("baseline-max-steps", "baselines/config_pendulum", "env.max_steps=-5", ValueError, "got -5"),
+    ("max-steps-not-the-horizon", "baselines/config_cartpole", "env.max_steps=150", ValueError, "episode length (cartpole: 200"),
     ("baseline-frames", "baselines/config_cartpole", "collector.total_frames=100", ValueError, "got 100"),
     ("sac-map-size", "beyond_ppo/config_sac_pendulum", "evaluation.map_size=0", ValueError, "got 0"),
     ("sac-tau", "beyond_ppo/config_sac_pendulum", "target_update.tau=2.0", ValueError, "2.0"),

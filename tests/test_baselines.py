@@ -56,7 +56,8 @@ def test_baseline_smoke_run(tmp_path, task, method):
     assert (tmp_path / "returns.png").is_file() and list(tmp_path.glob("map_*.png"))
     policy = load_policy(tmp_path / "policy.pt")
     observation = torch.zeros(3, make_task(task).observation_dim)
-    action = policy(TensorDict(observation=observation, batch_size=[3]))["action"]
+    is_init = torch.ones(3, 1, dtype=torch.bool)  # a first step: what a policy with memory reads
+    action = policy(TensorDict(observation=observation, is_init=is_init, batch_size=[3]))["action"]
     assert make_task(task).action_spec((3,)).is_in(action)
     logged = {p.stem for p in (tmp_path / "logs").rglob("*.csv")}
     assert ("selected_fraction" in logged) == (method == "epopt")  # EPOpt's episode selection

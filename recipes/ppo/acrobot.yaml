@@ -25,7 +25,7 @@ network:
 collector:
   frames_per_batch: 3200     # num_envs x 25 steps of each env per batch; episodes run on
   reset_each_batch: false    # true: every batch starts new episodes (EPOpt ranks whole ones)
-  total_frames: 320000
+  total_frames: 960000
 
 loss:
   gamma: 0.99

@@ -9,6 +9,12 @@ defaults:
   - /shared/surrogate@surrogate
   - _self_
 
+data:
+  n: 50000           # Acrobot's RK4 step over 0.2 s is harder to learn than the others' Euler steps
+
+surrogate:
+  hidden: [64, 64]   # with 20,000 points and [32, 32] the held-out error is 0.5-0.7 and PPO learns nothing
+
 env:
   num_realizations: 16       # K, realizations of Φ per step
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)

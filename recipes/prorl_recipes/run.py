@@ -112,12 +112,19 @@ def start_run(cfg: DictConfig, run_dir: Path, recipe_task: str | None = None) ->
     seeds; returns the task and the device. ``recipe_task`` is the task the recipe's settings
     are for (``None``: any task, as the reference controllers)."""
     check_settings(cfg, recipe_task)
+    task = make_task(cfg.task)
+    max_steps = OmegaConf.select(cfg, "env.max_steps")
+    if max_steps is not None and max_steps != task.horizon:
+        raise ValueError(
+            f"config 'env.max_steps' must be the task's episode length ({task.name}: "
+            f"{task.horizon} steps, Task.horizon), which validation and success use, got {max_steps}"
+        )
     _RUN.update(lock=lock_run_dir(run_dir), t_start=time.perf_counter(), resumed_s=0.0)
     prepare_run_dir(run_dir, cfg)
     OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
-    return make_task(cfg.task), torch.device(cfg.device)
+    return task, torch.device(cfg.device)
 
 
 def continue_clock(seconds: float) -> None:
