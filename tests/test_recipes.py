@@ -68,7 +68,7 @@ def test_recipe_smoke_run_writes_its_outputs(tmp_path, task, gym_id):
     assert 0.0 <= metrics["certificate/reliability_lower"] <= metrics["static_16/success_rate"]
     assert "PRO-RL" in proc.stdout and "static_16" in proc.stdout and "success" in proc.stdout
     policy = load_policy(run_dir / "policy.pt")
-    rollout = GymEnv(gym_id).rollout(20, policy)
+    rollout = GymEnv(gym_id, policy=policy).rollout(20, policy)  # adds what a policy with memory needs
     spec = GymEnv(gym_id).action_spec
     assert spec.is_in(rollout["action"][0])
 
