@@ -25,3 +25,20 @@ def test_a_deterministic_discrete_policy_with_tied_logits_still_makes_one_choice
     env = ProbabilisticEnv(CartPole(), batch_size=(5,), seed=0)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         assert env.rollout(3, actor)["action"].sum(-1).eq(1).all()
+
+
+def test_a_shared_trunk_is_one_module_of_an_actor_value_operator(tmp_path):
+    from torchrl_prorl import load_policy
+    from torchrl_prorl.policy import probabilistic_actor, save_policy
+    from torchrl_prorl.tasks import Pendulum
+
+    torch.manual_seed(0)
+    task = Pendulum()
+    actor, critic = make_actor_critic(task, shared=True, hidden=(16, 16), deterministic=True)
+    common = {id(p) for p in actor.parameters()} & {id(p) for p in critic.parameters()}
+    assert len(common) == 4  # the trunk's two layers, weights and biases, in both operators
+    td = TensorDict(observation=torch.randn(5, 3), batch_size=[5])
+    # the loss's probabilistic part holds the trunk, so PPO's gradient reaches it
+    assert {id(p) for p in probabilistic_actor(actor).parameters()} >= common
+    path = save_policy(tmp_path / "policy.pt", actor, task, shared=True, hidden=(16, 16))
+    assert torch.equal(load_policy(path)(td.clone())["action"], actor(td.clone())["action"])

@@ -21,6 +21,7 @@ from torch import nn
 from torchrl.envs import ExplorationType, Transform
 from torchrl.modules import (
     MLP,
+    ActorValueOperator,
     GRUModule,
     OneHotCategorical,
     ProbabilisticActor,
@@ -201,7 +202,9 @@ def make_actor_critic(
     Keyword Args:
         hidden: hidden layer sizes of each network (or of the shared trunk).
         activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
-        shared: share one trunk between actor and critic (heads are linear).
+        shared: share one trunk between actor and critic (heads are linear), as TorchRL's
+            :class:`~torchrl.modules.ActorValueOperator`, whose policy and value operators
+            the actor and the critic are.
         deterministic: the actor's default interaction is its mode (the exported policy).
         policy: one of :data:`POLICIES`: ``"mlp"`` (the current observation),
             ``"history"`` (and a window of past steps), ``"recurrent"`` (a GRU) or ``"osi"``
@@ -279,16 +282,11 @@ def make_actor_critic(
         def features() -> nn.Module:
             return _EstimateFeatures(task.observation_scale, task.name)
 
-    if shared:
-        trunk = _Net(features(), nn.Sequential(_mlp(in_features, hidden[-1], hidden[:-1], activation), ACTIVATIONS[activation]()))
-        actor_net = TensorDictSequential(
-            TensorDictModule(trunk, in_keys, ["hidden"]),
-            TensorDictModule(nn.Linear(hidden[-1], n_out), ["hidden"], ["actor_out"]),
-        )
-        critic_net = TensorDictSequential(
-            TensorDictModule(trunk, in_keys, ["hidden"]),
-            TensorDictModule(nn.Linear(hidden[-1], 1), ["hidden"], ["state_value"]),
-        )
+    if shared:  # TorchRL's ActorValueOperator: the trunk, then a linear head for each
+        trunk_net = nn.Sequential(_mlp(in_features, hidden[-1], hidden[:-1], activation), ACTIVATIONS[activation]())
+        trunk = TensorDictModule(_Net(features(), trunk_net), in_keys, ["hidden"])
+        actor_net = TensorDictModule(nn.Linear(hidden[-1], n_out), ["hidden"], ["actor_out"])
+        value_head = ValueOperator(nn.Linear(hidden[-1], 1), in_keys=["hidden"])
     else:
         if recurrent:
             actor_net = TensorDictSequential(
@@ -327,7 +325,11 @@ def make_actor_critic(
         return_log_prob=True,
         default_interaction_type=interaction,
     )
-    critic = critic_net if shared else ValueOperator(critic_net.module, in_keys=critic_net.in_keys)
+    if shared:
+        operator = ActorValueOperator(trunk, actor, value_head)
+        actor, critic = operator.get_policy_operator(), operator.get_value_operator()
+    else:
+        critic = ValueOperator(critic_net.module, in_keys=critic_net.in_keys)
     if policy != "mlp":
         actor = TensorDictSequential(
             HistoryStart(window, obs_dim, action_dim),
