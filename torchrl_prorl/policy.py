@@ -246,11 +246,12 @@ def make_actor_critic(
     spec = task.action_spec()
     action_dim = spec.shape[-1]
     n_out = spec.space.n if task.discrete else 2 * action_dim
+    if shared and (critic_params or policy in ("recurrent", "osi")):
+        what = "critic_params=True" if critic_params else f"policy={policy!r}"
+        raise ValueError(f"{what} needs separate networks (shared=False)")
     recurrent = policy == "recurrent"
     if recurrent:
         window = 1  # the GRU reads the previous step's observation and action beside the current
-        if shared:
-            raise ValueError("policy='recurrent' needs separate networks (shared=False)")
     if policy != "mlp":
         check_window(window)
         in_keys = [keys.OBSERVATION, HISTORY_KEY]
@@ -264,14 +265,10 @@ def make_actor_critic(
         def features() -> nn.Module:
             return _Scale(task.observation_scale, task.name)
 
-    if shared and critic_params:
-        raise ValueError("critic_params=True needs separate networks (shared=False)")
     # the critic reads what the env carries at every step (GAE evaluates it on the next one)
     critic_keys, critic_in, critic_features = in_keys, in_features, features
     estimator = None
     if policy == "osi":
-        if shared:
-            raise ValueError("policy='osi' needs separate networks (shared=False)")
         n_params = len(task.physics_parameters)
         estimator = TensorDictModule(
             _Net(features(), _mlp(in_features, n_params, hidden, activation)), in_keys, [ESTIMATE_KEY]

@@ -175,7 +175,9 @@ class PPO:
         self.estimator = phi_estimator(actor)
         if self.estimator is not None:
             self._terms += ("loss_estimator",)
-        self.optimizer = torch.optim.Adam(self._parameters(), lr=lr, eps=1e-5)
+        extra = list(self.estimator.parameters()) if self.estimator is not None else []
+        self._parameters = [*self.loss.parameters(), *extra]  # what the optimizer steps and clips
+        self.optimizer = torch.optim.Adam(self._parameters, lr=lr, eps=1e-5)
         self.mini_batch_size = mini_batch_size
         self.epochs = epochs
         self.lr = lr
@@ -201,6 +203,8 @@ class PPO:
             raise ValueError("mask selects no frame of the batch")
         if self.recurrent:
             self._check_sequences(batch)
+        if self.estimator is not None:
+            self._check_params(batch)
         lr = self.lr * (1 - self.updates / self.total_updates) if self.anneal_lr else self.lr
         for group in self.optimizer.param_groups:
             group["lr"] = lr
@@ -224,7 +228,7 @@ class PPO:
                     terms = [losses[key] for key in self._terms]
                 self.optimizer.zero_grad()
                 sum(terms).backward()
-                nn.utils.clip_grad_norm_(self._parameters(), self.max_grad_norm)
+                nn.utils.clip_grad_norm_(self._parameters, self.max_grad_norm)
                 self.optimizer.step()
                 for key, term in zip(self._terms, terms):
                     sums[key] = sums.get(key, 0.0) + term.detach()
@@ -254,22 +258,21 @@ class PPO:
             chosen = rows[start : start + per]
             yield batch[chosen], weight[chosen]
 
-    def _parameters(self) -> list[nn.Parameter]:
-        extra = list(self.estimator.parameters()) if self.estimator is not None else []
-        return [*self.loss.parameters(), *extra]
-
     def _estimator_loss(self, minibatch: TensorDictBase) -> torch.Tensor:
         """The squared error of the estimator's log φ against the episodes' true φ."""
         names = self.estimator.parameter_names
-        missing = [n for n in names if (keys.PARAMS, n) not in minibatch.keys(True)]
+        target = torch.stack([minibatch[keys.PARAMS, n] for n in names], -1).reshape(*minibatch.shape, -1)
+        estimate = self.estimator.module(*(minibatch[key] for key in self.estimator.in_keys))
+        return (estimate - target.clamp_min(1e-6).log().to(estimate.dtype)).pow(2).mean()
+
+    def _check_params(self, batch: TensorDictBase) -> None:
+        present = batch.keys(True)
+        missing = [n for n in self.estimator.parameter_names if (keys.PARAMS, n) not in present]
         if missing:
             raise KeyError(
                 f"an 'osi' policy learns its estimate from the episodes' true φ: the batch lacks "
                 f"{[(keys.PARAMS, n) for n in missing]} (every env of this package writes them)"
             )
-        target = torch.stack([minibatch[keys.PARAMS, n] for n in names], -1).reshape(*minibatch.shape, -1)
-        estimate = self.estimator.module(*(minibatch[key] for key in self.estimator.in_keys))
-        return (estimate - target.clamp_min(1e-6).log().to(estimate.dtype)).pow(2).mean()
 
     @staticmethod
     def _check_sequences(batch: TensorDictBase) -> None:
