@@ -242,8 +242,10 @@ class PPO:
         """This epoch's minibatches and, for sequences, the weight of each frame.
 
         A fresh permutation per epoch: no sampler state outlives an update (exact resume); one
-        gather per epoch, then the minibatches are slices of it.
+        gather per epoch, then the minibatches are slices of it. The ``"next"`` entries stay
+        behind: GAE has already turned them into advantages and value targets.
         """
+        batch = batch.exclude("next")
         if not self.recurrent:
             flat = batch.reshape(-1) if mask is None else batch[mask]
             shuffled = flat[torch.randperm(flat.shape[0], device=flat.device)]
