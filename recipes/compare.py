@@ -74,6 +74,14 @@ def _methods(task: str) -> list[tuple[str, str, tuple[str, ...], bool]]:
     return rows
 
 
+def default_policy(task: str) -> str:
+    """The policy class the task's recipes train by default (``recipes/ppo/<task>.yaml``)."""
+    import yaml
+
+    defaults = yaml.safe_load((RECIPES / "ppo" / f"{task}.yaml").read_text())["defaults"]
+    return next(d["/policy@policy"] for d in defaults if isinstance(d, dict) and "/policy@policy" in d)
+
+
 def _with_policy(name: str, policy: str) -> str:
     """A method's row name with its policy class (the memoryless MLP keeps the plain name)."""
     return name if policy == "mlp" else f"{name} ({policy})"
@@ -111,7 +119,8 @@ def methods_study(tasks, seeds, methods, policies=("mlp",)) -> list[Run]:
     return runs
 
 
-# (group, row, task, overrides of the PRO-RL recipe); every group includes its default row
+# (group, row, task, overrides of the PRO-RL recipe, run with the task's default policy class);
+# every group includes its default row
 ABLATIONS = [
     ("threshold", "r_th = -0.1", "pendulum", ("reliability.threshold=-0.1",)),
     ("threshold", "r_th = -0.01 (paper)", "pendulum", ()),
@@ -133,13 +142,16 @@ ABLATIONS = [
     ("next state", "mode (paper)", "pendulum", ("reliability.next_state=mode",)),
     ("estimator", "empirical (default)", "cartpole", ()),
     ("estimator", "kde", "cartpole", ("reliability.estimator=kde",)),
-    ("window", "mlp (no history)", "pendulum", ()),
-    ("window", "H = 4", "pendulum", ("policy=history", "policy.window=4")),
-    ("window", "H = 8", "pendulum", ("policy=history", "policy.window=8")),
-    ("window", "H = 16", "pendulum", ("policy=history", "policy.window=16")),
+    ("window", "mlp (no history)", "pendulum", ("policy=mlp",)),
+    ("window", "osi, H = 4", "pendulum", ("policy.window=4",)),
+    ("window", "osi, H = 8", "pendulum", ("policy.window=8",)),
+    ("window", "osi, H = 16 (default)", "pendulum", ()),
+    ("window", "osi, H = 32", "pendulum", ("policy.window=32",)),
     ("realizations", "all of Φ (Eq. 6, default)", "pendulum", ()),
     ("realizations", "around φ, s = 0.1", "pendulum", ("env.realization_spread=0.1",)),
     ("realizations", "the episode's φ, s = 0", "pendulum", ("env.realization_spread=0.0",)),
+    ("reward", "reliability (default)", "pendulum", ()),
+    ("reward", "task reward on the surrogate", "pendulum", ("reliability.weight=0.0", "reliability.shaping=1.0")),
     ("data", "N = 2000", "pendulum", ("data.n=2000",)),
     ("data", "N = 5000", "pendulum", ("data.n=5000",)),
     ("data", "N = 10000", "pendulum", ("data.n=10000",)),
@@ -152,8 +164,13 @@ def ablations_study(tasks, seeds, groups=None) -> list[Run]:
     runs = []
     for group, row, task, overrides in ABLATIONS:
         if task in tasks and (groups is None or group in groups):
-            # a default row is the methods study's PRO-RL run, shared by every group that holds it
-            name = "PRO-RL" if not overrides else f"{group}: {row}"
+            # a default row is the methods study's PRO-RL run with the task's default policy
+            # class, shared by every group that holds it
+            if not overrides:
+                policy = default_policy(task)
+                name, overrides = _with_policy("PRO-RL", policy), (f"policy={policy}",)
+            else:
+                name = f"{group}: {row}"
             runs += [Run(name, task, f"prorl/{task}.py", overrides, s, group=group, label=row) for s in seeds]
     return runs
 

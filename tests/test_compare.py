@@ -63,16 +63,21 @@ def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
     groups = ("threshold", "window", "realizations")
     default_rows = {(g, row) for g, row, task, overrides in ABLATIONS
                     if task == "pendulum" and not overrides and g in groups}
+    # the default row is the methods study's run of Pendulum's default policy class, UP-OSI
+    assert runpy.run_path(str(RECIPES / "compare.py"))["default_policy"]("pendulum") == "osi"
     defaults = [r for r in rows if (r["group"], r["row"]) in default_rows]
     assert len(defaults) == len({g for g, _ in default_rows}) > 1
     assert len({json.dumps(r["static_{n}/success_rate"]) for r in defaults}) == 1  # one shared run
     directories = {p.name for p in tmp_path.glob("runs/pendulum/*")}
-    assert "PRO-RL" in directories and len(directories) == len(rows) - len(defaults) + 1
+    assert "PRO-RL__osi_" in directories and len(directories) == len(rows) - len(defaults) + 1
+    assert "kind: osi" in (tmp_path / "runs/pendulum/PRO-RL__osi_/seed0/config.yaml").read_text()
     config = (tmp_path / "runs/pendulum/threshold__r_th___-0.001/seed0/config.yaml").read_text()
     assert "threshold: -0.001" in config
     assert (tmp_path / "ablations.png").stat().st_size > 0
-    config = (tmp_path / "runs/pendulum/window__H___4/seed0/config.yaml").read_text()
-    assert "kind: history" in config and "window: 4" in config
+    config = (tmp_path / "runs/pendulum/window__osi__H___4/seed0/config.yaml").read_text()
+    assert "kind: osi" in config and "window: 4" in config
+    config = (tmp_path / "runs/pendulum/window__mlp__no_history_/seed0/config.yaml").read_text()
+    assert "kind: mlp" in config
 
 
 def test_methods_study_trains_every_method_with_each_policy_class(tmp_path):
