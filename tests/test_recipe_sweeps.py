@@ -17,7 +17,10 @@ ENV = {**os.environ, "PYTHONWARNINGS": "ignore"}
 
 
 def _plugin(name: str):
-    found = importlib.util.find_spec(f"hydra_plugins.hydra_{name}_launcher") is not None
+    try:
+        found = importlib.util.find_spec(f"hydra_plugins.hydra_{name}_launcher") is not None
+    except ModuleNotFoundError:  # no Hydra plugin at all: not even the hydra_plugins package
+        found = False
     return pytest.mark.skipif(not found, reason=f'needs hydra-{name}-launcher: pip install -e ".[launchers]"')
 
 
