@@ -322,7 +322,22 @@ def restructuredtext(rows: list[Row], title: str) -> str:
 # -- the plots ------------------------------------------------------------------------------
 
 
-def plot_methods(rows: list[Row], root: Path) -> list[Path]:
+def _data_curve(task: str, root: Path, seeds) -> list[tuple[int, float, float]]:
+    """PRO-RL's success against its real-simulator transitions N: (N, mean, std) of each row of
+    the ablations' ``data`` sweep (its default row included) that has finished runs."""
+    points = {}
+    for run in ablations_study([task], seeds, ["data"]):
+        result = collect(run, root)
+        if result is not None:
+            n = int(result["metrics"]["transitions/training"])
+            points.setdefault(n, []).append(_value(result["metrics"], "static_{n}/success_rate"))
+    return [(n, *_mean_std(v)) for n, v in sorted(points.items())]
+
+
+def plot_methods(rows: list[Row], root: Path, seeds=(0, 1, 2)) -> list[Path]:
+    """Per task: success under Φ for every row, and success against the real-simulator
+    transitions used for training (the baselines' periodic evaluations over their frames,
+    PRO-RL's final success at its N, and its curve over N where the data sweep has run)."""
     paths = []
     for task in sorted({r.task for r in rows}):
         task_rows = [r for r in rows if r.task == task]
@@ -345,7 +360,7 @@ def plot_methods(rows: list[Row], root: Path) -> list[Path]:
         for r in task_rows:
             real = r.runs[0]["real_frames"]
             if not r.runs[0]["history"] and r.runs[0]["metrics"].get("transitions/training", 0) == 0:
-                level = _mean_std([_value(run["metrics"], "static_{n}/return_mean") for run in r.runs])[0]
+                level = _mean_std([_value(run["metrics"], key) for run in r.runs])[0]
                 ax_curve.axhline(level, ls=":", lw=1, color="gray")
                 ax_curve.annotate(r.name, (0.01, level), xycoords=("axes fraction", "data"), fontsize=7,
                                   color="gray", va="bottom")
@@ -353,16 +368,22 @@ def plot_methods(rows: list[Row], root: Path) -> list[Path]:
             if real:
                 for k, run in enumerate(r.runs):
                     xs = [h["frames"] for h in run["history"]]
-                    ys = [h["return_mean"] for h in run["history"]]
+                    ys = [h["success_rate"] for h in run["history"]]
                     ax_curve.plot(xs, ys, lw=1, alpha=0.8, label=r.name if k == 0 else None,
                                   color=f"C{task_rows.index(r)}")
-            else:  # PRO-RL spends its transitions up front: its final return (1,000 episodes) at N
+            else:  # PRO-RL spends its transitions up front: its final success (1,000 episodes) at N
                 xs = [run["metrics"]["transitions/training"] for run in r.runs]
-                ys = [_value(run["metrics"], "static_{n}/return_mean") for run in r.runs]
+                ys = [_value(run["metrics"], key) for run in r.runs]
                 ax_curve.scatter(xs, ys, marker="*", s=90, zorder=3, label=r.name, color=f"C{task_rows.index(r)}")
+        curve = _data_curve(task, root, seeds)
+        if len(curve) > 1:
+            n, mean, std = zip(*curve)
+            label = f"{_with_policy('PRO-RL', default_policy(task))}, N swept (ablations)"
+            ax_curve.errorbar(n, mean, yerr=std, marker="o", ms=4, lw=1.5, capsize=2, color="black", label=label)
         ax_curve.set_xscale("log")
         ax_curve.set_xlabel("real-simulator transitions used for training")
-        ax_curve.set_ylabel("mean return (exact env under Φ)")
+        ax_curve.set_ylabel("success (exact env under Φ)")
+        ax_curve.set_ylim(0, 1.05)
         ax_curve.set_title(f"{task}: data efficiency")
         ax_curve.legend(fontsize=7)
         fig.tight_layout()
@@ -470,7 +491,7 @@ def main(argv: list[str] | None = None) -> int:
          "runs": [{"row": k[0], "task": k[1], "seed": k[2], "metrics": v["metrics"], "eval_history": v["history"]}
                   for k, v in results.items()]},
         indent=1))
-    plots = plot_methods(rows_list, root) if args.study == "methods" else plot_ablations(rows_list, root)
+    plots = plot_methods(rows_list, root, args.seeds) if args.study == "methods" else plot_ablations(rows_list, root)
     print(table)
     print("wrote", *(root / f"{args.study}.{ext}" for ext in ("md", "rst", "json")), *plots)
     for failure in failures:

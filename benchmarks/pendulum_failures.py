@@ -1,0 +1,111 @@
+"""Where a Pendulum policy fails: its success over Φ broken down by the pendulum's size.
+
+Runs each policy (a ``policy.pt`` of any kind, or the swing-up + LQR references) over
+``--episodes`` static realizations of Φ on the exact simulator, as the recipes' final
+validation does, and prints one JSON line per policy: the success rate overall, by pole length
+``l`` and for heavy pendulums (moment of inertia factor ``m·l² > 1.5``, about a quarter of Φ)
+against the rest, and for the heavy ones how they fail: the median number of steps before the
+pole first enters the target set (``|θ| < 0.1`` rad) and before it stays there to the end
+(success needs the latter by step 100). ``--true-phi`` also runs every UP-OSI policy (``kind="osi"``)
+with its estimate replaced by the episode's true log φ: what the policy would do if it
+identified the physics perfectly.
+
+Usage::
+
+    python benchmarks/pendulum_failures.py outputs/pendulum/<run>/policy.pt [...] [--true-phi]
+        [--references] [--episodes 1000] [--seed 7] [--threads 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+
+import torch
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import nn
+
+from torchrl_prorl import keys, load_policy
+from torchrl_prorl.controllers import swing_up_policy
+from torchrl_prorl.evaluation import run_episodes, success
+from torchrl_prorl.policy import ESTIMATE_KEY, phi_estimator
+from torchrl_prorl.tasks import Pendulum
+from torchrl_prorl.tasks.base import settle_step
+
+LENGTH_BINS = ((0.0, 0.3), (0.3, 0.7), (0.7, 1.1), (1.1, 1.5), (1.5, float("inf")))
+HEAVY = 1.5  # m·l², in kg·m²
+
+
+class _LogParams(nn.Module):
+    def forward(self, *params: torch.Tensor) -> torch.Tensor:
+        return torch.stack(params, -1).log()
+
+
+def with_true_phi(policy: TensorDictSequential) -> TensorDictSequential:
+    """The UP-OSI ``policy`` with its estimator replaced by the episode's true log φ."""
+    estimator = phi_estimator(policy)
+    if estimator is None:
+        raise ValueError("--true-phi needs an 'osi' policy, which estimates φ")
+    names = estimator.parameter_names
+    truth = TensorDictModule(_LogParams(), in_keys=[(keys.PARAMS, n) for n in names], out_keys=[ESTIMATE_KEY])
+    return TensorDictSequential(*(truth if m is estimator else m for m in policy.module))
+
+
+def breakdown(policy, task: Pendulum, episodes: int, seed: int) -> dict[str, float]:
+    run = run_episodes(policy, task, episodes=episodes, seed=seed, record=(keys.STATE, keys.PARAMS))
+    ok = success(run, task).float()
+    params = run.trajectory[keys.PARAMS][:, 0]
+    m, length = params["m"].reshape(-1), params["l"].reshape(-1)
+    out = {"success": ok.mean().item()}
+    for low, high in LENGTH_BINS:
+        chosen = (length >= low) & (length < high)
+        out[f"success_l[{low},{high})"] = ok[chosen].mean().item() if chosen.any() else float("nan")
+        out[f"episodes_l[{low},{high})"] = int(chosen.sum())
+    heavy = m * length**2 > HEAVY
+    out["success_heavy"], out["success_light"] = ok[heavy].mean().item(), ok[~heavy].mean().item()
+    out["episodes_heavy"] = int(heavy.sum())
+    inside = task.in_target(run.trajectory[keys.STATE])[heavy]
+    # both in settle_step's count: the steps taken before (T when never)
+    first = torch.where(inside.any(-1), inside.float().argmax(-1), inside.shape[-1])
+    out["heavy_median_first_in_step"] = first.float().median().item()
+    out["heavy_median_settle_step"] = settle_step(inside).float().median().item()
+    return out
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policies", nargs="*", help="policy.pt files of Pendulum runs")
+    parser.add_argument("--true-phi", action="store_true", help="also run each osi policy on the true φ")
+    parser.add_argument("--references", action="store_true", help="also the swing-up + LQR, nominal and oracle")
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=7, help="the seed of the realizations and noises")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error("--episodes must be >= 1")
+    if not args.policies and not args.references:
+        parser.error("give policy files, --references, or both")
+    torch.set_num_threads(args.threads)
+    task = Pendulum()
+    runs = []
+    for path in args.policies:
+        policy = load_policy(path)  # another task's policy is refused at its first observation
+        runs.append((path, policy))
+        if args.true_phi:
+            runs.append((f"{path} (true φ)", with_true_phi(policy)))
+    if args.references:
+        runs += [("swing-up + LQR (nominal)", swing_up_policy(task)),
+                 ("swing-up + LQR (oracle)", swing_up_policy(task, oracle=True))]
+    lines = []
+    for name, policy in runs:
+        line = {"policy": name, "episodes": args.episodes, "seed": args.seed,
+                **{k: round(v, 4) if isinstance(v, float) else v for k, v in breakdown(policy, task, args.episodes, args.seed).items()},
+                "machine": {"cpu": platform.machine(), "threads": args.threads}}
+        print(json.dumps(line), flush=True)
+        lines.append(line)
+    return lines
+
+
+if __name__ == "__main__":
+    main()
