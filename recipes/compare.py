@@ -385,7 +385,7 @@ def plot_methods(rows: list[Row], root: Path, seeds=(0, 1, 2)) -> list[Path]:
         ax_curve.set_ylabel("success (exact env under Φ)")
         ax_curve.set_ylim(0, 1.05)
         ax_curve.set_title(f"{task}: data efficiency")
-        ax_curve.legend(fontsize=7)
+        ax_curve.legend(fontsize=7, loc="lower left")
         fig.tight_layout()
         path = root / f"methods_{task}.png"
         fig.savefig(path, dpi=110)
