@@ -53,14 +53,14 @@ def test_methods_study_tabulates_every_seed_of_every_method(tmp_path):
 
 def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
     proc = compare(tmp_path, "--study", "ablations", "--tasks", "pendulum", "--seeds", "0",
-                   "--groups", "threshold", "window", "realizations")
+                   "--groups", "window", "reward")
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = json.loads((tmp_path / "ablations.json").read_text())["rows"]
-    threshold = [r["row"] for r in rows if r["group"] == "threshold"]
-    assert threshold == ["r_th = -0.1", "r_th = -0.01 (paper)", "r_th = -0.001"]
+    window = [r["row"] for r in rows if r["group"] == "window"]
+    assert window == ["mlp (no history)", "osi, H = 4", "osi, H = 8", "osi, H = 16 (default)", "osi, H = 32"]
     ABLATIONS = runpy.run_path(str(RECIPES / "compare.py"))["ABLATIONS"]  # noqa: N806
 
-    groups = ("threshold", "window", "realizations")
+    groups = ("window", "reward")
     default_rows = {(g, row) for g, row, task, overrides in ABLATIONS
                     if task == "pendulum" and not overrides and g in groups}
     # the default row is the methods study's run of Pendulum's default policy class, UP-OSI
@@ -71,8 +71,8 @@ def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
     directories = {p.name for p in tmp_path.glob("runs/pendulum/*")}
     assert "PRO-RL__osi_" in directories and len(directories) == len(rows) - len(defaults) + 1
     assert "kind: osi" in (tmp_path / "runs/pendulum/PRO-RL__osi_/seed0/config.yaml").read_text()
-    config = (tmp_path / "runs/pendulum/threshold__r_th___-0.001/seed0/config.yaml").read_text()
-    assert "threshold: -0.001" in config
+    config = (tmp_path / "runs/pendulum/reward__task_reward_on_the_surrogate/seed0/config.yaml").read_text()
+    assert "weight: 0.0" in config and "shaping: 1.0" in config
     assert (tmp_path / "ablations.png").stat().st_size > 0
     config = (tmp_path / "runs/pendulum/window__osi__H___4/seed0/config.yaml").read_text()
     assert "kind: osi" in config and "window: 4" in config
