@@ -24,22 +24,15 @@ import platform
 
 import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
-from torch import nn
 
 from torchrl_prorl import keys, load_policy
 from torchrl_prorl.controllers import swing_up_policy
-from torchrl_prorl.evaluation import run_episodes, success
-from torchrl_prorl.policy import ESTIMATE_KEY, phi_estimator
+from torchrl_prorl.evaluation import run_episodes, success, time_to_stabilise
+from torchrl_prorl.policy import ESTIMATE_KEY, log_params, phi_estimator
 from torchrl_prorl.tasks import Pendulum
-from torchrl_prorl.tasks.base import settle_step
 
 LENGTH_BINS = ((0.0, 0.3), (0.3, 0.7), (0.7, 1.1), (1.1, 1.5), (1.5, float("inf")))
 HEAVY = 1.5  # m·l², in kg·m²
-
-
-class _LogParams(nn.Module):
-    def forward(self, *params: torch.Tensor) -> torch.Tensor:
-        return torch.stack(params, -1).log()
 
 
 def with_true_phi(policy: TensorDictSequential) -> TensorDictSequential:
@@ -48,15 +41,15 @@ def with_true_phi(policy: TensorDictSequential) -> TensorDictSequential:
     if estimator is None:
         raise ValueError("--true-phi needs an 'osi' policy, which estimates φ")
     names = estimator.parameter_names
-    truth = TensorDictModule(_LogParams(), in_keys=[(keys.PARAMS, n) for n in names], out_keys=[ESTIMATE_KEY])
+    # what the estimator is trained to output (PPO's regression target)
+    truth = TensorDictModule(log_params, in_keys=[(keys.PARAMS, n) for n in names], out_keys=[ESTIMATE_KEY])
     return TensorDictSequential(*(truth if m is estimator else m for m in policy.module))
 
 
 def breakdown(policy, task: Pendulum, episodes: int, seed: int) -> dict[str, float]:
-    run = run_episodes(policy, task, episodes=episodes, seed=seed, record=(keys.STATE, keys.PARAMS))
+    run = run_episodes(policy, task, episodes=episodes, seed=seed)
     ok = success(run, task).float()
-    params = run.trajectory[keys.PARAMS][:, 0]
-    m, length = params["m"].reshape(-1), params["l"].reshape(-1)
+    m, length = run.params["m"].reshape(-1), run.params["l"].reshape(-1)
     out = {"success": ok.mean().item()}
     for low, high in LENGTH_BINS:
         chosen = (length >= low) & (length < high)
@@ -65,11 +58,12 @@ def breakdown(policy, task: Pendulum, episodes: int, seed: int) -> dict[str, flo
     heavy = m * length**2 > HEAVY
     out["success_heavy"], out["success_light"] = ok[heavy].mean().item(), ok[~heavy].mean().item()
     out["episodes_heavy"] = int(heavy.sum())
-    inside = task.in_target(run.trajectory[keys.STATE])[heavy]
-    # both in settle_step's count: the steps taken before (T when never)
+    inside = task.in_target(run.states)[heavy]
+    # both counted as time_to_stabilise's settle step: the steps taken before (T when never)
     first = torch.where(inside.any(-1), inside.float().argmax(-1), inside.shape[-1])
+    settle = time_to_stabilise(run, task)[1][heavy]
     out["heavy_median_first_in_step"] = first.float().median().item()
-    out["heavy_median_settle_step"] = settle_step(inside).float().median().item()
+    out["heavy_median_settle_step"] = settle.float().median().item()
     return out
 
 

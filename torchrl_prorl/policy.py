@@ -130,6 +130,18 @@ class _EstimateFeatures(nn.Module):
         return torch.cat([self.observation(observation), estimate.to(observation.dtype)], -1)
 
 
+def log_params(*params: torch.Tensor) -> torch.Tensor:
+    """Physical parameters as the networks read them and an ``"osi"`` estimator estimates
+    them: their logarithms (floored at 1e-6), stacked along a last dim, one column each.
+
+    Examples:
+        >>> log_params(torch.tensor([1.0, 2.0]), torch.tensor([1.0, 0.5])).exp()
+        tensor([[1.0000, 1.0000],
+                [2.0000, 0.5000]])
+    """
+    return torch.stack(params, -1).clamp_min(1e-6).log()
+
+
 class _Net(nn.Module):
     """Features of the inputs, then a network (one module, whatever the number of inputs).
 
@@ -145,7 +157,7 @@ class _Net(nn.Module):
         if not self.num_params:
             return self.net(self.features(*inputs))
         observed = inputs[: -self.num_params]
-        params = torch.stack(inputs[-self.num_params :], -1).clamp_min(1e-6).log()
+        params = log_params(*inputs[-self.num_params :])
         return self.net(torch.cat([self.features(*observed), params.to(observed[0].dtype)], -1))
 
 

@@ -18,7 +18,7 @@ from torchrl.objectives.value import GAE
 
 from torchrl_prorl import keys
 from torchrl_prorl._io import atomic_torch_save, checked_torch_load
-from torchrl_prorl.policy import phi_estimator, probabilistic_actor
+from torchrl_prorl.policy import log_params, phi_estimator, probabilistic_actor
 
 __all__ = [
     "PPO",
@@ -263,9 +263,9 @@ class PPO:
     def _estimator_loss(self, minibatch: TensorDictBase) -> torch.Tensor:
         """The squared error of the estimator's log φ against the episodes' true φ."""
         names = self.estimator.parameter_names
-        target = torch.stack([minibatch[keys.PARAMS, n] for n in names], -1).reshape(*minibatch.shape, -1)
+        target = log_params(*(minibatch[keys.PARAMS, n] for n in names)).reshape(*minibatch.shape, -1)
         estimate = self.estimator.module(*(minibatch[key] for key in self.estimator.in_keys))
-        return (estimate - target.clamp_min(1e-6).log().to(estimate.dtype)).pow(2).mean()
+        return (estimate - target.to(estimate.dtype)).pow(2).mean()
 
     def _check_params(self, batch: TensorDictBase) -> None:
         present = batch.keys(True)
