@@ -10,7 +10,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.collectors import Collector
-from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
+from torchrl.envs import Compose, EnvBase, RewardSum, StepCounter, TransformedEnv
 from torchrl.envs.utils import RandomPolicy, check_env_specs, step_mdp
 
 from torchrl_prorl import CartPole, Fixed, Kind, Pendulum
@@ -415,6 +415,39 @@ def test_auto_reset_draws_a_fresh_phi_for_the_envs_reset(task):
     after = env.maybe_reset(td)
     _check_partial_reset(before, after, MASK, names)
     assert (physics(after["params"], names)[MASK] != physics(before["params"], names)[MASK]).all()
+
+
+@pytest.mark.parametrize(
+    "task, kwargs",
+    [("cartpole", {}), ("cartpole", {"num_realizations": 3}),
+     ("cartpole", {"num_realizations": 3, "hold_realizations": True}),
+     ("cartpole", {"variation": "drift"}), ("acrobot", {}), ("pendulum", {})],
+)
+def test_step_and_maybe_reset_gives_what_envbase_gives(task, kwargs):
+    """TaskEnv's fused step-and-reset against EnvBase's own step, step_mdp, reset and merge:
+    the same data in every entry, over partial resets, all-done steps and none."""
+
+    def trajectory(fused: bool) -> list[TensorDict]:
+        env = make_env(task, batch_size=(16,), **kwargs)
+        torch.manual_seed(0)
+        td, out = env.reset(), []
+        for t in range(40):
+            td["action"] = env.action_spec.rand()
+            if t % 10 == 9:  # every env done at once: EnvBase updates instead of merging
+                td["state"] = torch.full_like(td["state"], float("nan"))
+            stepped, td = (env.step_and_maybe_reset(td) if fused
+                           else EnvBase._step_and_maybe_reset(env, td))
+            out += [stepped.clone(), td.clone()]
+        return out
+
+    fused, generic = trajectory(True), trajectory(False)
+    resets = sum(int(s["next", "done"].sum()) for s in generic[::2])
+    all_done = 4 * 16
+    assert resets > all_done if task == "cartpole" else resets >= all_done  # CartPole's partial ones
+    for a, b in zip(fused, generic):
+        assert set(a.keys(True, True)) == set(b.keys(True, True))
+        for key in b.keys(True, True):
+            torch.testing.assert_close(a[key], b[key], rtol=0, atol=0, equal_nan=True, msg=str(key))
 
 
 # -- collectors and transforms --------------------------------------------------------------

@@ -326,7 +326,42 @@ class TaskEnv(EnvBase):
         out[rows] = fresh
         return out
 
+    def _step_and_maybe_reset(
+        self, tensordict: TensorDictBase
+    ) -> tuple[TensorDictBase, TensorDictBase]:
+        """:meth:`step`, then the next root with the done rows reset, as ``EnvBase`` gives them.
+
+        The same draws in the same order, and the same data, as ``EnvBase``'s path (``step``,
+        ``step_mdp``, ``reset`` of the done rows, then a merge that in a partial reset zeroes
+        what the reset does not write, such as the action); the reset rows go straight into
+        copies of the root's entries, which skips the zero-filled full-batch reset and the merge.
+        """
+        if (
+            not self.batch_size
+            or self._post_step_mdp_hooks is not None
+            or self.__dict__.get("_torchrl_native_autoreset", False)
+        ):
+            return super()._step_and_maybe_reset(tensordict)
+        if tensordict.device != self.device:
+            tensordict = tensordict.to(self.device)
+        tensordict = self.step(tensordict)
+        root = self._step_mdp(tensordict)
+        rows = (root.get("done") | root.get("terminated")).reshape(self.batch_size)
+        if rows.any():
+            index = rows.nonzero().squeeze(-1)
+            fresh = self._initial(TensorDict(batch_size=index.shape, device=self.device), index.shape, False)
+            every = index.numel() == rows.numel()
+            for key, value in root.items(True, True):
+                new = fresh.get(key, None)
+                if new is not None:  # clone keeps the strides (index_copy's copy does not)
+                    root.set(key, new if every else value.clone().index_copy_(0, index, new))
+                elif not every:  # EnvBase's partial merge zeroes what reset does not write
+                    root.set(key, value.index_fill(0, index, 0))
+        return tensordict, root
+
     def _initial(self, given: TensorDictBase, B, set_state: bool) -> TensorDictBase:
+        """The reset entries of ``B`` new episodes (φ and state from ``given`` where it has
+        them, else drawn)."""
         B = torch.Size(B)
         if keys.PARAMS in given.keys():
             self.task.check_params(given[keys.PARAMS], "reset params")

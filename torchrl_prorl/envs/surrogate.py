@@ -126,7 +126,7 @@ class SurrogateEnv(TaskEnv):
             flagged = flagged | self._fail(td[keys.REALIZATIONS], realized).any(-2)
         td[NONFINITE_KEY] = flagged
 
-    def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
-        out = super()._reset(tensordict, **kwargs)
-        out[NONFINITE_KEY] = torch.zeros(*self.batch_size, 1, dtype=torch.bool, device=self.device)
+    def _initial(self, given: TensorDictBase, B, set_state: bool) -> TensorDictBase:
+        out = super()._initial(given, B, set_state)
+        out[NONFINITE_KEY] = torch.zeros(*B, 1, dtype=torch.bool, device=self.device)
         return out

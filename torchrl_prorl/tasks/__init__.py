@@ -1,6 +1,6 @@
 """Tasks: the analytic side of each problem and its exact batched physics."""
 from torchrl_prorl.tasks.acrobot import Acrobot
-from torchrl_prorl.tasks.base import Task, angle_normalize
+from torchrl_prorl.tasks.base import Task, angle_normalize, stack_columns
 from torchrl_prorl.tasks.cartpole import CartPole
 from torchrl_prorl.tasks.pendulum import Pendulum
 
@@ -25,4 +25,4 @@ def make_task(name: str, **kwargs) -> Task:
     return TASKS[name](**kwargs)
 
 
-__all__ = ["Task", "Acrobot", "CartPole", "Pendulum", "TASKS", "make_task", "angle_normalize"]
+__all__ = ["Task", "Acrobot", "CartPole", "Pendulum", "TASKS", "make_task", "angle_normalize", "stack_columns"]

@@ -10,7 +10,7 @@ import torch
 from gymnasium.envs.classic_control import AcrobotEnv
 from torchrl.data import OneHot, TensorSpec
 
-from torchrl_prorl.tasks.base import Params, Task, angle_normalize
+from torchrl_prorl.tasks.base import Params, Task, angle_normalize, stack_columns
 from torchrl_prorl.uncertainty import (
     Parameter,
     TruncatedNormal,
@@ -134,7 +134,7 @@ class Acrobot(Task):
             torque + d2 / d1 * phi1 - m2 * l1 * lc2 * dtheta1**2 * torch.sin(theta2) - phi2
         ) / (m2 * lc2**2 + I2 - d2**2 / d1)
         ddtheta1 = -(d2 * ddtheta2 + phi1) / d1
-        return torch.stack(torch.broadcast_tensors(dtheta1, dtheta2, ddtheta1, ddtheta2), -1)
+        return stack_columns(dtheta1, dtheta2, ddtheta1, ddtheta2)
 
     def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
         self.check_state(state)
@@ -148,14 +148,11 @@ class Acrobot(Task):
         k4 = self._derivatives(state + dt * k3, torque, params)
         ns = state + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         theta1, theta2, dtheta1, dtheta2 = ns.unbind(-1)
-        return torch.stack(
-            (
-                angle_normalize(theta1),
-                angle_normalize(theta2),
-                dtheta1.clamp(-_MAX_VEL_1, _MAX_VEL_1),
-                dtheta2.clamp(-_MAX_VEL_2, _MAX_VEL_2),
-            ),
-            -1,
+        return stack_columns(
+            angle_normalize(theta1),
+            angle_normalize(theta2),
+            dtheta1.clamp(-_MAX_VEL_1, _MAX_VEL_1),
+            dtheta2.clamp(-_MAX_VEL_2, _MAX_VEL_2),
         )
 
     def _at_goal(self, state: torch.Tensor) -> torch.Tensor:
@@ -176,16 +173,13 @@ class Acrobot(Task):
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
         theta1, theta2, dtheta1, dtheta2 = state.unbind(-1)
-        return torch.stack(
-            (
-                torch.cos(theta1),
-                torch.sin(theta1),
-                torch.cos(theta2),
-                torch.sin(theta2),
-                dtheta1,
-                dtheta2,
-            ),
-            -1,
+        return stack_columns(
+            torch.cos(theta1),
+            torch.sin(theta1),
+            torch.cos(theta2),
+            torch.sin(theta2),
+            dtheta1,
+            dtheta2,
         )
 
     def initial_state(

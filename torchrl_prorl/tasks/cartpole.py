@@ -10,7 +10,7 @@ import torch
 from gymnasium.envs.classic_control import CartPoleEnv
 from torchrl.data import OneHot, TensorSpec
 
-from torchrl_prorl.tasks.base import Params, Task
+from torchrl_prorl.tasks.base import Params, Task, stack_columns
 from torchrl_prorl.uncertainty import (
     Parameter,
     TruncatedNormal,
@@ -134,14 +134,11 @@ class CartPole(Task):
             length * (4.0 / 3.0 - masspole * costheta**2 / total_mass)
         )
         xacc = temp - polemass_length * thetaacc * costheta / total_mass
-        return torch.stack(
-            torch.broadcast_tensors(
-                x + self.tau * x_dot,
-                x_dot + self.tau * xacc,
-                theta + self.tau * theta_dot,
-                theta_dot + self.tau * thetaacc,
-            ),
-            -1,
+        return stack_columns(
+            x + self.tau * x_dot,
+            x_dot + self.tau * xacc,
+            theta + self.tau * theta_dot,
+            theta_dot + self.tau * thetaacc,
         )
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:

@@ -10,7 +10,7 @@ import torch
 from gymnasium.envs.classic_control import PendulumEnv
 from torchrl.data import Bounded, TensorSpec
 
-from torchrl_prorl.tasks.base import Params, Task, angle_normalize, settle_step
+from torchrl_prorl.tasks.base import Params, Task, angle_normalize, settle_step, stack_columns
 from torchrl_prorl.uncertainty import (
     Parameter,
     TruncatedNormal,
@@ -123,7 +123,7 @@ class Pendulum(Task):
         newthdot = thdot + (3 * g / (2 * l) * torch.sin(th) + 3.0 / (m * l**2) * u) * self.dt
         newthdot = newthdot.clamp(-self.max_speed, self.max_speed)
         newth = angle_normalize(th + newthdot * self.dt)
-        return torch.stack(torch.broadcast_tensors(newth, newthdot), -1)
+        return stack_columns(newth, newthdot)
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
@@ -141,7 +141,7 @@ class Pendulum(Task):
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
         th, thdot = state[..., 0], state[..., 1]
-        return torch.stack((torch.cos(th), torch.sin(th), thdot), -1)
+        return stack_columns(torch.cos(th), torch.sin(th), thdot)
 
     def initial_state(
         self,
