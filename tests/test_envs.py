@@ -443,7 +443,8 @@ def test_step_and_maybe_reset_gives_what_envbase_gives(task, kwargs):
     fused, generic = trajectory(True), trajectory(False)
     resets = sum(int(s["next", "done"].sum()) for s in generic[::2])
     all_done = 4 * 16
-    assert resets > all_done if task == "cartpole" else resets >= all_done  # CartPole's partial ones
+    # CartPole's random pushes also end episodes one by one: partial resets
+    assert resets > all_done if task == "cartpole" else resets >= all_done
     for a, b in zip(fused, generic):
         assert set(a.keys(True, True)) == set(b.keys(True, True))
         for key in b.keys(True, True):

@@ -349,7 +349,8 @@ class TaskEnv(EnvBase):
         rows = (root.get("done") | root.get("terminated")).reshape(self.batch_size)
         if rows.any():
             index = rows.nonzero().squeeze(-1)
-            fresh = self._initial(TensorDict(batch_size=index.shape, device=self.device), index.shape, False)
+            empty = TensorDict(batch_size=index.shape, device=self.device)
+            fresh = self._initial(empty, index.shape, False)
             every = index.numel() == rows.numel()
             for key, value in root.items(True, True):
                 new = fresh.get(key, None)
