@@ -110,8 +110,8 @@ def _split(
 
 
 def _epoch(
-    batches: Iterator[torch.Tensor],
-    batch_loss: Callable[[torch.Tensor], torch.Tensor],
+    batches: Iterator[tuple[torch.Tensor, ...]],
+    batch_loss: Callable[..., torch.Tensor],
     optimizer: torch.optim.Optimizer,
     scheduler: torch.optim.lr_scheduler.LRScheduler | None,
     like: torch.Tensor,
@@ -119,14 +119,14 @@ def _epoch(
 ) -> float:
     """One pass of Adam over the training batches; the epoch's mean loss."""
     total = torch.zeros((), dtype=like.dtype)
-    for idx in batches:
-        value = batch_loss(idx)
+    for batch in batches:
+        value = batch_loss(*batch)
         optimizer.zero_grad(set_to_none=True)
         value.backward()
         optimizer.step()
         if scheduler is not None:
             scheduler.step()
-        total += value.detach() * len(idx)
+        total += value.detach() * len(batch[0])
     return total.item() / num_train
 
 
@@ -157,9 +157,12 @@ def fit(
         yn = data.y / model.out_scale  # the losses depend on differences only: loc cancels
         criterion = _LOSSES[loss]
 
-        def batch_loss(idx: torch.Tensor) -> torch.Tensor:
-            z = model._output(model.net(xn[idx]), data.offset[idx])
-            return criterion(z / model.out_scale, yn[idx])
+        def batch_loss(x: torch.Tensor, y: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
+            z = model._output(model.net(x), offset)
+            return criterion(z / model.out_scale, y)
+
+        def rows(idx: torch.Tensor) -> tuple[torch.Tensor, ...]:
+            return xn[idx], yn[idx], data.offset[idx]
 
         optimizer = torch.optim.Adam(
             model.net.parameters(), lr=lr, weight_decay=weight_decay, fused=True
@@ -172,13 +175,16 @@ def fit(
             else None
         )
         curve, held_curve = [], []
+        held_rows = rows(data.held)
         desc = f"fit {type(model).__name__}({model.task.name})"
         bar = progress_bar(range(epochs), desc=desc, progress=progress)
         for _ in bar:
-            batches = data.train[torch.randperm(num_train, generator=generator)].split(batch_size)
+            # one gather an epoch; the minibatches are slices of it
+            order = rows(data.train[torch.randperm(num_train, generator=generator)])
+            batches = zip(*(t.split(batch_size) for t in order))
             curve.append(_epoch(batches, batch_loss, optimizer, scheduler, data.x, num_train))
             with torch.no_grad():
-                held_curve.append(batch_loss(data.held).item())
+                held_curve.append(batch_loss(*held_rows).item())
             if not math.isfinite(curve[-1]):
                 raise FloatingPointError(
                     f"fitting {type(model).__name__} diverged: the loss of epoch {len(curve)} "
