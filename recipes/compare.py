@@ -157,6 +157,8 @@ ABLATIONS = [
     ("data", "N = 10000", "pendulum", ("data.n=10000",)),
     ("data", "N = 20000 (default)", "pendulum", ()),
     ("data", "N = 50000", "pendulum", ("data.n=50000",)),
+    ("simulator", "learned surrogate (default)", "pendulum", ()),
+    ("simulator", "exact simulator (no surrogate)", "pendulum", ("env.simulator=exact",)),
 ]
 
 
@@ -180,7 +182,10 @@ def _slug(text: str) -> str:
 
 
 # the settings of the PRO-RL recipe that the other recipes lack: an --override of one is not theirs
-PRORL_ONLY = ("data.", "surrogate.", "reliability.", "env.num_realizations", "env.hold_realizations", "env.realization_spread")
+PRORL_ONLY = (
+    "data.", "surrogate.", "reliability.", "env.num_realizations", "env.hold_realizations",
+    "env.realization_spread", "env.simulator",
+)
 
 
 def _applies(run: Run, override: str) -> bool:

@@ -85,6 +85,21 @@ def test_history_policy_recipe_writes_a_policy_that_drives_gymenv(tmp_path):
     assert not (tmp_path / "bad" / "data").exists()  # refused before any data is drawn
 
 
+def test_the_exact_simulator_run_trains_without_data_or_surrogate_and_counts_its_steps(tmp_path):
+    run_dir = tmp_path / "run"
+    proc = run_recipe("pendulum", run_dir, "env.simulator=exact", "policy=mlp")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert not (run_dir / "data").exists() and not (run_dir / "surrogate.pt").exists()
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert not any(k.startswith("surrogate/") for k in metrics)
+    # 1,600 frames, each the env's own step and K = 8 realizations, all of the exact physics
+    assert metrics["transitions/training"] == 1600 * 9 and metrics["transitions/lhs"] == 0
+    assert 0.0 <= metrics["static_16/success_rate"] <= 1.0
+    proc = run_recipe("pendulum", tmp_path / "bad", "env.simulator=gym")
+    assert proc.returncode != 0
+    assert "config 'env.simulator' must be one of ['surrogate', 'exact'], got 'gym'" in proc.stderr
+
+
 def test_unknown_key_and_wrong_type_fail_before_any_work(tmp_path):
     proc = run_recipe("cartpole", tmp_path / "a", "+data.nn=3")
     assert proc.returncode != 0

@@ -13,6 +13,7 @@ env:
   num_realizations: 256      # K, realizations of Φ per step
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)
   realization_spread: null   # null: the K realizations from all of Φ (Eq. 6); s: around the episode's φ, s·σ
+  simulator: surrogate       # surrogate | exact: the same PPO on the exact physics (what the surrogate costs)
 
 reliability:
   threshold: 1.0             # r_threshold: the step is reliable where r_t >= this (the paper's)

@@ -14,6 +14,7 @@ env:
   num_realizations: 64       # K, realizations of Φ per step
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)
   realization_spread: null   # null: the K realizations from all of Φ (Eq. 6); s: around the episode's φ, s·σ
+  simulator: surrogate       # surrogate | exact: the same PPO on the exact physics (what the surrogate costs)
 
 logger:
   exp_name: prorl_pendulum

@@ -32,6 +32,7 @@ NEXT_STATE_RULES = ("mode", "mean", "median", "sample", "env")
 BANDWIDTH_RULES = ("scott", "silverman")
 CONTROLLERS = ("lqr", "swing_up")
 # the recipes' own choices
+SIMULATORS = ("surrogate", "exact")
 METHODS = ("nominal", "dr", "epopt")
 LOGGERS = ("", "csv", "tensorboard", "wandb")
 LOSSES = ("l1", "l2", "smooth_l1")
@@ -102,6 +103,11 @@ class SurrogateEnvConfig(EnvConfig):
     num_realizations: int = setting(_at_least(1))
     hold_realizations: bool = setting()
     realization_spread: Optional[float] = setting(((lambda v: math.isfinite(v) and v >= 0), "null or finite and >= 0"))
+
+
+@dataclass
+class ProRLEnvConfig(SurrogateEnvConfig):
+    simulator: str = setting(_one_of(SIMULATORS))  # what PPO steps: the surrogate, or the exact physics
 
 
 @dataclass
@@ -261,7 +267,7 @@ class PPOConfig(TrainConfig):
 class ProRLConfig(PPOConfig):
     data: DataConfig = block(DataConfig)
     surrogate: SurrogateConfig = block(SurrogateConfig)
-    env: SurrogateEnvConfig = block(SurrogateEnvConfig)
+    env: ProRLEnvConfig = block(ProRLEnvConfig)
     reliability: ReliabilityConfig = block(ReliabilityConfig)
 
 

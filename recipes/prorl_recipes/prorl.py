@@ -17,6 +17,7 @@ from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
 from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv
 from torchrl_prorl.data import SOURCES, load_buffer
+from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.transforms import RewardShaping
 
 from .ppo import train_ppo, training_frames
@@ -61,10 +62,10 @@ def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tupl
     return model.to(device), stats
 
 
-def make_train_env(cfg: DictConfig, task, model: DynamicsModel, device) -> TransformedEnv:
-    """Stage 3's env: the surrogate, the reliability reward, a step limit and episode sums."""
-    env = SurrogateEnv(
-        model,
+def make_train_env(cfg: DictConfig, task, model: DynamicsModel | None, device) -> TransformedEnv:
+    """Stage 3's env: the surrogate (the exact physics where ``model`` is ``None``), the
+    reliability reward, a step limit and episode sums."""
+    settings = dict(
         batch_size=(cfg.env.num_envs,),
         num_realizations=cfg.env.num_realizations,
         hold_realizations=cfg.env.hold_realizations,
@@ -72,6 +73,7 @@ def make_train_env(cfg: DictConfig, task, model: DynamicsModel, device) -> Trans
         device=device,
         seed=cfg.seed,
     )
+    env = SurrogateEnv(model, **settings) if model is not None else ProbabilisticEnv(task, **settings)
     transforms = [
         ReliabilityTransform(
             cfg.reliability.threshold,
@@ -93,23 +95,32 @@ def run_prorl(cfg: DictConfig, run_dir: Path, recipe_task: str) -> dict[str, flo
     """Runs the whole PRO-RL recipe for ``recipe_task`` in ``run_dir``; returns the final metrics."""
     task, device = start_run(cfg, run_dir, recipe_task)
     t_start, clock = time.perf_counter(), Stopwatch()
-    log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
-    with clock("data"):
-        buffer = make_dataset(cfg, task, run_dir)
-    log.info("stage 2/4: surrogate training (%d epochs, batch %d)", cfg.surrogate.epochs, cfg.surrogate.batch_size)
-    with clock("fit"):
-        model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
-    log.info("surrogate held-out normalised RMSE: %s", {k.split("_", 1)[1]: round(v, 4) for k, v in surrogate_stats.items()})
-    log.info("stage 3/4: PPO on the surrogate, K=%d realizations per step", cfg.env.num_realizations)
+    exact = cfg.env.simulator == "exact"
+    if exact:
+        # what the surrogate costs: the same PPO and reward on the exact physics, whose K
+        # realizations a step are real-simulator transitions too
+        log.info("stages 1-2 skipped: env.simulator=exact, PPO steps the exact physics")
+        model, surrogate_stats = None, {}
+    else:
+        log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
+        with clock("data"):
+            buffer = make_dataset(cfg, task, run_dir)
+        log.info("stage 2/4: surrogate training (%d epochs, batch %d)", cfg.surrogate.epochs, cfg.surrogate.batch_size)
+        with clock("fit"):
+            model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
+        log.info("surrogate held-out normalised RMSE: %s", {k.split("_", 1)[1]: round(v, 4) for k, v in surrogate_stats.items()})
+    log.info("stage 3/4: PPO on the %s, K=%d realizations per step", "exact simulator" if exact else "surrogate", cfg.env.num_realizations)
     train_env = make_train_env(cfg, task, model, device)
     actor = train_ppo(cfg, task, train_env, run_dir, device, name="PRO-RL", clock=clock)
     if actor is None:
         return {}
     log.info("stage 4/4: validation")
+    frames = training_frames(cfg)
     extra = {
         **surrogate_stats,
-        "transitions/lhs": float(cfg.data.n),
-        "transitions/training": float(cfg.data.n),
-        "train/frames": float(training_frames(cfg)),
+        "transitions/lhs": 0.0 if exact else float(cfg.data.n),
+        # the exact env steps every env's own state and K realizations
+        "transitions/training": float(frames * (1 + cfg.env.num_realizations)) if exact else float(cfg.data.n),
+        "train/frames": float(frames),
     }
     return finish_run(cfg, task, actor, run_dir, t_start, extra, clock)
