@@ -177,8 +177,7 @@ class PPO:
             self._terms += ("loss_estimator",)
         extra = list(self.estimator.parameters()) if self.estimator is not None else []
         self._parameters = [*self.loss.parameters(), *extra]  # what the optimizer steps and clips
-        # foreach: on CPU torch's default is a Python loop over the parameters; same values
-        self.optimizer = torch.optim.Adam(self._parameters, lr=lr, eps=1e-5, foreach=True)
+        self.optimizer = torch.optim.Adam(self._parameters, lr=lr, eps=1e-5)
         self.mini_batch_size = mini_batch_size
         self.epochs = epochs
         self.lr = lr
@@ -229,7 +228,7 @@ class PPO:
                     terms = [losses[key] for key in self._terms]
                 self.optimizer.zero_grad()
                 sum(terms).backward()
-                nn.utils.clip_grad_norm_(self._parameters, self.max_grad_norm, foreach=True)
+                nn.utils.clip_grad_norm_(self._parameters, self.max_grad_norm)
                 self.optimizer.step()
                 for key, term in zip(self._terms, terms):
                     sums[key] = sums.get(key, 0.0) + term.detach()
