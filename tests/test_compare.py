@@ -57,7 +57,7 @@ def test_ablations_study_shares_the_default_run_and_plots(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = json.loads((tmp_path / "ablations.json").read_text())["rows"]
     window = [r["row"] for r in rows if r["group"] == "window"]
-    assert window == ["mlp (no history)", "osi, H = 4", "osi, H = 8", "osi, H = 16 (default)", "osi, H = 32"]
+    assert window == ["mlp (no history)", "osi, H = 4", "osi, H = 8 (default)", "osi, H = 16", "osi, H = 32"]
     ABLATIONS = runpy.run_path(str(RECIPES / "compare.py"))["ABLATIONS"]  # noqa: N806
 
     groups = ("window", "reward")
