@@ -213,6 +213,8 @@ SETTINGS = [
     ("recurrent-minibatch-cuts-rows", "prorl/config_pendulum", ["policy=recurrent", "loss.mini_batch_size=1610"], ValueError, "multiple of the steps of a batch"),
     ("baseline-window-negative", "baselines/config_pendulum", "policy.window=-2", ValueError, "got -2"),
     ("spread-negative", "prorl/config_pendulum", "env.realization_spread=-0.5", ValueError, "got -0.5"),
+    ("spread-held", "prorl/config_pendulum", "env.hold_realizations=true", ValueError,
+     "env.realization_spread=null holds K realizations"),
     ("batch-not-whole-steps", "prorl/config_cartpole", "collector.frames_per_batch=3300", ValueError,
      "multiple of 'env.num_envs' (128)"),
     ("batch-not-whole-episodes", "baselines/config_cartpole", "collector.reset_each_batch=true", ValueError,
