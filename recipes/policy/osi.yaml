@@ -2,4 +2,4 @@
 # estimates φ (trained by regression on the episode's true φ, known on the surrogate); the actor
 # acts on the observation and that estimate (torchrl_prorl.policy, policy="osi").
 kind: osi
-window: 8          # H, past steps the estimator reads (Pendulum, 3 seeds: H = 8 0.929, H = 16 0.915)
+window: 8          # H, past steps the estimator reads (Pendulum, 3 seeds: H = 8 0.940, 16 0.938, README ablations)

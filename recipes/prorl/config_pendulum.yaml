@@ -13,8 +13,8 @@ defaults:
 env:
   num_realizations: 64       # K, realizations of Φ per step
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)
-  realization_spread: 0.1    # s: the K realizations around the episode's φ, s·σ (3 seeds: 0.938 against
-                             # 0.915 from all of Φ); null: from all of Φ (Eq. 6)
+  realization_spread: 0.1    # s: the K realizations around the episode's φ, s·σ (3 seeds at H = 8: 0.940
+                             # against 0.929 from all of Φ, README ablations); null: from all of Φ (Eq. 6)
   simulator: surrogate       # surrogate | exact: the same PPO on the exact physics (what the surrogate costs)
 
 logger:

@@ -360,8 +360,8 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
     if OmegaConf.select(cfg, "env.realization_spread") is not None and cfg.env.hold_realizations:
         raise ValueError(
             "config 'env.realization_spread' draws the realizations around the episode's φ at "
-            "every step: it needs 'env.hold_realizations' false, got true (Pendulum's default "
-            "is 0.1; env.realization_spread=null holds K realizations from all of Φ)"
+            "every step: it needs 'env.hold_realizations' false, got true "
+            "(env.realization_spread=null holds K realizations from all of Φ)"
         )
     if collector is not None and collector.total_frames % collector.frames_per_batch:
         raise ValueError(
