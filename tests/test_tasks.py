@@ -432,10 +432,12 @@ def test_params_must_be_finite_and_positive():
         (Pendulum(), torch.tensor([[float("inf")]]), r"must be finite, got \[inf\]"),
         (CartPole(), torch.tensor([[1, 1]]), r"must be one-hot .*, got \[1, 1\]"),
         (CartPole(), torch.tensor([[0, 0]]), r"must be one-hot .*, got \[0, 0\]"),
+        # sums to 1 like a one-hot: the integer check also needs every entry >= 0
+        (CartPole(), torch.tensor([[1, 0], [2, -1]]), r"must be one-hot .*, got \[2, -1\]"),
         (CartPole(), torch.full((1, 2), float("nan")), r"must be one-hot .*, got \[nan, nan\]"),
         (CartPole(), torch.tensor([[0.5, 0.5]]), r"must be one-hot .*, got \[0.5, 0.5\]"),
     ],
-    ids=["nan-torque", "inf-torque", "both", "none", "nan-onehot", "soft-onehot"],
+    ids=["nan-torque", "inf-torque", "both", "none", "sum-one", "nan-onehot", "soft-onehot"],
 )
 def test_an_action_that_is_no_valid_choice_is_rejected(task, action, match):
     # today's main applies these: NaN torque gives a NaN state, [1, 1] or NaN pushes left

@@ -177,7 +177,8 @@ class PPO:
             self._terms += ("loss_estimator",)
         extra = list(self.estimator.parameters()) if self.estimator is not None else []
         self._parameters = [*self.loss.parameters(), *extra]  # what the optimizer steps and clips
-        self.optimizer = torch.optim.Adam(self._parameters, lr=lr, eps=1e-5)
+        # foreach: one kernel per step for all the tensors, the same values as the per-tensor loop
+        self.optimizer = torch.optim.Adam(self._parameters, lr=lr, eps=1e-5, foreach=True)
         self.mini_batch_size = mini_batch_size
         self.epochs = epochs
         self.lr = lr

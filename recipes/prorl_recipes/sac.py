@@ -107,7 +107,7 @@ def run_sac(cfg: DictConfig, run_dir: Path, task_name: str) -> dict[str, float]:
         "stage 3/4: SAC on the surrogate, K=%d realizations per step", cfg.env.num_realizations
     )
     actor, loss, target_update = make_sac(cfg, task, device)
-    optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.optim.lr)
+    optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.optim.lr, foreach=True)  # = the per-tensor loop, faster
     replay = ReplayBuffer(
         storage=LazyTensorStorage(cfg.buffer.size, device=device), batch_size=cfg.optim.batch_size
     )
