@@ -432,7 +432,7 @@ def test_params_must_be_finite_and_positive():
         (Pendulum(), torch.tensor([[float("inf")]]), r"must be finite, got \[inf\]"),
         (CartPole(), torch.tensor([[1, 1]]), r"must be one-hot .*, got \[1, 1\]"),
         (CartPole(), torch.tensor([[0, 0]]), r"must be one-hot .*, got \[0, 0\]"),
-        # sums to 1 like a one-hot: the integer check also needs every entry >= 0
+        # sums to 1 like a one-hot, but holds -1
         (CartPole(), torch.tensor([[1, 0], [2, -1]]), r"must be one-hot .*, got \[2, -1\]"),
         (CartPole(), torch.full((1, 2), float("nan")), r"must be one-hot .*, got \[nan, nan\]"),
         (CartPole(), torch.tensor([[0.5, 0.5]]), r"must be one-hot .*, got \[0.5, 0.5\]"),

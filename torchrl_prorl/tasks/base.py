@@ -339,19 +339,13 @@ class Task(ABC):
                     f"action of {self.name} must be one-hot of shape [*batch, {spec.space.n}], "
                     f"got {_describe(action)}"
                 )
-            # [1, 1], [0, 0] or NaN would otherwise act as a choice. Integers >= 0 that sum to 1
-            # are one-hot: two reductions, half the time of the general check on 16k rows
-            one_hot = not action.is_floating_point() and (
-                not action.numel()
-                or (bool((action.sum(-1) == 1).all()) and bool(action.min() >= 0))
-            )
-            if not one_hot:
-                valid = ((action == 0) | (action == 1)).all(-1) & (action.sum(-1) == 1)
-                if not bool(valid.all()):
-                    bad = action[~valid][0].tolist()
-                    raise ValueError(
-                        f"action of {self.name} must be one-hot (a single 1, the rest 0), got {bad}"
-                    )
+            # one vectorised check: [1, 1], [0, 0] or NaN would otherwise act as a choice
+            valid = ((action == 0) | (action == 1)).all(-1) & (action.sum(-1) == 1)
+            if not bool(valid.all()):
+                bad = action[~valid][0].tolist()
+                raise ValueError(
+                    f"action of {self.name} must be one-hot (a single 1, the rest 0), got {bad}"
+                )
         elif not action.is_floating_point() or action.shape[-1:] != spec.shape[-1:]:
             raise ValueError(
                 f"action of {self.name} must be a float tensor of shape "
