@@ -1,4 +1,5 @@
-"""The analysis in benchmarks/pendulum_failures.py: the true-φ swap and the breakdown's bins."""
+"""The analysis in benchmarks/pendulum_failures.py (the true-φ swap and the breakdown's bins) and
+the settings and arithmetic of benchmarks/ppo_update.py."""
 from __future__ import annotations
 
 import runpy
@@ -12,7 +13,11 @@ from torchrl_prorl.controllers import swing_up_policy
 from torchrl_prorl.policy import make_actor_critic
 from torchrl_prorl.tasks import Pendulum
 
-FAILURES = runpy.run_path(str(Path(__file__).resolve().parents[1] / "benchmarks" / "pendulum_failures.py"))
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+FAILURES = runpy.run_path(str(BENCHMARKS / "pendulum_failures.py"))
+PPO_UPDATE = runpy.run_path(str(BENCHMARKS / "ppo_update.py"))
+TINY_CARTPOLE = ["env.num_envs=8", "collector.frames_per_batch=80", "collector.total_frames=160",
+                 "loss.mini_batch_size=30", "loss.ppo_epochs=2"]
 
 
 def test_true_phi_replaces_the_estimate_by_the_episodes_log_phi():
@@ -37,3 +42,27 @@ def test_breakdown_bins_partition_the_episodes():
     mixed = (heavy * out["success_heavy"] + (40 - heavy) * out["success_light"]) / 40
     assert mixed == pytest.approx(out["success"])
     assert 0 <= out["heavy_median_first_in_step"] <= out["heavy_median_settle_step"] <= 200
+
+
+def test_ppo_update_times_the_recipes_own_update():
+    out = PPO_UPDATE["run"]("prorl/cartpole", [*TINY_CARTPOLE, "policy=history"], 2, True)
+    # the recipe's settings, overrides included, set the work
+    assert (out["frames"], out["ppo_epochs"], out["mini_batch_size"], out["policy"]) == (80, 2, 30, "history")
+    median = out["update_s"]["median"]
+    assert out["update_s"]["min"] <= median and len(out["update_s"]["all"]) == 2
+    assert out["frame_epochs_per_s"] == round(80 * 2 / median)
+    assert out["ms_per_minibatch"] == pytest.approx(1e3 * median / (2 * 3), rel=1e-3)  # 80 = 30 + 30 + 20
+    shares = out["profile_share"]
+    assert 0 < shares["matmuls"] < 1 and 0 < shares["activations"] < 1
+
+
+@pytest.mark.parametrize(
+    "recipe, overrides, match",
+    [("prorl/nope", [], "no recipe 'prorl/nope'"),
+     ("prorl/cartpole", [*TINY_CARTPOLE, "loss.ppo_epochs=0"], "ppo_epochs"),
+     ("beyond_ppo/sac_pendulum", [], "has no PPO update")],
+    ids=["missing", "bad-setting", "not-ppo"],
+)
+def test_ppo_update_refuses_what_it_cannot_time(recipe, overrides, match):
+    with pytest.raises((SystemExit, ValueError), match=match):
+        PPO_UPDATE["settings"](recipe, overrides)

@@ -1,0 +1,138 @@
+"""The PPO update alone: one recipe's update on one collected batch, timed, with where it goes.
+
+Composes a recipe's settings (``prorl/pendulum`` by default, Hydra overrides as in the recipe),
+builds its actor, critic and :class:`~torchrl_prorl.training.PPO` as the recipe does, collects
+one batch of ``collector.frames_per_batch`` frames with that actor on the exact env (the update
+reads the same entries whichever env gave them), and times ``ppo.update`` on fresh copies of the
+batch: a warm-up, then ``--repeats`` updates. With ``--profile`` one more update runs under
+``torch.profiler`` and the JSON line also gives the share of the matrix products and of the
+activations in the profiled CPU time. The update is what most of a Pendulum run's time is
+(``benchmarks/recipe_stages.py``); timing it alone takes seconds, not minutes.
+
+Prints one JSON line (and writes it to ``--out`` when given): the median (and the fastest)
+update in seconds, frame-epochs/s and milliseconds per minibatch of the median, and the settings
+that set the work. The median is the figure: another process on the machine can stretch a
+single update many times over.
+
+Usage::
+
+    python benchmarks/ppo_update.py [recipe] [key=value ...] [--repeats 5] [--profile]
+        [--out result.json]
+    python benchmarks/ppo_update.py prorl/pendulum policy=mlp
+    python benchmarks/ppo_update.py prorl/cartpole --profile
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import torch
+from hydra import compose, initialize_config_dir
+from prorl_recipes.config import check_settings
+from prorl_recipes.ppo import make_ppo
+from prorl_recipes.run import network_settings
+from torch.profiler import profile
+from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
+
+from torchrl_prorl.envs import ProbabilisticEnv
+from torchrl_prorl.policy import make_actor_critic, policy_transforms
+from torchrl_prorl.tasks import TASKS
+from torchrl_prorl.training import collect
+
+RECIPES = Path(__file__).resolve().parents[1] / "recipes"
+MATMULS = ("aten::mm", "aten::addmm", "aten::bmm")
+ACTIVATIONS = ("aten::tanh", "aten::tanh_backward", "aten::elu", "aten::elu_backward")
+
+
+def settings(recipe: str, overrides: list[str]):
+    """The recipe's composed and checked config."""
+    folder, name = recipe.split("/", 1) if "/" in recipe else ("", recipe)
+    if not (RECIPES / folder / f"config_{name}.yaml").is_file():
+        raise SystemExit(f"no recipe {recipe!r}: {RECIPES / folder / f'config_{name}.yaml'} does not exist")
+    with initialize_config_dir(str(RECIPES), version_base="1.3"):
+        cfg = compose(f"{folder}/config_{name}", overrides=overrides)
+    check_settings(cfg, cfg.task)
+    if "ppo_epochs" not in cfg.get("loss", {}):
+        raise SystemExit(f"{recipe!r} has no PPO update (no 'loss.ppo_epochs' setting)")
+    return cfg
+
+
+def batch_and_update(cfg):
+    """One collected batch and the recipe's PPO for it."""
+    torch.manual_seed(cfg.seed)
+    task = TASKS[cfg.task]()
+    actor, critic = make_actor_critic(task, **network_settings(cfg))
+    env = TransformedEnv(
+        ProbabilisticEnv(task, batch_size=(cfg.env.num_envs,), seed=cfg.seed),
+        Compose(StepCounter(cfg.env.max_steps), RewardSum()),
+    )
+    needs = policy_transforms(actor)
+    if needs is not None:
+        env.append_transform(needs)
+    batch, _ = collect(env, actor, cfg.collector.frames_per_batch // cfg.env.num_envs)
+    return batch, make_ppo(cfg, actor, critic, torch.device("cpu"))
+
+
+def share(events, names) -> float:
+    total = sum(e.self_cpu_time_total for e in events)
+    return round(sum(e.self_cpu_time_total for e in events if e.key in names) / total, 3)
+
+
+def run(recipe: str, overrides: list[str], repeats: int, with_profile: bool) -> dict:
+    cfg = settings(recipe, overrides)
+    torch.set_num_threads(cfg.threads)
+    batch, ppo = batch_and_update(cfg)
+    ppo.update(batch.clone())  # warm-up
+    seconds = []
+    for _ in range(repeats):
+        copy = batch.clone()
+        start = time.perf_counter()
+        ppo.update(copy)
+        seconds.append(time.perf_counter() - start)
+    median = statistics.median(seconds)
+    frames, epochs = batch.numel(), cfg.loss.ppo_epochs
+    minibatches = epochs * -(-frames // cfg.loss.mini_batch_size)
+    out = {
+        "benchmark": "ppo_update",
+        "recipe": recipe,
+        "overrides": overrides,
+        "policy": cfg.policy.kind,
+        "frames": frames,
+        "ppo_epochs": epochs,
+        "mini_batch_size": cfg.loss.mini_batch_size,
+        "update_s": {"median": round(median, 4), "min": round(min(seconds), 4), "all": [round(s, 4) for s in seconds]},
+        "frame_epochs_per_s": round(frames * epochs / median),
+        "ms_per_minibatch": round(1e3 * median / minibatches, 3),
+    }
+    if with_profile:
+        with profile() as prof:
+            ppo.update(batch.clone())
+        events = prof.key_averages()
+        out["profile_share"] = {"matmuls": share(events, MATMULS), "activations": share(events, ACTIVATIONS)}
+    out["machine"] = {"cpu": platform.processor() or platform.machine(), "threads": cfg.threads}
+    out["versions"] = {"torch": torch.__version__}
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("recipe", nargs="?", default="prorl/pendulum", help="e.g. prorl/pendulum")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides, key=value")
+    parser.add_argument("--repeats", type=int, default=5, help="timed updates (default 5)")
+    parser.add_argument("--profile", action="store_true", help="also profile one update")
+    parser.add_argument("--out", type=Path, help="also write the JSON line to this file")
+    args = parser.parse_args()
+    if args.repeats < 1:
+        parser.error(f"--repeats must be >= 1, got {args.repeats}")
+    line = json.dumps(run(args.recipe, args.overrides, args.repeats, args.profile))
+    print(line)
+    if args.out:
+        args.out.write_text(line + "\n")
+
+
+if __name__ == "__main__":
+    main()
