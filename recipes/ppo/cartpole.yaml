@@ -33,7 +33,7 @@ loss:
   clip_epsilon: 0.2
   ppo_epochs: 10
   mini_batch_size: 400      # 8 minibatches an epoch
-  entropy_coeff: 0.01
+  entropy_coeff: 0.03         # 0.01 before: 9 seeds, PRO-RL 0.934 -> 0.985, DR 0.687 -> 0.766 (README)
   critic_coeff: 0.5
   loss_critic_type: smooth_l1
 
