@@ -104,7 +104,7 @@ def run(recipe: str, overrides: list[str], repeats: int, with_profile: bool) -> 
         "frames": frames,
         "ppo_epochs": epochs,
         "mini_batch_size": cfg.loss.mini_batch_size,
-        "update_s": {"median": round(median, 4), "min": round(min(seconds), 4), "all": [round(s, 4) for s in seconds]},
+        "update_s": {"median": round(median, 6), "min": round(min(seconds), 6), "all": [round(s, 6) for s in seconds]},
         "frame_epochs_per_s": round(frames * epochs / median),
         "ms_per_minibatch": round(1e3 * median / minibatches, 3),
     }

@@ -50,7 +50,7 @@ def test_ppo_update_times_the_recipes_own_update():
     assert (out["frames"], out["ppo_epochs"], out["mini_batch_size"], out["policy"]) == (80, 2, 30, "history")
     median = out["update_s"]["median"]
     assert out["update_s"]["min"] <= median and len(out["update_s"]["all"]) == 2
-    assert out["frame_epochs_per_s"] == round(80 * 2 / median)
+    assert out["frame_epochs_per_s"] == pytest.approx(80 * 2 / median, rel=1e-3)
     assert out["ms_per_minibatch"] == pytest.approx(1e3 * median / (2 * 3), rel=1e-3)  # 80 = 30 + 30 + 20
     shares = out["profile_share"]
     assert 0 < shares["matmuls"] < 1 and 0 < shares["activations"] < 1
