@@ -219,6 +219,8 @@ SETTINGS = [
      "multiple of 'env.num_envs' (128)"),
     ("batch-not-whole-episodes", "baselines/config_cartpole", "collector.reset_each_batch=true", ValueError,
      "'env.max_steps' (25600) with 'collector.reset_each_batch' true"),
+    ("stagger-whole-episodes", "baselines/config_pendulum", ["method=epopt", "collector.stagger=true"], ValueError,
+     "'collector.stagger' spreads episodes that run on across batches"),
 ]
 
 

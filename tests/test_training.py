@@ -12,7 +12,7 @@ from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform
 from torchrl_prorl.policy import make_actor_critic, policy_transforms
 from torchrl_prorl.tasks import CartPole, Pendulum
-from torchrl_prorl.training import PPO, collect, env_generators, worst_episodes
+from torchrl_prorl.training import PPO, collect, env_generators, staggered_reset, worst_episodes
 
 
 def _batch(done: torch.Tensor, reward: torch.Tensor) -> TensorDict:
@@ -112,6 +112,33 @@ def test_collect_continues_episodes_across_calls_and_resets_the_ended():
     assert torch.equal(t[:, 1:], expected)
     assert done.any()  # episodes of at most 30 steps in 40 steps: some ended and restarted
     assert torch.equal(carry["t"], second["next", "t"][:, -1].masked_fill(second["next", "done"][:, -1], 0))
+
+
+def test_staggered_reset_spreads_the_first_episodes_over_the_horizon():
+    task = Pendulum()  # never terminates: unstaggered, every env would end its episodes together
+    actor, _ = make_actor_critic(task)
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(256,), seed=0), StepCounter(20))
+    carry = staggered_reset(env, torch.Generator().manual_seed(1))
+    start = carry["step_count"][:, 0]
+    assert set(start.tolist()) == set(range(20))  # 256 draws from [0, 20) meet every step count
+    assert torch.equal(start, staggered_reset(env, torch.Generator().manual_seed(1))["step_count"][:, 0])
+    batch, _ = collect(env, actor, 20, carry)
+    done = batch["next", "done"][..., 0]
+    # each env's first episode is truncated after the steps its count had left, then runs 20
+    assert torch.equal(done.float().argmax(1), 19 - start) and torch.equal(done.sum(1), torch.ones(256, dtype=torch.long))
+    assert torch.equal(batch["next", "truncated"][..., 0], done) and not batch["next", "terminated"].any()
+    # every frame of the batch holds each step count of an episode in about equal shares
+    shares = torch.bincount(batch["step_count"][..., 0].flatten(), minlength=20).float() / done.numel()
+    assert shares.min() > 0.5 / 20 and shares.max() < 1.5 / 20
+
+
+@pytest.mark.parametrize("counters", [[], [StepCounter()], [StepCounter(10), StepCounter(20)]])
+def test_staggered_reset_needs_one_step_limit(counters):
+    env = ProbabilisticEnv(CartPole(), batch_size=(2,), seed=0)
+    if counters:
+        env = TransformedEnv(env, Compose(*counters))
+    with pytest.raises(ValueError, match="one StepCounter that sets max_steps"):
+        staggered_reset(env)
 
 
 def test_collect_rejects_a_bad_step_count():

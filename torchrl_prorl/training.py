@@ -11,7 +11,14 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torch import nn
-from torchrl.envs import Compose, EnvBase, ExplorationType, TransformedEnv, set_exploration_type
+from torchrl.envs import (
+    Compose,
+    EnvBase,
+    ExplorationType,
+    StepCounter,
+    TransformedEnv,
+    set_exploration_type,
+)
 from torchrl.modules import GRUModule, LSTMModule, set_recurrent_mode
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
@@ -23,6 +30,7 @@ from torchrl_prorl.policy import log_params, phi_estimator, probabilistic_actor
 __all__ = [
     "PPO",
     "collect",
+    "staggered_reset",
     "worst_episodes",
     "save_checkpoint",
     "load_checkpoint",
@@ -30,6 +38,61 @@ __all__ = [
     "rng_state",
     "set_rng_state",
 ]
+
+
+def staggered_reset(env: EnvBase, generator: torch.Generator | None = None) -> TensorDictBase:
+    """Resets a batched env with its episodes spread over their horizon, for :func:`collect`.
+
+    An env whose episodes end only at the step limit (Pendulum never terminates) starts and
+    truncates every episode at the same step, so each batch of T steps from :func:`collect`
+    holds the same T steps of every episode: one batch only swing-ups, a later one only
+    balancing. This reset draws each env's step count uniformly from ``[0, max_steps)`` of the
+    env's :class:`~torchrl.envs.transforms.StepCounter`; each env's first episode is then
+    truncated after a random number of steps (GAE bootstraps a truncation), and from there on
+    every batch holds every phase of an episode in equal shares.
+
+    Args:
+        env: a batched env with a :class:`~torchrl.envs.transforms.StepCounter` that sets
+            ``max_steps``.
+        generator: a CPU generator for the draws; torch's default one if ``None``.
+
+    Returns:
+        the reset tensordict, to pass to :func:`collect` as its ``carry``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl.envs import StepCounter, TransformedEnv
+        >>> from torchrl_prorl.envs import ProbabilisticEnv
+        >>> from torchrl_prorl.policy import make_actor_critic
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> env = TransformedEnv(ProbabilisticEnv(Pendulum(), batch_size=(4,), seed=0), StepCounter(200))
+        >>> carry = staggered_reset(env, torch.Generator().manual_seed(0))
+        >>> steps = carry["step_count"][:, 0]
+        >>> bool(((steps >= 0) & (steps < 200)).all()), len(set(steps.tolist())) > 1
+        (True, True)
+        >>> batch, carry = collect(env, make_actor_critic(Pendulum())[0], 5, carry)
+        >>> bool((carry["step_count"][:, 0] == (steps + 5) % 200).all())
+        True
+    """
+    counters = []
+    inner = env
+    while isinstance(inner, TransformedEnv):
+        transforms = inner.transform if isinstance(inner.transform, Compose) else [inner.transform]
+        counters += [t for t in transforms if isinstance(t, StepCounter)]
+        inner = inner.base_env
+    limited = [c for c in counters if c.max_steps is not None]
+    if len(limited) != 1:
+        raise ValueError(
+            f"staggered_reset needs an env with one StepCounter that sets max_steps (the horizon "
+            f"the episodes are spread over), found {len(limited)}"
+        )
+    counter = limited[0]
+    td = env.reset()
+    for key in counter.step_count_keys:
+        count = td.get(key)
+        drawn = torch.randint(0, counter.max_steps, count.shape, generator=generator)
+        td.set(key, drawn.to(device=count.device, dtype=count.dtype))
+    return td
 
 
 def collect(

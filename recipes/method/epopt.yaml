@@ -10,3 +10,4 @@ env:
 collector:
   frames_per_batch: 20000    # num_envs x env.max_steps: whole episodes, new ones each batch
   reset_each_batch: true
+  stagger: false             # whole episodes each batch: nothing to spread

@@ -25,6 +25,8 @@ network:
 collector:
   frames_per_batch: 3200     # num_envs x 25 steps of each env per batch; episodes run on
   reset_each_batch: false    # true: every batch starts new episodes (EPOpt ranks whole ones)
+  stagger: false             # true: the first episodes end at random steps, so that every batch
+                             # holds every phase of an episode (training.staggered_reset)
   total_frames: 160000
 
 loss:

@@ -142,6 +142,7 @@ class PolicyConfig:
 class PPOCollectorConfig:
     frames_per_batch: int = setting(_at_least(1))
     reset_each_batch: bool = setting()
+    stagger: bool = setting()
     total_frames: int = setting(_at_least(1))
 
 
@@ -356,6 +357,12 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
             f"config 'collector.frames_per_batch' must be a multiple of 'env.num_envs' x "
             f"'env.max_steps' ({episode}) with 'collector.reset_each_batch' true: every batch "
             f"starts new episodes, which must have the steps to end, got {collector.frames_per_batch}"
+        )
+    if collector is not None and collector.get("reset_each_batch") and collector.get("stagger"):
+        raise ValueError(
+            "config 'collector.stagger' spreads episodes that run on across batches over the "
+            "horizon: it needs 'collector.reset_each_batch' false, got true (every batch starts "
+            "whole new episodes)"
         )
     if OmegaConf.select(cfg, "env.realization_spread") is not None and cfg.env.hold_realizations:
         raise ValueError(

@@ -25,6 +25,7 @@ from torchrl_prorl.training import (
     rng_state,
     save_checkpoint,
     set_rng_state,
+    staggered_reset,
 )
 
 from .run import Stopwatch, continue_clock, elapsed_s, network_settings, on_cpu, scalars
@@ -82,7 +83,9 @@ def train_ppo(
 
     Each iteration collects ``frames_per_batch / num_envs`` steps of every env with
     :func:`~torchrl_prorl.training.collect`; episodes run on across batches unless
-    ``collector.reset_each_batch`` (EPOpt ranks whole episodes). ``select(batch, iteration)``
+    ``collector.reset_each_batch`` (EPOpt ranks whole episodes); ``collector.stagger`` spreads
+    the first episodes over the horizon (:func:`~torchrl_prorl.training.staggered_reset`).
+    ``select(batch, iteration)``
     may return a ``[B, T]`` mask of the frames an update trains on (EPOpt's episode
     selection); ``None`` trains on the whole batch. The env's own generators
     (:func:`~torchrl_prorl.training.env_generators`) are kept in the checkpoints with the env's
@@ -112,6 +115,9 @@ def train_ppo(
         continue_clock(ckpt.get("elapsed_s", 0.0))
         exp_name = ckpt.get("exp_name", exp_name)  # log into the experiment the run continues
         log.info("resumed from iteration %d", start_iter)
+    elif cfg.collector.stagger:
+        # a generator of its own: the env's and the policy's draws stay an unstaggered run's
+        carry = staggered_reset(train_env, torch.Generator().manual_seed(cfg.seed))
 
     logger = get_logger(cfg.logger.backend, logger_name=str(run_dir / "logs"), experiment_name=exp_name) if cfg.logger.backend else None
     history_path = run_dir / "eval_history.json"
