@@ -25,8 +25,10 @@ network:
 collector:
   frames_per_batch: 12800    # num_envs x 25 steps of each env per batch; episodes run on
   reset_each_batch: false    # true: every batch starts new episodes (EPOpt ranks whole ones)
-  stagger: false             # true: the first episodes end at random steps, so that every batch
-                             # holds every phase of an episode (training.staggered_reset)
+  stagger: true              # the first episodes end at random steps, so that every batch holds
+                             # every phase of an episode (training.staggered_reset; Pendulum never
+                             # terminates: with false all 512 episodes run in step; seeds 0-5:
+                             # 0.935 -> 0.941, README)
   total_frames: 960000
 
 loss:
