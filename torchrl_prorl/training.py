@@ -40,6 +40,11 @@ __all__ = [
 ]
 
 
+def _transforms(env: TransformedEnv) -> list:
+    """The transforms a :class:`~torchrl.envs.TransformedEnv` applies itself, in order."""
+    return list(env.transform) if isinstance(env.transform, Compose) else [env.transform]
+
+
 def staggered_reset(env: EnvBase, generator: torch.Generator | None = None) -> TensorDictBase:
     """Resets a batched env with its episodes spread over their horizon, for :func:`collect`.
 
@@ -77,8 +82,7 @@ def staggered_reset(env: EnvBase, generator: torch.Generator | None = None) -> T
     counters = []
     inner = env
     while isinstance(inner, TransformedEnv):
-        transforms = inner.transform if isinstance(inner.transform, Compose) else [inner.transform]
-        counters += [t for t in transforms if isinstance(t, StepCounter)]
+        counters += [t for t in _transforms(inner) if isinstance(t, StepCounter)]
         inner = inner.base_env
     limited = [c for c in counters if c.max_steps is not None]
     if len(limited) != 1:
@@ -438,10 +442,9 @@ def env_generators(env: EnvBase) -> tuple[torch.Generator, ...]:
     base = env.base_env if isinstance(env, TransformedEnv) else env
     found = [base.rng] if isinstance(getattr(base, "rng", None), torch.Generator) else []
     if isinstance(env, TransformedEnv):
-        transforms = env.transform if isinstance(env.transform, Compose) else [env.transform]
         found += [
             t.generator
-            for t in transforms
+            for t in _transforms(env)
             if isinstance(getattr(t, "generator", None), torch.Generator)
         ]
     return tuple(found)
