@@ -91,6 +91,24 @@ def test_masked_update_trains_on_the_selected_frames_only():
     assert steps == math.ceil(int(mask.sum()) / 50)
 
 
+@pytest.mark.parametrize("each_epoch", [True, False])
+def test_advantages_come_from_the_critic_of_each_epoch_or_of_the_batch(each_epoch):
+    ppo, _, batch = _ppo_and_batch()
+    ppo.epochs, ppo.advantage_each_epoch = 3, each_epoch
+    gae, advantages = ppo.gae, []
+
+    def recording(td):
+        out = gae(td)
+        advantages.append(td["advantage"].clone())
+        return out
+
+    ppo.gae = recording
+    ppo.update(batch)
+    assert len(advantages) == (3 if each_epoch else 1)
+    if each_epoch:  # the critic trained in between: the later advantages differ
+        assert not torch.equal(advantages[0], advantages[-1])
+
+
 def test_masked_update_rejects_a_bad_mask():
     ppo, _, batch = _ppo_and_batch()
     with pytest.raises(ValueError, match="mask"):

@@ -150,8 +150,11 @@ class PPO:
     """Proximal policy optimisation over batches of collected trajectories.
 
     One :meth:`update` computes GAE advantages on the batch, then runs ``epochs`` passes of
-    clipped-surrogate minibatch updates (advantages recomputed each pass, as TorchRL's recipes
-    do), with the learning rate annealed linearly to zero over training when ``anneal_lr``.
+    clipped-surrogate minibatch updates, with the learning rate annealed linearly to zero over
+    training when ``anneal_lr``. The advantages and value targets are recomputed with the
+    updated critic before each pass, as TorchRL's recipes do, or with
+    ``advantage_each_epoch=False`` computed once per batch from the critic that collected it,
+    as Stable-Baselines3 and CleanRL do (one critic pass over the batch instead of ``epochs``).
 
     An actor with a recurrent module (``policy="recurrent"``) trains on sequences: the batch
     ``[B, T]`` is cut into minibatches of whole rows (``mini_batch_size // T`` of them), each run
@@ -175,6 +178,8 @@ class PPO:
         gamma, gae_lambda: GAE's discount and λ.
         clip_epsilon, entropy_coeff, critic_coeff, loss_critic_type: ``ClipPPOLoss`` settings.
         epochs: passes over each batch.
+        advantage_each_epoch: recompute the advantages before every pass (``True``) or once
+            per batch (``False``).
         mini_batch_size: minibatch size.
         lr, max_grad_norm: Adam's learning rate and the gradient-norm clip.
         anneal_lr: decay the learning rate linearly to zero over ``total_updates`` batches.
@@ -213,6 +218,7 @@ class PPO:
         critic_coeff: float = 0.5,
         loss_critic_type: str = "smooth_l1",
         epochs: int = 10,
+        advantage_each_epoch: bool = True,
         mini_batch_size: int = 256,
         lr: float = 3e-4,
         max_grad_norm: float = 0.5,
@@ -248,6 +254,7 @@ class PPO:
         self.optimizer = torch.optim.Adam(self._parameters, lr=lr, eps=1e-5, foreach=True)
         self.mini_batch_size = mini_batch_size
         self.epochs = epochs
+        self.advantage_each_epoch = advantage_each_epoch
         self.lr = lr
         self.max_grad_norm = max_grad_norm
         self.anneal_lr = anneal_lr
@@ -281,9 +288,10 @@ class PPO:
             mask = mask.to(batch.device)
         sums: dict[str, float] = {}
         n = 0
-        for _ in range(self.epochs):
-            with torch.no_grad():
-                self.gae(batch)
+        for epoch in range(self.epochs):
+            if epoch == 0 or self.advantage_each_epoch:
+                with torch.no_grad():
+                    self.gae(batch)
             for minibatch, weight in self._minibatches(batch, mask):
                 if self.recurrent:
                     with set_recurrent_mode(True):

@@ -34,6 +34,7 @@ loss:
   gae_lambda: 0.95
   clip_epsilon: 0.2
   ppo_epochs: 10
+  advantage_each_epoch: true # GAE again with the updated critic before each epoch (false: once a batch)
   mini_batch_size: 400       # 8 minibatches an epoch
   entropy_coeff: 0.01
   critic_coeff: 0.5

@@ -34,6 +34,7 @@ loss:
   gae_lambda: 0.95
   clip_epsilon: 0.2
   ppo_epochs: 10
+  advantage_each_epoch: true # GAE again with the updated critic before each epoch (false: once a batch)
   mini_batch_size: 400      # 8 minibatches an epoch
   entropy_coeff: 0.03         # 0.01 before: 9 seeds, PRO-RL 0.934 -> 0.985, DR 0.687 -> 0.766 (README)
   critic_coeff: 0.5

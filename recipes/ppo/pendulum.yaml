@@ -36,6 +36,7 @@ loss:
   gae_lambda: 0.95
   clip_epsilon: 0.2
   ppo_epochs: 20             # passes over each batch (10 before: 3 seeds 0.902 -> 0.915)
+  advantage_each_epoch: true # GAE again with the updated critic before each epoch (false: once a batch)
   mini_batch_size: 1600      # 8 minibatches an epoch
   entropy_coeff: 0.02        # TanhNormal's sampled entropy (0 before: 3 seeds 0.870 -> 0.902)
   critic_coeff: 0.5

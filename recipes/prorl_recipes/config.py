@@ -152,6 +152,7 @@ class PPOLossConfig:
     gae_lambda: float = setting(_within(0, 1))
     clip_epsilon: float = setting(_above(0))
     ppo_epochs: int = setting(_at_least(1))
+    advantage_each_epoch: bool = setting()
     mini_batch_size: int = setting(_at_least(1))
     entropy_coeff: float = setting(_at_least(0))
     critic_coeff: float = setting(_at_least(0))

@@ -56,6 +56,7 @@ def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
         critic_coeff=cfg.loss.critic_coeff,
         loss_critic_type=cfg.loss.loss_critic_type,
         epochs=cfg.loss.ppo_epochs,
+        advantage_each_epoch=cfg.loss.advantage_each_epoch,
         mini_batch_size=cfg.loss.mini_batch_size,
         lr=cfg.optim.lr,
         max_grad_norm=cfg.optim.max_grad_norm,
