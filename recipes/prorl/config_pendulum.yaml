@@ -11,7 +11,8 @@ defaults:
   - _self_
 
 env:
-  num_realizations: 64       # K, realizations of Φ per step
+  num_realizations: 16       # K, realizations of Φ per step (64 before: 3 seeds 0.946 -> 0.949, collection
+                             # cheaper, README)
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)
   realization_spread: 0.1    # s: the K realizations around the episode's φ, s·σ (3 seeds at H = 8: 0.940
                              # against 0.929 from all of Φ, README ablations); null: from all of Φ (Eq. 6)
