@@ -11,8 +11,8 @@ defaults:
   - _self_
 
 env:
-  num_realizations: 16       # K, realizations of Φ per step (64 before: 3 seeds 0.946 -> 0.949, collection
-                             # cheaper, README)
+  num_realizations: 16       # K, realizations of Φ per step (64 before: seeds 0-5 0.941 -> 0.942,
+                             # collection 23 s -> 14-15 s, README)
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)
   realization_spread: 0.1    # s: the K realizations around the episode's φ, s·σ (3 seeds at H = 8: 0.940
                              # against 0.929 from all of Φ, README ablations); null: from all of Φ (Eq. 6)
