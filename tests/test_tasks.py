@@ -456,6 +456,20 @@ def test_a_nonfinite_state_is_a_failure(task):
         assert task.reward(state, u)[:, 0].tolist() == [0.0, 0.0, 1.0]
 
 
+@pytest.mark.parametrize("task", TASKS, ids=by_name)
+def test_outcome_is_the_reward_and_the_termination(task):
+    # the envs ask for both at once; a task computing them together must give the same values
+    state, action, params, noise = random_inputs(task, (64,), torch.float32)
+    state[0, -1], state[1, 0] = float("nan"), float("inf")
+    control = task.control(action, noise)
+    reached = task.step(state, control, params)
+    for s in (state, reached):
+        reward, terminated = task.outcome(s, control)
+        torch.testing.assert_close(reward, task.reward(s, control), rtol=0, atol=0, equal_nan=True)
+        assert torch.equal(terminated, task.terminated(s))
+    assert task.outcome(state, control)[1][:2].all()
+
+
 # -- what evaluation, maps, plots and controllers read from the task -------------------------
 
 

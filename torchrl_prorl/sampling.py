@@ -117,7 +117,8 @@ class PhiSampler:
 
     def draw_control_noise(self, shape: Sequence[int]) -> torch.Tensor:
         """Draws the noise added to the applied control, a tensor of ``shape``."""
-        return self._draw(self.control, shape)[self.task.control_noise]
+        noise = self.control[self.task.control_noise].distribution  # one tensor: no TensorDict
+        return noise.sample(torch.Size(shape), self.rng, self.dtype, self.device)
 
     def draw_observation_noise(self, shape: Sequence[int]) -> TensorDict:
         """Draws the measurement noise of every observed state coordinate."""

@@ -154,8 +154,8 @@ class TruncatedNormal:
         if self.std == 0:
             return torch.full(shape, self.mean, dtype=dtype, device=device)
         if math.isinf(self.low) and math.isinf(self.high):
-            x = torch.randn(shape, generator=generator, dtype=dtype, device=device)
-            return x.mul_(self.std).add_(self.mean)
+            x = torch.randn(shape, generator=generator, dtype=dtype, device=device).mul_(self.std)
+            return x.add_(self.mean) if self.mean else x  # noise: zero mean
         u = torch.rand(shape, generator=generator, dtype=torch.float64, device=device)
         return self.icdf(u).to(dtype)
 

@@ -49,6 +49,7 @@ def make_transitions(
     n = state.shape[:1]
     params = TensorDict({k: params[k] for k in task.physics_parameters}, batch_size=n)
     next_state = task.step(state, control, params)
+    reward, terminated = task.outcome(next_state, control)
     return TensorDict(
         state=state,
         action=action,
@@ -56,8 +57,8 @@ def make_transitions(
         params=params,
         next=TensorDict(
             state=next_state,
-            reward=task.reward(next_state, control),
-            terminated=task.terminated(next_state),
+            reward=reward,
+            terminated=terminated,
             batch_size=n,
         ),
         batch_size=n,

@@ -262,11 +262,12 @@ class TaskEnv(EnvBase):
             state.unsqueeze(-2).expand(*shape, state.shape[-1]), control, params
         )
         noise_k = None if observation_noise is None else observation_noise.unsqueeze(-1)
+        reward, terminated = self.task.outcome(states, control)
         realizations = TensorDict(
             state=states,
             observation=self.task.observe(states, noise_k),
-            reward=self.task.reward(states, control),
-            terminated=self.task.terminated(states),
+            reward=reward,
+            terminated=terminated,
             batch_size=shape,
         )
         return realizations, valid
@@ -290,13 +291,13 @@ class TaskEnv(EnvBase):
         control = self.task.control(action, phi.draw_control_noise(state.shape[:-1]))
         next_state, valid = self._transition(state, control, params)
         observation_noise = phi.draw_observation_noise(state.shape[:-1])
-        terminated = self.task.terminated(next_state)
+        reward, terminated = self.task.outcome(next_state, control)
         out = TensorDict(
             state=next_state,
             observation=self.task.observe(next_state, observation_noise),
             params=params,
             t=t + 1,
-            reward=self.task.reward(next_state, control),
+            reward=reward,
             done=terminated.clone(),
             terminated=terminated,
             batch_size=tensordict.batch_size,

@@ -170,6 +170,15 @@ class Acrobot(Task):
         self.check_control(control)
         return self._at_goal(state).to(state.dtype).unsqueeze(-1) - 1
 
+    def outcome(
+        self, state: torch.Tensor, control: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        self.check_state(state)
+        self.check_control(control)
+        at_goal = self._at_goal(state)
+        terminated = (at_goal | ~state.sum(-1).isfinite()).unsqueeze(-1)
+        return at_goal.to(state.dtype).unsqueeze(-1) - 1, terminated
+
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
         theta1, theta2, dtheta1, dtheta2 = state.unbind(-1)

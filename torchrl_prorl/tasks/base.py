@@ -182,6 +182,14 @@ class Task(ABC):
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
         """Whether ``state`` is a failure state, ``[*batch, 1]`` bool."""
 
+    def outcome(
+        self, state: torch.Tensor, control: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(reward(state, control), terminated(state))``, what the envs ask of every state
+        reached; a task whose two share their work computes it once here (CartPole's reward
+        is its survival)."""
+        return self.reward(state, control), self.terminated(state)
+
     @abstractmethod
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         """The observation of a (noise-free, or already noised) state."""
@@ -339,7 +347,12 @@ class Task(ABC):
                     f"action of {self.name} must be one-hot of shape [*batch, {spec.space.n}], "
                     f"got {_describe(action)}"
                 )
-            # one vectorised check: [1, 1], [0, 0] or NaN would otherwise act as a choice
+            # [1, 1], [0, 0] or NaN would otherwise act as a choice. Integer entries are 0 or 1
+            # exactly when they lie in [0, 1]: two reductions instead of four elementwise passes
+            if not action.is_floating_point() and action.numel():
+                low, high = torch.aminmax(action)
+                if low >= 0 and high <= 1 and bool((action.sum(-1) == 1).all()):
+                    return
             valid = ((action == 0) | (action == 1)).all(-1) & (action.sum(-1) == 1)
             if not bool(valid.all()):
                 bad = action[~valid][0].tolist()

@@ -112,8 +112,9 @@ class CartPole(Task):
 
     def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         self.check_action(action)
-        direction = (action[..., 1:] > action[..., :1]).to(noise.dtype) * 2 - 1
-        return direction * self.force_mag + noise.unsqueeze(-1)
+        # ±force_mag exactly (right * 2F - F, in place), then the noise, which may broadcast
+        right = (action[..., 1:] > action[..., :1]).to(noise.dtype)
+        return right.mul_(2 * self.force_mag).sub_(self.force_mag) + noise.unsqueeze(-1)
 
     def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
         self.check_state(state)
@@ -153,6 +154,13 @@ class CartPole(Task):
         self.check_state(state)
         self.check_control(control)
         return (~self.terminated(state)).to(state.dtype)
+
+    def outcome(
+        self, state: torch.Tensor, control: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        self.check_control(control)
+        terminated = self.terminated(state)
+        return (~terminated).to(state.dtype), terminated
 
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
