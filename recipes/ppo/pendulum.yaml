@@ -34,7 +34,7 @@ collector:
 loss:
   gamma: 0.98
   gae_lambda: 0.95
-  clip_epsilon: 0.2
+  clip_epsilon: 0.1          # 0.2 before: PRO-RL UP-OSI seeds 0-5 0.942 -> 0.947, p5 -441 -> -418 (README)
   ppo_epochs: 20             # passes over each batch (10 before: 3 seeds 0.902 -> 0.915)
   advantage_each_epoch: true # GAE again with the updated critic before each epoch (false: once a batch)
   mini_batch_size: 1600      # 8 minibatches an epoch
