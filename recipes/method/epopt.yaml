@@ -11,3 +11,6 @@ collector:
   frames_per_batch: 20000    # num_envs x env.max_steps: whole episodes, new ones each batch
   reset_each_batch: true
   stagger: false             # whole episodes each batch: nothing to spread
+loss:
+  clip_epsilon: 0.2          # its own: with Pendulum's shared 0.1 it collapsed (3 seeds, memoryless /
+                             # window / UP-OSI: 0.659 / 0.281 / 0.334 against 0.829 / 0.828 / 0.776)
