@@ -159,25 +159,25 @@ class Acrobot(Task):
         theta1, theta2 = state[..., 0], state[..., 1]
         return -torch.cos(theta1) - torch.cos(theta2 + theta1) > 1.0
 
+    @staticmethod
+    def _terminated(state: torch.Tensor, at_goal: torch.Tensor) -> torch.Tensor:
+        # the velocities' sum is NaN or inf exactly when one of them is not finite
+        return (at_goal | ~state.sum(-1).isfinite()).unsqueeze(-1)
+
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
-        # the velocities' sum is NaN or inf exactly when one of them is not finite
-        finite = (state.sum(-1)).isfinite()
-        return (self._at_goal(state) | ~finite).unsqueeze(-1)
+        return self._terminated(state, self._at_goal(state))
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        self.check_state(state)
-        self.check_control(control)
-        return self._at_goal(state).to(state.dtype).unsqueeze(-1) - 1
+        return self.outcome(state, control)[0]
 
     def outcome(
         self, state: torch.Tensor, control: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         self.check_state(state)
         self.check_control(control)
-        at_goal = self._at_goal(state)
-        terminated = (at_goal | ~state.sum(-1).isfinite()).unsqueeze(-1)
-        return at_goal.to(state.dtype).unsqueeze(-1) - 1, terminated
+        at_goal = self._at_goal(state)  # the reward and the termination both read it
+        return at_goal.to(state.dtype).unsqueeze(-1) - 1, self._terminated(state, at_goal)
 
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)

@@ -151,15 +151,14 @@ class CartPole(Task):
         return (~(inside & (x_dot + theta_dot).isfinite())).unsqueeze(-1)
 
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        self.check_state(state)
-        self.check_control(control)
-        return (~self.terminated(state)).to(state.dtype)
+        return self.outcome(state, control)[0]
 
     def outcome(
         self, state: torch.Tensor, control: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
+        self.check_state(state)
         self.check_control(control)
-        terminated = self.terminated(state)
+        terminated = self.terminated(state)  # the reward is survival
         return (~terminated).to(state.dtype), terminated
 
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
