@@ -8,6 +8,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
+from torchrl.objectives.value import GAE
 
 from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform
 from torchrl_prorl.policy import make_actor_critic, policy_transforms
@@ -107,6 +108,26 @@ def test_advantages_come_from_the_critic_of_each_epoch_or_of_the_batch(each_epoc
     assert len(advantages) == (3 if each_epoch else 1)
     if each_epoch:  # the critic trained in between: the later advantages differ
         assert not torch.equal(advantages[0], advantages[-1])
+
+
+@pytest.mark.parametrize("policy,critic_params", [("mlp", False), ("history", False), ("osi", True)])
+def test_advantages_equal_torchrl_gae_under_vmap(policy, critic_params):
+    """PPO's GAE runs the root and next critic passes one after the other (``deactivate_vmap``):
+    the same advantages and value targets as TorchRL's default, under ``vmap``, bit for bit."""
+    torch.manual_seed(0)
+    task = Pendulum()
+    actor, critic = make_actor_critic(task, policy=policy, window=4, critic_params=critic_params)
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(6,), seed=0), StepCounter(10))
+    if policy_transforms(actor) is not None:
+        env.append_transform(policy_transforms(actor))
+    batch, _ = collect(env, actor, 25)  # episodes of 10 steps: resets inside the rows
+    ppo = PPO(actor, critic, frames_per_batch=150, epochs=1, mini_batch_size=50)
+    ours, theirs = batch.clone(), batch.clone()
+    with torch.no_grad():
+        ppo.gae(ours)
+        GAE(gamma=0.99, lmbda=0.95, value_network=critic, average_gae=False)(theirs)
+    assert torch.equal(ours["advantage"], theirs["advantage"])
+    assert torch.equal(ours["value_target"], theirs["value_target"])
 
 
 def test_masked_update_rejects_a_bad_mask():

@@ -231,7 +231,12 @@ class PPO:
                 f"mini_batch_size ({mini_batch_size}) must be <= frames_per_batch ({frames_per_batch})"
             )
         self.recurrent = any(isinstance(m, (GRUModule, LSTMModule)) for m in actor.modules())
-        self.gae = GAE(gamma=gamma, lmbda=gae_lambda, value_network=critic, average_gae=False, device=device)
+        # deactivate_vmap: the root and next critic passes one after the other instead of under
+        # vmap; the same advantages bit for bit, in about half the time on this CPU
+        self.gae = GAE(
+            gamma=gamma, lmbda=gae_lambda, value_network=critic, average_gae=False,
+            deactivate_vmap=True, device=device,
+        )
         self.loss = ClipPPOLoss(
             probabilistic_actor(actor),
             critic,
