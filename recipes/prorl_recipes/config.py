@@ -390,6 +390,16 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
             f"(frames_per_batch / num_envs = {steps}) with policy.kind recurrent: its "
             f"minibatches are whole env rows, got {mini}"
         )
+    network = cfg.get("network")
+    if network is not None and network.get("shared"):
+        kind = OmegaConf.select(cfg, "policy.kind")
+        needs = "'network.critic_params' true" if network.get("critic_params") else (
+            f"policy.kind {kind}" if kind in ("recurrent", "osi") else None)
+        if needs is not None:
+            raise ValueError(
+                f"config 'network.shared' true shares one trunk between actor and critic, but "
+                f"{needs} needs separate networks: set network.shared=false"
+            )
     evaluation = cfg.evaluation
     if evaluation.final_episodes == evaluation.episodes:
         raise ValueError(
