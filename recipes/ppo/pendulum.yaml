@@ -20,7 +20,8 @@ network:
   hidden: [64, 64]
   activation: tanh
   shared: false
-  critic_params: false       # the critic also reads the episode's true φ (asymmetric actor-critic)
+  critic_params: true        # the critic also reads the episode's true φ (asymmetric actor-critic;
+                             # every env carries it, DR's too): PRO-RL UP-OSI seeds 0-2 0.955 -> 0.965 (README)
 
 collector:
   frames_per_batch: 12800    # num_envs x 25 steps of each env per batch; episodes run on
