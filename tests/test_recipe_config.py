@@ -17,7 +17,7 @@ from prorl_recipes import config
 from prorl_recipes.reference import CONTROLLERS
 from torchrl_prorl.data import SOURCES
 from torchrl_prorl.models import dynamics
-from torchrl_prorl.policy import ACTIVATIONS, POLICIES
+from torchrl_prorl.policy import ACTIVATIONS, POLICIES, SEPARATE_NETWORK_POLICIES
 from torchrl_prorl.tasks import TASKS
 from torchrl_prorl.transforms.kde import BANDWIDTH_RULES
 from torchrl_prorl.transforms.reliability import ESTIMATORS, NEXT_STATE_RULES
@@ -57,6 +57,7 @@ def test_the_schema_choices_are_the_library_tables():
     assert set(config.SCHEDULES) == set(dynamics.SCHEDULES)
     assert set(config.ACTIVATIONS) == set(ACTIVATIONS)
     assert set(config.POLICIES) == set(POLICIES)
+    assert set(config.SEPARATE_NETWORK_POLICIES) == set(SEPARATE_NETWORK_POLICIES)
     assert set(config.ESTIMATORS) == set(ESTIMATORS)
     assert set(config.NEXT_STATE_RULES) == set(NEXT_STATE_RULES)
     assert set(config.BANDWIDTH_RULES) == set(BANDWIDTH_RULES)

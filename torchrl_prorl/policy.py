@@ -58,6 +58,8 @@ ESTIMATE_KEY = keys.PHI_ESTIMATE
 _FORMAT = "torchrl_prorl.policy/1"
 #: The activations of the actor and critic networks, by name.
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
+#: The policy kinds whose actor and critic read different inputs, so cannot share a trunk.
+SEPARATE_NETWORK_POLICIES = ("recurrent", "osi")
 
 
 class _Scale(nn.Module):
@@ -258,7 +260,7 @@ def make_actor_critic(
     spec = task.action_spec()
     action_dim = spec.shape[-1]
     n_out = spec.space.n if task.discrete else 2 * action_dim
-    if shared and (critic_params or policy in ("recurrent", "osi")):
+    if shared and (critic_params or policy in SEPARATE_NETWORK_POLICIES):
         what = "critic_params=True" if critic_params else f"policy={policy!r}"
         raise ValueError(f"{what} needs separate networks (shared=False)")
     recurrent = policy == "recurrent"

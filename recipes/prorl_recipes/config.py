@@ -27,6 +27,7 @@ SURROGATE_ACTIVATIONS = ("elu", "tanh", "relu", "silu")
 SCHEDULES = ("constant", "cosine")
 ACTIVATIONS = ("tanh", "relu", "elu")
 POLICIES = ("mlp", "history", "recurrent", "osi")
+SEPARATE_NETWORK_POLICIES = ("recurrent", "osi")  # no shared trunk (network.shared)
 ESTIMATORS = ("empirical", "kde")
 NEXT_STATE_RULES = ("mode", "mean", "median", "sample", "env")
 BANDWIDTH_RULES = ("scott", "silverman")
@@ -393,8 +394,11 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
     network = cfg.get("network")
     if network is not None and network.get("shared"):
         kind = OmegaConf.select(cfg, "policy.kind")
-        needs = "'network.critic_params' true" if network.get("critic_params") else (
-            f"policy.kind {kind}" if kind in ("recurrent", "osi") else None)
+        needs = None
+        if network.get("critic_params"):
+            needs = "'network.critic_params' true"
+        elif kind in SEPARATE_NETWORK_POLICIES:
+            needs = f"policy.kind {kind}"
         if needs is not None:
             raise ValueError(
                 f"config 'network.shared' true shares one trunk between actor and critic, but "
