@@ -15,7 +15,7 @@ PRO-RL in four steps on CartPole, each one a library part:
    (:func:`~torchrl_prorl.evaluation.validate.validate`).
 
 The budget here is tiny so that the documentation build runs it in seconds; the recipe
-``python recipes/prorl/cartpole.py`` runs the same pipeline with the paper's budget (20,000
+``python recipes/prorl/cartpole.py`` runs the same pipeline with the recipe's budget (5,000
 transitions, 160,000 PPO frames) and reaches a success rate of 1.0.
 """
 
@@ -28,10 +28,10 @@ import torch
 torch.set_num_threads(1)
 torch.manual_seed(0)
 
-N_TRANSITIONS = 2_000  # Latin-hypercube points (the recipe: 20,000)
+N_TRANSITIONS = 2_000  # Latin-hypercube points (the recipe: 5,000)
 SURROGATE_EPOCHS = 40  # (the recipe: 600)
 NUM_ENVS, HORIZON = 8, 200
-NUM_REALIZATIONS = 32  # K, realizations of Φ per step (the recipe: 256)
+NUM_REALIZATIONS = 32  # K, realizations of Φ per step (the recipe: 64)
 ITERATIONS = 6  # PPO batches of NUM_ENVS x HORIZON frames (the recipe: 50)
 
 # %%

@@ -13,7 +13,7 @@ resume: false        # continue the run in the output directory from its checkpo
 overwrite: false     # allow reusing an output directory that holds another run
 
 env:
-  num_envs: 128              # envs stepped in parallel (B x K = 32k surrogate rows a step)
+  num_envs: 128              # envs stepped in parallel (PRO-RL: B x K = 8k surrogate rows a step)
   max_steps: 200
 
 network:

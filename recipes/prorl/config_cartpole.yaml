@@ -9,8 +9,11 @@ defaults:
   - /shared/surrogate@surrogate
   - _self_
 
+data:
+  n: 5000            # real transitions (20,000 before; with K = 64, seeds 0-8: 0.985 -> 1.000, README)
+
 env:
-  num_realizations: 256      # K, realizations of Φ per step
+  num_realizations: 64       # K, realizations of Φ per step (256 before; collection about 3x cheaper)
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)
   realization_spread: null   # null: the K realizations from all of Φ (Eq. 6); s: around the episode's φ, s·σ
   simulator: surrogate       # surrogate | exact: the same PPO on the exact physics (what the surrogate costs)

@@ -10,6 +10,10 @@ defaults:
   - /shared/reliability_pendulum@reliability
   - _self_
 
+data:
+  n: 2000            # real transitions (20,000 before: seeds 0-2 0.965 -> 0.968, fit 18 s -> 2 s; the
+                     # data ablation is flat from 2,000 to 50,000, README)
+
 env:
   num_realizations: 16       # K, realizations of Φ per step (64 before: seeds 0-5 0.941 -> 0.942,
                              # collection 23 s -> 14-15 s, README)
