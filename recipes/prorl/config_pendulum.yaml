@@ -11,8 +11,8 @@ defaults:
   - _self_
 
 data:
-  n: 2000            # real transitions (20,000 before: seeds 0-2 0.965 -> 0.968, fit 18 s -> 2 s; the
-                     # data ablation is flat from 2,000 to 50,000, README)
+  n: 2000            # real transitions (20,000 before: seeds 0-2 0.965 -> 0.968, seeds 0-5 0.962 -> 0.960,
+                     # fit 18 s -> 2 s; the data ablation is flat from 2,000 to 50,000, README)
 
 env:
   num_realizations: 16       # K, realizations of Φ per step (64 before: seeds 0-5 0.941 -> 0.942,
