@@ -1,6 +1,7 @@
 """PPO's update (masked, history actors), the collection loop and EPOpt's worst-episode selection."""
 from __future__ import annotations
 
+import copy
 import math
 
 import pytest
@@ -201,6 +202,36 @@ def test_update_trains_a_history_actor_on_its_stored_windows():
     before = [p.detach().clone() for p in actor.parameters()]
     ppo.update(batch)
     assert any(not torch.equal(a, p) for a, p in zip(before, actor.parameters()))
+
+
+def test_compiled_update_gives_the_eager_losses_and_gradients(monkeypatch):
+    """``compile=True`` runs the same losses through torch.compile: on one minibatch (the UP-OSI
+    actor, so the estimator's term too) the losses and every gradient match the eager update's
+    up to float rounding, and the modules' state dicts keep their keys."""
+    torch.manual_seed(0)
+    task = Pendulum()
+    actor, critic = make_actor_critic(task, policy="osi", window=4, critic_params=True)
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(8,), seed=0), StepCounter(10))
+    env.append_transform(policy_transforms(actor))
+    batch, _ = collect(env, actor, 25)
+    compiled_calls = []
+    real_compile = torch.compile
+    monkeypatch.setattr(torch, "compile", lambda fn, **kw: compiled_calls.append(fn) or real_compile(fn, **kw))
+    stats, grads = {}, {}
+    for compiled in (False, True):
+        torch.manual_seed(1)  # the same minibatch order
+        ppo = PPO(copy.deepcopy(actor), copy.deepcopy(critic), frames_per_batch=200, epochs=1,
+                  mini_batch_size=200, compile=compiled)
+        stats[compiled] = ppo.update(batch.clone())
+        grads[compiled] = [p.grad.clone() for p in ppo._parameters]
+        keys = list(ppo.loss.state_dict())
+    assert len(compiled_calls) == 1  # the compiled PPO's losses, not the eager one's
+    assert sorted(stats[True]) == sorted(stats[False]) and "loss_estimator" in stats[True]
+    for key in stats[False]:
+        assert stats[True][key] == pytest.approx(stats[False][key], rel=1e-5, abs=1e-6)  # the objective is ~0 here
+    for eager, compiled in zip(grads[False], grads[True]):
+        torch.testing.assert_close(compiled, eager, rtol=1e-4, atol=1e-6)
+    assert keys == list(PPO(actor, critic, frames_per_batch=200, mini_batch_size=200).loss.state_dict())
 
 
 def test_env_generators_finds_the_env_and_transform_generators_by_name():

@@ -185,6 +185,10 @@ class PPO:
         anneal_lr: decay the learning rate linearly to zero over ``total_updates`` batches.
         total_updates: the number of batches of the whole run.
         device: where the losses run.
+        compile: compute each minibatch's losses through ``torch.compile`` (the same losses up
+            to float rounding; the first minibatch compiles, which takes seconds, and needs a
+            C++ compiler on CPU). It pays where the update is long: on Pendulum's default, a
+            sixth of the whole run; on CartPole's, it costs more than it saves (README).
 
     Examples:
         >>> import torch
@@ -225,6 +229,7 @@ class PPO:
         anneal_lr: bool = True,
         total_updates: int = 1,
         device: torch.device | str = "cpu",
+        compile: bool = False,
     ) -> None:
         if mini_batch_size > frames_per_batch:
             raise ValueError(
@@ -266,6 +271,10 @@ class PPO:
         self.total_updates = max(int(total_updates), 1)
         self.updates = 0
         self.device = torch.device(device)
+        # compile: the minibatch's losses through torch.compile (their backward through
+        # AOTAutograd), fused kernels for the loss's many small operations after a compilation at
+        # the first minibatch; the modules stay as they are (the same state dicts, checkpoints)
+        self._minibatch_terms = torch.compile(self._loss_terms) if compile else self._loss_terms
 
     def update(self, batch: TensorDictBase, mask: torch.Tensor | None = None) -> dict[str, float]:
         """One PPO update on a collected batch; returns mean losses and the learning rate.
@@ -298,15 +307,7 @@ class PPO:
                 with torch.no_grad():
                     self.gae(batch)
             for minibatch, weight in self._minibatches(batch, mask):
-                if self.recurrent:
-                    with set_recurrent_mode(True):
-                        losses = self.loss(minibatch)
-                    terms = [_masked_mean(losses[key], weight) for key in self._terms]
-                else:
-                    losses = self.loss(minibatch)
-                    if self.estimator is not None:
-                        losses["loss_estimator"] = self._estimator_loss(minibatch)
-                    terms = [losses[key] for key in self._terms]
+                terms = self._minibatch_terms(minibatch, weight)
                 self.optimizer.zero_grad()
                 sum(terms).backward()
                 nn.utils.clip_grad_norm_(self._parameters, self.max_grad_norm)
@@ -318,6 +319,17 @@ class PPO:
         out = {k: v.item() / max(n, 1) for k, v in sums.items()}
         out["lr"] = lr
         return out
+
+    def _loss_terms(self, minibatch: TensorDictBase, weight: torch.Tensor | None) -> list[torch.Tensor]:
+        """The loss terms of one minibatch (``weight``: the frames of its sequences to average)."""
+        if self.recurrent:
+            with set_recurrent_mode(True):
+                losses = self.loss(minibatch)
+            return [_masked_mean(losses[key], weight) for key in self._terms]
+        losses = self.loss(minibatch)
+        if self.estimator is not None:
+            losses["loss_estimator"] = self._estimator_loss(minibatch)
+        return [losses[key] for key in self._terms]
 
     def _minibatches(self, batch: TensorDictBase, mask: torch.Tensor | None):
         """This epoch's minibatches and, for sequences, the weight of each frame.

@@ -9,6 +9,8 @@ task: pendulum
 seed: 0
 device: cpu          # "cuda" moves the networks and the losses (and any surrogate) to the GPU
 threads: 2           # torch intra-op threads
+compile: false       # true: the PPO losses through torch.compile (same math, float rounding; compiles
+                     # at the first minibatch, needs a C++ compiler; pays where the update is long)
 resume: false        # continue the run in the output directory from its checkpoint
 overwrite: false     # allow reusing an output directory that holds another run
 

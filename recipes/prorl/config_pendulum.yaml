@@ -10,6 +10,9 @@ defaults:
   - /shared/reliability_pendulum@reliability
   - _self_
 
+compile: true        # the PPO losses through torch.compile: the update a quarter faster, about a
+                     # sixth off the whole run (README); the baselines' rows were run uncompiled
+
 data:
   n: 2000            # real transitions (20,000 before: seeds 0-2 0.965 -> 0.968, seeds 0-5 0.962 -> 0.960,
                      # fit 18 s -> 2 s; the data ablation is flat from 2,000 to 50,000, README)

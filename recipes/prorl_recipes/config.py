@@ -257,6 +257,7 @@ class TrainConfig(RunConfig):
 
 @dataclass
 class PPOConfig(TrainConfig):
+    compile: bool = setting()
     env: EnvConfig = block(EnvConfig)
     policy: PolicyConfig = block(PolicyConfig)
     network: PPONetworkConfig = block(PPONetworkConfig)

@@ -63,6 +63,7 @@ def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
         anneal_lr=cfg.optim.anneal_lr,
         total_updates=iterations(cfg),
         device=device,
+        compile=cfg.compile,
     )
 
 
