@@ -10,8 +10,9 @@ activations in the profiled CPU time. The update is what most of a Pendulum run'
 (``benchmarks/recipe_stages.py``); timing it alone takes seconds, not minutes.
 
 Prints one JSON line (and writes it to ``--out`` when given): the median (and the fastest)
-update in seconds, frame-epochs/s and milliseconds per minibatch of the median, and the settings
-that set the work. The median is the figure: another process on the machine can stretch a
+update in seconds, frame-epochs/s and milliseconds per minibatch of the median, the warm-up
+update's seconds (with ``compile=true``, the compilation's), and the settings that set the
+work. The median is the figure: another process on the machine can stretch a
 single update many times over.
 
 Usage::
@@ -86,7 +87,9 @@ def run(recipe: str, overrides: list[str], repeats: int, with_profile: bool) -> 
     cfg = settings(recipe, overrides)
     torch.set_num_threads(cfg.threads)
     batch, ppo = batch_and_update(cfg)
-    ppo.update(batch.clone())  # warm-up
+    start = time.perf_counter()
+    ppo.update(batch.clone())  # warm-up (with compile=true: the compilation)
+    warmup = time.perf_counter() - start
     seconds = []
     for _ in range(repeats):
         copy = batch.clone()
@@ -104,6 +107,8 @@ def run(recipe: str, overrides: list[str], repeats: int, with_profile: bool) -> 
         "frames": frames,
         "ppo_epochs": epochs,
         "mini_batch_size": cfg.loss.mini_batch_size,
+        "compile": cfg.compile,
+        "warmup_s": round(warmup, 3),
         "update_s": {"median": round(median, 6), "min": round(min(seconds), 6), "all": [round(s, 6) for s in seconds]},
         "frame_epochs_per_s": round(frames * epochs / median),
         "ms_per_minibatch": round(1e3 * median / minibatches, 3),

@@ -249,3 +249,27 @@ def test_bad_recipe_setting_raises_at_start_naming_the_value(tmp_path, recipe, o
     message = str(info.value)
     assert needle in message, message
     assert not (tmp_path / "run").exists()  # nothing written, nothing drawn
+
+
+def test_compile_on_a_machine_where_torch_compile_fails_is_refused_at_start(tmp_path, monkeypatch):
+    """``compile=true`` is checked with a tiny compiled function before anything is drawn: where
+    torch.compile fails (here made to, as with no C++ compiler) the run refuses to start."""
+    import torch
+
+    from prorl_recipes import config
+
+    def broken(fn, **kwargs):
+        def call(*args):
+            raise RuntimeError("InvalidCxxCompiler: No working C++ compiler found")
+        return call
+
+    monkeypatch.setattr(torch, "compile", broken)
+    config._compile_problem.cache_clear()
+    try:
+        start = _settings("prorl/config_pendulum", "compile=true")
+        with pytest.raises(ValueError, match="compile=false") as info:
+            start(tmp_path)
+        assert "No working C++ compiler" in str(info.value)
+        assert not (tmp_path / "run").exists()
+    finally:
+        config._compile_problem.cache_clear()  # the real torch.compile's answer next time

@@ -48,6 +48,7 @@ def test_ppo_update_times_the_recipes_own_update():
     out = PPO_UPDATE["run"]("prorl/cartpole", [*TINY_CARTPOLE, "policy=history"], 2, True)
     # the recipe's settings, overrides included, set the work
     assert (out["frames"], out["ppo_epochs"], out["mini_batch_size"], out["policy"]) == (80, 2, 30, "history")
+    assert out["compile"] is False and out["warmup_s"] > 0  # CartPole's PPO runs uncompiled
     median = out["update_s"]["median"]
     assert out["update_s"]["min"] <= median and len(out["update_s"]["all"]) == 2
     assert out["frame_epochs_per_s"] == pytest.approx(80 * 2 / median, rel=1e-3)

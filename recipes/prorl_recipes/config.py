@@ -8,6 +8,7 @@ torch nor the library, so that a recipe refuses a bad setting within a couple of
 """
 from __future__ import annotations
 
+import functools
 import importlib.util
 import math
 from dataclasses import dataclass, field, fields
@@ -338,8 +339,9 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
     Each key must be a field of the config's schema and each value must satisfy the field's
     rule; the settings must agree with each other (whole batches, whole episodes where each
     batch starts new ones, minibatches within a batch, a final validation distinct from the
-    periodic one), with the machine (an installed logger, an available device) and with the
-    recipe: ``recipe_task`` is the task its settings are for (``None``: any task).
+    periodic one), with the machine (an installed logger, an available device, a working
+    ``torch.compile`` where ``compile`` is true) and with the recipe: ``recipe_task`` is the
+    task its settings are for (``None``: any task).
     """
     _check_fields(cfg)
     if recipe_task is not None and cfg.task != recipe_task:
@@ -428,3 +430,23 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
             raise ValueError(
                 f"config 'device' is {cfg.device!r} but this machine has no CUDA device"
             )
+    if cfg.get("compile"):  # last: it loads torch and compiles, a bad setting above fails first
+        problem = _compile_problem(cfg.get("device", "cpu"))
+        if problem is not None:
+            raise ValueError(
+                f"config 'compile' is true but torch.compile fails on this machine ({problem}); "
+                f"on CPU it needs a C++ compiler: set compile=false"
+            )
+
+
+@functools.lru_cache(maxsize=None)
+def _compile_problem(device: str) -> str | None:
+    """Why torch.compile fails on ``device`` here (a missing C++ compiler, say), or ``None``."""
+    import torch
+
+    try:
+        torch.compile(lambda x: x.sin() + 1)(torch.ones(4, device=device))
+    except Exception as err:  # whatever the toolchain raises: named in the config error
+        first = str(err).strip().splitlines()
+        return f"{type(err).__name__}: {first[0]}" if first else type(err).__name__
+    return None
