@@ -232,6 +232,10 @@ def test_compiled_update_gives_the_eager_losses_and_gradients(monkeypatch):
     for eager, compiled in zip(grads[False], grads[True]):
         torch.testing.assert_close(compiled, eager, rtol=1e-4, atol=1e-6)
     assert keys == list(PPO(actor, critic, frames_per_batch=200, mini_batch_size=200).loss.state_dict())
+    # a batch whose entries come in another order (collection's first batch does) reuses the
+    # compiled losses instead of compiling them again
+    monkeypatch.setattr(torch._dynamo.config, "error_on_recompile", True)
+    ppo.update(batch.select(*reversed(list(batch.keys()))))
 
 
 def test_env_generators_finds_the_env_and_transform_generators_by_name():

@@ -187,8 +187,9 @@ class PPO:
         device: where the losses run.
         compile: compute each minibatch's losses through ``torch.compile`` (the same losses up
             to float rounding; the first minibatch compiles, which takes seconds, and needs a
-            C++ compiler on CPU). It pays where the update is long: on Pendulum's default, a
-            sixth of the whole run; on CartPole's, it costs more than it saves (README).
+            C++ compiler on CPU). It pays where the update is long and feed-forward: on the
+            CPU measured (README) it cut Pendulum's UP-OSI update by about a third, and cost
+            more than it saved on CartPole's short one and on the recurrent policy's.
 
     Examples:
         >>> import torch
@@ -339,6 +340,9 @@ class PPO:
         behind: GAE has already turned them into advantages and value targets.
         """
         batch = batch.exclude("next")
+        # the entries in one order, whichever order collection wrote them in: a compiled loss
+        # guards on the order and would compile again for another (the first batch's differs)
+        batch = batch.select(*sorted(batch.keys(True, True), key=_key_path))
         if not self.recurrent:
             flat = batch.reshape(-1) if mask is None else batch[mask]
             shuffled = flat[torch.randperm(flat.shape[0], device=flat.device)]
@@ -394,6 +398,10 @@ class PPO:
         self.loss.load_state_dict(state["loss"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.updates = int(state["updates"])
+
+
+def _key_path(key: str | tuple[str, ...]) -> tuple[str, ...]:
+    return (key,) if isinstance(key, str) else key
 
 
 def _masked_mean(term: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
