@@ -10,8 +10,8 @@ defaults:
   - /shared/reliability_pendulum@reliability
   - _self_
 
-compile: true        # the PPO losses through torch.compile: the update a quarter faster, about a
-                     # sixth off the whole run (README); the baselines' rows were run uncompiled
+compile: true        # the PPO losses through torch.compile: an update 1.20 s instead of 1.74 s alone,
+                     # seeds 0-2 0.968 either way (README); the shared default and the baselines: false
 
 data:
   n: 2000            # real transitions (20,000 before: seeds 0-2 0.965 -> 0.968, seeds 0-5 0.962 -> 0.960,
