@@ -17,6 +17,7 @@ TINY = [
     "loss.mini_batch_size=200", "evaluation.every=1", "evaluation.episodes=4",
     "evaluation.final_episodes=8", "evaluation.gym_episodes=1", "evaluation.map_size=2",
     "evaluation.map_episodes_per_cell=1",
+    "compile=false",  # torch.compile's seconds would dwarf these runs (test_recipes runs it compiled)
 ]
 
 

@@ -41,10 +41,13 @@ TINY = [
 ]
 
 
-def run_recipe(task: str, run_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
+def run_recipe(task: str, run_dir: Path, *overrides: str, compile_default: bool = False) -> subprocess.CompletedProcess:
+    """The recipe at TINY budgets; uncompiled (torch.compile's seconds of compilation would
+    dwarf a tiny run) unless ``compile_default`` keeps the recipe's own ``compile`` setting."""
     env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
+    eager = [] if compile_default else ["compile=false"]
     return subprocess.run(
-        [sys.executable, str(RECIPES / f"{task}.py"), f"hydra.run.dir={run_dir}", *TINY, *overrides],
+        [sys.executable, str(RECIPES / f"{task}.py"), f"hydra.run.dir={run_dir}", *TINY, *eager, *overrides],
         capture_output=True,
         text=True,
         env=env,
@@ -55,10 +58,12 @@ def run_recipe(task: str, run_dir: Path, *overrides: str) -> subprocess.Complete
 @pytest.mark.parametrize("task, gym_id", [("cartpole", "CartPole-v1"), ("pendulum", "Pendulum-v1")])
 def test_recipe_smoke_run_writes_its_outputs(tmp_path, task, gym_id):
     run_dir = tmp_path / task
-    proc = run_recipe(task, run_dir)
+    proc = run_recipe(task, run_dir, compile_default=True)
     assert proc.returncode == 0, proc.stderr[-3000:]
     for name in ("policy.pt", "metrics.json", "config.yaml", "checkpoint.pt", "returns.png", "surrogate.pt"):
         assert (run_dir / name).is_file(), name
+    # the recipe's own default: Pendulum's PPO losses compiled, CartPole's not
+    assert OmegaConf.load(run_dir / "config.yaml").compile is (task == "pendulum")
     assert list(run_dir.glob("map_*.png")), "no reward-map plot"
     assert (run_dir / "data" / "metadata.json").is_file()
     metrics = json.loads((run_dir / "metrics.json").read_text())
