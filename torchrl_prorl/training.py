@@ -342,7 +342,7 @@ class PPO:
         batch = batch.exclude("next")
         # the entries in one order, whichever order collection wrote them in: a compiled loss
         # guards on the order and would compile again for another (the first batch's differs)
-        batch = batch.select(*sorted(batch.keys(True, True), key=_key_path))
+        batch = batch.select(*batch.keys(True, True, sort=True))
         if not self.recurrent:
             flat = batch.reshape(-1) if mask is None else batch[mask]
             shuffled = flat[torch.randperm(flat.shape[0], device=flat.device)]
@@ -398,10 +398,6 @@ class PPO:
         self.loss.load_state_dict(state["loss"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.updates = int(state["updates"])
-
-
-def _key_path(key: str | tuple[str, ...]) -> tuple[str, ...]:
-    return (key,) if isinstance(key, str) else key
 
 
 def _masked_mean(term: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
