@@ -5,8 +5,8 @@ The recipes' final validation runs ``validate(..., gym_episodes=100)``, whose gy
 controller (Pendulum: the energy-pumping swing-up; CartPole: the LQR) on gymnasium's own env
 under φ drawn from Φ. Two ways, in the same run:
 
-- ``run_gym_episodes``: what the installed package does (one ``SyncVectorEnv`` sub-env per
-  episode, one batched policy call per step);
+- ``run_gym_episodes``: what the installed package does (one env per episode, stepped as a
+  batch by :func:`~torchrl_prorl.envs.gym_bridge.step_batch`, one batched policy call per step);
 - ``sequential``: the path it replaced, one episode after another through TorchRL's
   ``GymWrapper`` (:func:`~torchrl_prorl.envs.gym_bridge.make_gym_env` and ``env.rollout`` from a
   reset that sets the episode's φ and initial state), each step a policy call on one

@@ -1,5 +1,6 @@
 import json
 import math
+import warnings
 
 import pytest
 import torch
@@ -271,7 +272,10 @@ def test_gymnasium_matches_the_exact_env():
         torch.testing.assert_close(gym.returns, exact.returns.float(), rtol=1e-5, atol=1e-4)
         torch.testing.assert_close(gym.states, exact.states, rtol=0, atol=1e-6)
         torch.testing.assert_close(gym.rewards, exact.rewards.float(), rtol=0, atol=1e-5)
-    noisy = run_gym_episodes(PUSH_RIGHT, CartPole(), episodes=4, seed=2)
+    with warnings.catch_warnings():
+        # gymnasium warns on a step after termination: an ended episode is not stepped again
+        warnings.simplefilter("error")
+        noisy = run_gym_episodes(PUSH_RIGHT, CartPole(), episodes=4, seed=2)
     exact = run_episodes(PUSH_RIGHT, CartPole(), episodes=4, seed=2)
     assert torch.equal(noisy.params["pole_length"], exact.params["pole_length"])
     assert torch.equal(noisy.initial_state, exact.initial_state)

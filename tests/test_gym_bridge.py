@@ -12,7 +12,7 @@ from torchrl.envs import GymEnv
 from torchrl.envs.utils import check_env_specs
 
 from torchrl_prorl.envs import ProbabilisticEnv
-from torchrl_prorl.envs.gym_bridge import GYM_IDS, UncertainPhysics, make_gym_env
+from torchrl_prorl.envs.gym_bridge import GYM_IDS, UncertainPhysics, make_gym_env, step_batch
 from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum, angle_normalize, make_task
 from torchrl_prorl.uncertainty import Fixed
 
@@ -323,6 +323,36 @@ def test_make_vec_gives_each_sub_env_its_own_phi(task, n):
             np.testing.assert_array_equal(again["params"][p], first["params"][p])
         envs.step(np.stack([envs.single_action_space.sample() for _ in range(n)]))
         envs.close()
+
+
+@pytest.mark.filterwarnings("ignore:.*already returned terminated")  # the same in both
+@pytest.mark.parametrize("variation", ["static", "drift"])
+@pytest.mark.parametrize("task", TASKS, ids=ids)
+def test_a_batched_step_is_each_envs_own_step(task, variation):
+    # nine envs: enough for torch's vectorised kernels, whose last bits may differ from one row's
+    def make():
+        return [
+            UncertainPhysics(gym.make(task.gym_id), task, variation=variation, seed=s)
+            for s in range(9)
+        ]
+
+    alone, batched = make(), make()
+    for one, other in zip(alone, batched):
+        np.testing.assert_array_equal(one.reset(seed=4)[0], other.reset(seed=4)[0])
+    actions = [_random_actions(env, 15, seed=i) for i, env in enumerate(alone)]
+    for t in range(15):
+        expected = [env.step(a[t]) for env, a in zip(alone, actions)]
+        torch_actions = torch.stack([task.action_from_gym(a[t]) for a in actions])
+        observations, controls, steps = step_batch(batched, torch_actions)
+        np.testing.assert_allclose(observations, np.stack([e[0] for e in expected]), rtol=1e-6)
+        assert controls.tolist() == [e[4]["control"] for e in expected]
+        assert [s[2:4] for s in steps] == [e[2:4] for e in expected]
+        for one, other in zip(alone, batched):
+            np.testing.assert_array_equal(one.unwrapped.state, other.unwrapped.state)
+    with pytest.raises(ValueError, match="one action per env, got 8 for 9"):
+        step_batch(batched, torch_actions[:8])
+    with pytest.raises(RuntimeError, match="before reset"):
+        step_batch(make()[:2], torch_actions[:2])
 
 
 @pytest.mark.parametrize("task", TASKS, ids=ids)

@@ -12,7 +12,7 @@ uncertain env by id: ``gym.make("torchrl_prorl/Pendulum-v1", variation="drift")`
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -24,7 +24,9 @@ from torchrl_prorl.sampling import PhiSampler
 from torchrl_prorl.tasks import TASKS, Task, make_task
 from torchrl_prorl.uncertainty import Uncertainty
 
-__all__ = ["GYM_IDS", "UncertainPhysics", "make_gym_env", "apply_physics", "apply_control"]
+__all__ = [
+    "GYM_IDS", "UncertainPhysics", "make_gym_env", "apply_physics", "apply_control", "step_batch"
+]
 
 
 def _check_bridge(env: gym.Env, task: Task) -> None:
@@ -226,16 +228,10 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._observation(), self._info(info)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._params is None:
-            raise RuntimeError("UncertainPhysics.step was called before reset")
-        if self.phi_sampler.variation != "static":  # a static φ holds for the whole episode
-            self._set_params(self.phi_sampler.vary(self._params, torch.tensor([self._t])))
-        noise = self._control_noise.next()
-        control = float(self.task.control(self.task.action_from_gym(action), noise))
-        gym_action = self.task.gym_action(self.unwrapped, control)
-        _, reward, terminated, truncated, info = self.env.step(gym_action)
-        self._t += 1
-        return self._observation(), reward, terminated, truncated, self._info(info, control)
+        observation, control, [(_, reward, terminated, truncated, info)] = step_batch(
+            [self], self.task.action_from_gym(action).unsqueeze(0)
+        )
+        return observation[0], reward, terminated, truncated, self._info(info, float(control[0]))
 
     def _new_noise(self) -> None:
         draws, task = self.phi_sampler, self.task
@@ -253,9 +249,7 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.task.apply_gym_physics(self.unwrapped, self._params_dict)
 
     def _observation(self) -> np.ndarray:
-        state = torch.as_tensor(self.unwrapped.state, dtype=torch.float64)
-        observation = self.task.observe_clean(state + self._measurement_offset.next())
-        return observation.numpy().astype(np.float32)
+        return _observe([self])[0]
 
     def _info(self, info: dict[str, Any], control: float | None = None) -> dict[str, Any]:
         info = {**info, "params": dict(self._params_dict), "state": np.array(self.unwrapped.state)}
@@ -283,6 +277,67 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 f"got {tuple(state.shape)}"
             )
         return state.numpy().copy()
+
+
+def step_batch(
+    envs: Sequence[UncertainPhysics], actions: torch.Tensor
+) -> tuple[np.ndarray, torch.Tensor, list[tuple[Any, Any, bool, bool, dict[str, Any]]]]:
+    """Steps each of ``envs`` (wrappers of one task) with its row of ``actions``, as
+    :meth:`UncertainPhysics.step` does, with the torch work of all of them in one call each.
+
+    Each env moves a varying φ and draws its control noise from its own generator, in the order
+    its own step would; the noisy controls of all envs are ``task.control(actions, noises)``, and
+    the observations ``task.observe_clean`` of their true states plus their measurement noise.
+    Only gymnasium's own step runs once per env: 100 Pendulum episodes of a validation run
+    about six times faster than on a ``SyncVectorEnv`` of :class:`UncertainPhysics`, whose
+    sub-envs make a dozen small torch calls each a step (``python
+    benchmarks/gym_validation.py``).
+
+    Args:
+        envs: the :class:`UncertainPhysics` wrappers to step, each after a reset.
+        actions: the task's actions ``[len(envs), ...]`` (those of its ``action_spec``, e.g. a
+            one-hot CartPole push), not gymnasium's.
+
+    Returns:
+        The observations ``[len(envs), observation_dim]`` (float32), the applied controls
+        ``[len(envs)]`` (float64, noise included, before gymnasium's clipping) and each env's
+        inner ``step`` result ``(observation, reward, terminated, truncated, info)`` (its
+        observation and info are gymnasium's, without the noise model).
+
+    Examples:
+        >>> import gymnasium as gym
+        >>> import torch
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> envs = [UncertainPhysics(gym.make("Pendulum-v1"), Pendulum(), seed=s) for s in (0, 1)]
+        >>> for env in envs:
+        ...     _ = env.reset(seed=0)
+        >>> observations, controls, steps = step_batch(envs, torch.zeros(2, 1))
+        >>> observations.shape, controls.shape, len(steps)
+        ((2, 3), torch.Size([2]), 2)
+    """
+    if len(envs) != len(actions):
+        raise ValueError(f"step_batch needs one action per env, got {len(actions)} for {len(envs)}")
+    task = envs[0].task
+    for env in envs:
+        if env._params is None:
+            raise RuntimeError("UncertainPhysics.step was called before reset")
+        if env.phi_sampler.variation != "static":  # a static φ holds for the whole episode
+            env._set_params(env.phi_sampler.vary(env._params, torch.tensor([env._t])))
+    noise = torch.stack([env._control_noise.next() for env in envs])
+    controls = task.control(actions, noise)[:, 0]
+    steps = []
+    for env, control in zip(envs, controls.tolist()):
+        steps.append(env.env.step(task.gym_action(env.unwrapped, control)))
+        env._t += 1
+    return _observe(envs), controls, steps
+
+
+def _observe(envs: Sequence[UncertainPhysics]) -> np.ndarray:
+    """The noisy observations ``[len(envs), observation_dim]`` of the envs' true states."""
+    states = np.stack([np.asarray(env.unwrapped.state, dtype=np.float64) for env in envs])
+    offsets = torch.stack([env._measurement_offset.next() for env in envs])
+    observation = envs[0].task.observe_clean(torch.from_numpy(states) + offsets)
+    return observation.numpy().astype(np.float32)
 
 
 def make_gym_env(task: Task, uncertainty: Uncertainty | None = None, **kwargs) -> GymWrapper:

@@ -1,7 +1,6 @@
 """Episodes of a policy on gymnasium's own env under Φ, and the score of any gymnasium policy."""
 from __future__ import annotations
 
-from functools import partial
 from typing import Any, Callable, Sequence
 
 import gymnasium as gym
@@ -12,7 +11,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_prorl import keys
 from torchrl_prorl.envs import UncertainPhysics
-from torchrl_prorl.envs.gym_bridge import GYM_IDS
+from torchrl_prorl.envs.gym_bridge import GYM_IDS, step_batch
 from torchrl_prorl.evaluation.episodes import (
     Episodes,
     Policy,
@@ -32,18 +31,17 @@ __all__ = ["run_gym_episodes", "score_policy"]
 # what a gymnasium episode can record after every step
 _GYM_RECORD = (keys.STATE, keys.OBSERVATION, keys.CONTROL, "action")
 
-# gymnasium's batched action for the observations [E, obs_dim] of a step (the first if the flag
-# is set), and the action to record
-_Actor = Callable[[np.ndarray, bool], tuple[Any, torch.Tensor]]
+# the task's actions [E, ...] (its action_spec's, not gymnasium's) for the observations
+# [E, obs_dim] of a step (the first if the flag is set)
+_Actor = Callable[[np.ndarray, bool], torch.Tensor]
 
 
-def _tensordict_actor(policy: Policy, task: Task, episodes: int) -> _Actor:
+def _tensordict_actor(policy: Policy, episodes: int) -> _Actor:
     """A TorchRL policy as an actor: ``"is_init"`` at the first step, and what the policy
     writes under ``"next"`` (a recurrent state) read back at the root, as ``step_mdp`` does."""
-    spec = task.action_spec((episodes,))
     carried: TensorDictBase | None = None
 
-    def act(observation: np.ndarray, first: bool) -> tuple[np.ndarray, torch.Tensor]:
+    def act(observation: np.ndarray, first: bool) -> torch.Tensor:
         nonlocal carried
         td = TensorDict(
             observation=torch.from_numpy(observation),
@@ -54,9 +52,17 @@ def _tensordict_actor(policy: Policy, task: Task, episodes: int) -> _Actor:
             td.update(carried)
         td = policy(td)
         carried = td.get("next", None)
-        return spec.to_numpy(td["action"]), td["action"]
+        return td["action"]
 
     return act
+
+
+def _bridge(env: gym.Env) -> UncertainPhysics:
+    """The :class:`UncertainPhysics` layer of ``env``'s wrappers (``gym.make`` of a registered
+    id puts gymnasium's own wrappers around it)."""
+    while not isinstance(env, UncertainPhysics):
+        env = env.env
+    return env
 
 
 def _gym_episodes(
@@ -72,7 +78,8 @@ def _gym_episodes(
     initial_state: torch.Tensor | None,
     record: Sequence[str],
 ) -> Episodes:
-    """One episode on each sub-env of a ``SyncVectorEnv`` of ``make_env(noise_seed)``."""
+    """One episode on each of ``episodes`` envs ``make_env(noise_seed)``, stepped as a batch
+    (:func:`~torchrl_prorl.envs.gym_bridge.step_batch`)."""
     # φ and the initial states as run_episodes' reset draws them with the same seed: φ, p0,
     # then the first observation's noise, which fixes where the noise seeds below come from
     sampler = PhiSampler(task, uncertainty, seed=seed)
@@ -84,34 +91,49 @@ def _gym_episodes(
     _check_params(task, params, episodes)
     if initial_state is None:
         initial_state = drawn_state
-    # each sub-env draws its noise from its own stream, all fixed by the seed
+    # each env draws its noise from its own stream, all fixed by the seed
     noise_seeds = torch.randint(2**62, (episodes,), generator=sampler.rng).tolist()
-    envs = gym.vector.SyncVectorEnv([partial(make_env, s) for s in noise_seeds])
-    envs.reset()  # a masked reset below needs every sub-env's observation
-    for i in range(episodes):
+    envs = [make_env(s) for s in noise_seeds]
+    observation = []
+    for i, env in enumerate(envs):
+        # a reset without options first: each env's draws stay those of the SyncVectorEnv
+        # this loop replaced, which reset every sub-env before the reset that sets φ and state
+        env.reset()
         phi = {n: float(params[n][i]) for n in task.physics_parameters}
-        options = {"reset_mask": np.arange(episodes) == i, "params": phi}
-        observation, _ = envs.reset(options={**options, "state": initial_state[i].tolist()})
+        options = {"params": phi, "state": initial_state[i].tolist()}
+        observation.append(env.reset(options=options)[0])
+    observation = np.stack(observation)
+    bridges = [_bridge(env) for env in envs]
     recorder = _Recorder(episodes)
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         for t in range(horizon):
-            if not recorder.alive.any():
-                break  # the sub-envs reset themselves: the steps left would be masked out
-            gym_action, action = act(observation, t == 0)
-            observation, _, terminated, truncated, info = envs.step(gym_action)
+            alive = recorder.alive.nonzero().squeeze(-1)
+            if not alive.numel():
+                break  # the steps left would be masked out
+            action = act(observation, t == 0)
+            # an ended episode is not stepped again: its entries below are masked out
+            live = [bridges[i] for i in alive.tolist()]
+            stepped, control, steps = step_batch(live, action[alive])
+            observation = observation.copy()  # the step recorded last keeps its own
+            observation[alive.numpy()] = stepped
+            state = torch.from_numpy(np.stack([np.asarray(b.unwrapped.state) for b in bridges]))
+            state = task.wrap(state.to(torch.float64))
+            applied = torch.zeros(episodes, 1, dtype=torch.float64)
+            applied[alive, 0] = control
+            done = torch.zeros(episodes, dtype=torch.bool)
+            ended = [terminated or truncated for *_, terminated, truncated, _ in steps]
+            done[alive] = torch.tensor(ended)
             # the paper's reward, of the true state reached under the applied control
-            state = task.wrap(torch.from_numpy(info["state"]))
-            control = torch.from_numpy(info["control"]).unsqueeze(-1)
             reached = {
                 keys.STATE: state,
                 keys.OBSERVATION: torch.from_numpy(observation),
-                keys.CONTROL: control,
+                keys.CONTROL: applied,
                 "action": action,
             }
             step = TensorDict({k: reached[k] for k in record}, batch_size=[episodes])
-            done = torch.from_numpy(terminated | truncated)
-            recorder.add(task.reward(state, control)[..., 0].to(torch.float32), step, done)
-    envs.close()
+            recorder.add(task.reward(state, applied)[..., 0].to(torch.float32), step, done)
+    for env in envs:
+        env.close()
     recorder.pad(horizon)
     return recorder.episodes(params, initial_state)
 
@@ -131,13 +153,15 @@ def run_gym_episodes(
 ) -> Episodes:
     """Runs ``episodes`` episodes of ``policy`` as one batch on gymnasium's own env.
 
-    Each episode has its own sub-env of a ``gymnasium.vector.SyncVectorEnv``, gymnasium's
-    ``task.gym_id`` wrapped in :class:`~torchrl_prorl.envs.gym_bridge.UncertainPhysics` (φ
-    applied, the noise model of the exact simulator) and truncated at ``horizon``; the policy
-    sees the ``[E, observation_dim]`` observations of all sub-envs in one call per step. Every
+    Each episode has its own env, gymnasium's ``task.gym_id`` wrapped in
+    :class:`~torchrl_prorl.envs.gym_bridge.UncertainPhysics` (φ applied, the noise model of the
+    exact simulator) and truncated at ``horizon``; the envs step as a batch
+    (:func:`~torchrl_prorl.envs.gym_bridge.step_batch`: gymnasium's own step once per env, the
+    noise model's torch work once for all), an ended episode is not stepped again, and the
+    policy sees the ``[E, observation_dim]`` observations of all envs in one call per step. Every
     episode starts from a reset that sets its φ and initial state. Unless given, those are drawn
     as :func:`run_episodes` draws them with the same ``seed`` and ``episodes``, so both runs
-    meet the same φ and initial states; the noise differs (each sub-env draws its own, from a
+    meet the same φ and initial states; the noise differs (each env draws its own, from a
     seed drawn from ``seed``). The reward is the paper's, ``task.reward`` of the true state
     reached under the applied control (gymnasium's own differs: CartPole's is 1 on the failing
     step too), so the result reads exactly as :func:`run_episodes`'s.
@@ -187,7 +211,7 @@ def run_gym_episodes(
         return UncertainPhysics(env, task, uncertainty, seed=noise_seed, **env_kwargs)
 
     return _gym_episodes(
-        _tensordict_actor(policy, task, episodes),
+        _tensordict_actor(policy, episodes),
         make_env,
         task,
         uncertainty,
@@ -224,13 +248,13 @@ def score_policy(
 ) -> dict[str, float]:
     """Scores any gymnasium policy under Φ as this package's validation scores its own.
 
-    Runs ``episodes`` episodes, one on each sub-env of a ``SyncVectorEnv`` of
-    ``gym.make(env_id, **env_kwargs)``, with the φ and initial states that
-    :func:`run_episodes` draws with the same ``seed`` (as :func:`run_gym_episodes` does), and
-    returns their :func:`summarize`: ``success_rate``, ``success_lower`` (the Clopper-Pearson
-    bound at ``confidence``), the return's mean, std, 5th percentile, min and max and, for
-    Pendulum, the steps to the first maximum reward and to stabilisation (mean, median, 95th
-    percentile). Success and return use the paper's reward, not gymnasium's.
+    Runs ``episodes`` episodes, each on its own env ``gym.make(env_id, **env_kwargs)``, all
+    stepped as a batch, with the φ and initial states that :func:`run_episodes` draws with the
+    same ``seed`` (as :func:`run_gym_episodes` does), and returns their :func:`summarize`:
+    ``success_rate``, ``success_lower`` (the Clopper-Pearson bound at ``confidence``), the
+    return's mean, std, 5th percentile, min and max and, for Pendulum, the steps to the first
+    maximum reward and to stabilisation (mean, median, 95th percentile). Success and return use
+    the paper's reward, not gymnasium's.
 
     Args:
         policy: maps an observation (a float32 array) to an action of the env's action space
@@ -265,12 +289,12 @@ def score_policy(
     def make_env(noise_seed: int) -> gym.Env:
         return gym.make(env_id, max_episode_steps=horizon, seed=noise_seed, **env_kwargs)
 
-    def act(observation: np.ndarray, first: bool) -> tuple[Any, torch.Tensor]:
+    def act(observation: np.ndarray, first: bool) -> torch.Tensor:
         if batched:
-            action = np.asarray(policy(observation))
+            actions = list(policy(observation))
         else:
-            action = np.stack([np.asarray(policy(o)) for o in observation])
-        return action, torch.as_tensor(action)
+            actions = [policy(o) for o in observation]
+        return torch.stack([task.action_from_gym(a) for a in actions])
 
     result = _gym_episodes(
         act,
