@@ -332,11 +332,17 @@ def step_batch(
     return _observe(envs), controls, steps
 
 
+def _true_states(envs: Sequence[gym.Env]) -> torch.Tensor:
+    """The true states ``[len(envs), state_dim]`` (float64) of gymnasium's unwrapped envs."""
+    return torch.from_numpy(
+        np.stack([np.asarray(env.unwrapped.state, dtype=np.float64) for env in envs])
+    )
+
+
 def _observe(envs: Sequence[UncertainPhysics]) -> np.ndarray:
     """The noisy observations ``[len(envs), observation_dim]`` of the envs' true states."""
-    states = np.stack([np.asarray(env.unwrapped.state, dtype=np.float64) for env in envs])
     offsets = torch.stack([env._measurement_offset.next() for env in envs])
-    observation = envs[0].task.observe_clean(torch.from_numpy(states) + offsets)
+    observation = envs[0].task.observe_clean(_true_states(envs) + offsets)
     return observation.numpy().astype(np.float32)
 
 

@@ -11,7 +11,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_prorl import keys
 from torchrl_prorl.envs import UncertainPhysics
-from torchrl_prorl.envs.gym_bridge import GYM_IDS, step_batch
+from torchrl_prorl.envs.gym_bridge import GYM_IDS, _true_states, step_batch
 from torchrl_prorl.evaluation.episodes import (
     Episodes,
     Policy,
@@ -116,8 +116,7 @@ def _gym_episodes(
             stepped, control, steps = step_batch(live, action[alive])
             observation = observation.copy()  # the step recorded last keeps its own
             observation[alive.numpy()] = stepped
-            state = torch.from_numpy(np.stack([np.asarray(b.unwrapped.state) for b in bridges]))
-            state = task.wrap(state.to(torch.float64))
+            state = task.wrap(_true_states(bridges))
             applied = torch.zeros(episodes, 1, dtype=torch.float64)
             applied[alive, 0] = control
             done = torch.zeros(episodes, dtype=torch.bool)
