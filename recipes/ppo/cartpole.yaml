@@ -34,7 +34,8 @@ collector:
 loss:
   gamma: 0.99
   gae_lambda: 0.95
-  clip_epsilon: 0.2
+  clip_epsilon: 0.1          # 0.2 before: PRO-RL seeds 0-17 0.944 -> 0.987 static, collapsed
+                             # seeds (< 0.9) 2 -> 1 (README)
   ppo_epochs: 10
   advantage_each_epoch: true # GAE again with the updated critic before each epoch (false: once a batch)
   mini_batch_size: 400      # 8 minibatches an epoch
