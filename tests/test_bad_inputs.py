@@ -222,7 +222,7 @@ SETTINGS = [
     ("batch-not-whole-steps", "prorl/config_cartpole", "collector.frames_per_batch=3300", ValueError,
      "multiple of 'env.num_envs' (128)"),
     ("batch-not-whole-episodes", "baselines/config_cartpole", "collector.reset_each_batch=true", ValueError,
-     "'env.max_steps' (25600) with 'collector.reset_each_batch' true"),
+     "'env.max_steps' (51200) with 'collector.reset_each_batch' true"),
     ("stagger-whole-episodes", "baselines/config_pendulum", ["method=epopt", "collector.stagger=true"], ValueError,
      "'collector.stagger' spreads episodes that run on across batches"),
 ]

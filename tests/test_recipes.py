@@ -254,6 +254,25 @@ def test_start_run_checks_every_setting_before_touching_the_directory(common, tm
     assert not (tmp_path / "run").exists()
 
 
+def test_training_episodes_run_past_the_horizon_that_validation_scores(common, tmp_path):
+    # env.max_steps limits the training episodes only: an episode that survives the task's
+    # 200 steps runs on to the limit, while validation and success keep the task's horizon
+    from prorl_recipes.prorl import make_train_env
+
+    from torchrl_prorl.controllers import lqr_policy
+
+    cfg, _ = _config("prorl/config_cartpole", "env.max_steps=260", "env.num_envs=4", "env.num_realizations=2")
+    task, _ = common.start_run(cfg, tmp_path / "run", "cartpole")  # accepted: above the horizon
+    env = make_train_env(cfg, task, None, "cpu")  # the exact physics: no surrogate to fit
+    with torch.no_grad():
+        td = env.rollout(300, lqr_policy(task), break_when_any_done=False)
+    count = td["next", "step_count"].squeeze(-1)
+    truncated = td["next", "truncated"].squeeze(-1)
+    assert task.horizon == 200 and (count == 200).any()  # the LQR balances past the horizon
+    assert not truncated[count == 200].any()
+    assert (count <= 260).all() and truncated[count == 260].all() and (count == 260).any()
+
+
 def test_cuda_on_a_machine_without_it_fails_at_start(common, monkeypatch):
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     cfg, _ = _config("prorl/config_cartpole", "device=cuda")

@@ -7,6 +7,8 @@
 method: epopt
 env:
   num_envs: 100
+  max_steps: 200             # episodes of the task's horizon, whose returns it ranks (CartPole's
+                             # shared training limit is 400)
 collector:
   frames_per_batch: 20000    # num_envs x env.max_steps: whole episodes, new ones each batch
   reset_each_batch: true

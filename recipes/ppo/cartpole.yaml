@@ -16,7 +16,9 @@ overwrite: false     # allow reusing an output directory that holds another run
 
 env:
   num_envs: 128              # envs stepped in parallel (PRO-RL: B x K = 8k surrogate rows a step)
-  max_steps: 200
+  max_steps: 400             # training episodes' step limit, twice the task's 200 (which validation
+                             # and success keep): a slow drift of the cart shows before the limit
+                             # cuts it off (200 before; PRO-RL seeds 0-17 0.987 -> 1.000, README)
 
 network:
   hidden: [64, 64]

@@ -12,6 +12,12 @@ defaults:
 data:
   n: 5000            # real transitions (20,000 before; with K = 64, seeds 0-8: 0.985 -> 1.000, README)
 
+collector:
+  total_frames: 64000        # PRO-RL's own: steps on the surrogate (the baselines keep the 160,000 of
+                             # ../ppo/cartpole.yaml, their budget of real-simulator steps); with the
+                             # 400-step training episodes, seeds 0-17: 1.000 (160,000: 1.000; 32,000:
+                             # 0.987; README)
+
 env:
   num_realizations: 64       # K, realizations of Φ per step (256 before; collection about 3x cheaper)
   hold_realizations: false   # true: K realizations fixed per episode (default: fresh each step, Eq. 6)

@@ -113,11 +113,14 @@ def start_run(cfg: DictConfig, run_dir: Path, recipe_task: str | None = None) ->
     are for (``None``: any task, as the reference controllers)."""
     check_settings(cfg, recipe_task)
     task = make_task(cfg.task)
+    # training episodes may run on past the horizon (they then see where a slow drift ends);
+    # shorter ones would never train the steps that validation scores
     max_steps = OmegaConf.select(cfg, "env.max_steps")
-    if max_steps is not None and max_steps != task.horizon:
+    if max_steps is not None and max_steps < task.horizon:
         raise ValueError(
-            f"config 'env.max_steps' must be the task's episode length ({task.name}: "
-            f"{task.horizon} steps, Task.horizon), which validation and success use, got {max_steps}"
+            f"config 'env.max_steps' (the step limit of training episodes) must be at least the "
+            f"task's episode length ({task.name}: {task.horizon} steps, Task.horizon), which "
+            f"validation and success use, got {max_steps}"
         )
     _RUN.update(lock=lock_run_dir(run_dir), t_start=time.perf_counter(), resumed_s=0.0)
     prepare_run_dir(run_dir, cfg)
