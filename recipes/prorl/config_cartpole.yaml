@@ -12,11 +12,15 @@ defaults:
 data:
   n: 5000            # real transitions (20,000 before; with K = 64, seeds 0-8: 0.985 -> 1.000, README)
 
+surrogate:
+  epochs: 300                # of ../shared/surrogate.yaml's 600: seeds 0-17 1.000 either way, the fit in
+                             # 3.4 s instead of 8.1 (held-out error of theta_dot 0.061 against 0.043, README)
+
 collector:
   total_frames: 64000        # PRO-RL's own: steps on the surrogate (the baselines keep the 160,000 of
                              # ../ppo/cartpole.yaml, their budget of real-simulator steps); with the
                              # 400-step training episodes, seeds 0-17: 1.000 (160,000: 1.000; 32,000:
-                             # 0.987; README)
+                             # 0.990; README)
 
 env:
   num_realizations: 64       # K, realizations of Φ per step (256 before; collection about 3x cheaper)
