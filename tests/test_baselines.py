@@ -83,7 +83,8 @@ def test_baselines_share_every_ppo_setting_with_prorl(task):
     # the collector's too, but for the budget: a baseline's frames are real-simulator steps,
     # PRO-RL's steps on its surrogate (its real ones are data.n), never more than a baseline's
     own, shared = (OmegaConf.to_container(c.collector) for c in (prorl, baseline))
-    assert own.pop("total_frames") <= shared.pop("total_frames") and own == shared
+    assert own.pop("total_frames") <= shared.pop("total_frames")
+    assert own == shared
     assert prorl.env.num_envs == baseline.env.num_envs and prorl.env.max_steps == baseline.env.max_steps
 
 
