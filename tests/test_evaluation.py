@@ -18,12 +18,14 @@ from torchrl_prorl.evaluation import (
     plot_reward_map,
     plot_stabilisation,
     reward_map,
+    run_checks,
     run_episodes,
     run_gym_episodes,
     score_policy,
     stabilise_step,
     success,
     summarize,
+    summarize_checks,
     time_to_stabilise,
     validate,
 )
@@ -378,6 +380,24 @@ def test_validate_keys_certificate_and_transitions():
         validate(WEAK_CARTPOLE, task, checks=[("static", 5), ("static", 5)], gym_episodes=0)
     with pytest.raises(ValueError, match="static check"):
         validate(WEAK_CARTPOLE, task, checks=[("drift", 5)], gym_episodes=0)
+
+
+def test_run_checks_are_the_episodes_validate_summarizes():
+    task = CartPole()
+    checks = [("static", 10), ("static", 40), ("drift", 40)]
+    results = run_checks(WEAK_CARTPOLE, task, checks=checks, gym_episodes=6, seed=5)
+    assert list(results) == ["static_10", "static_40", "drift_40", "gym_6"]
+    # the i-th check is run_episodes with seed + i: what a recipe plots is the check it scored
+    again = run_episodes(WEAK_CARTPOLE, task, episodes=40, seed=6)
+    assert torch.equal(results["static_40"].returns, again.returns)
+    assert torch.equal(results["static_40"].params["masscart"], again.params["masscart"])
+    assert not torch.equal(results["static_40"].returns, results["drift_40"].returns)
+    metrics = summarize_checks(results, task)
+    assert metrics == validate(WEAK_CARTPOLE, task, checks=checks, gym_episodes=6, seed=5)
+    assert metrics["certificate/episodes"] == 40  # the largest static check, not the gym one
+    assert metrics["static_40/success_rate"] == summarize(again, task)["success_rate"]
+    with pytest.raises(ValueError, match="static check"):
+        summarize_checks({"drift_40": results["drift_40"]}, task)
 
 
 # -- reward maps ---------------------------------------------------------------------------------

@@ -28,8 +28,8 @@ from torchrl_prorl.evaluation import (
     plot_reward_map,
     plot_stabilisation,
     reward_map,
-    run_episodes,
-    validate,
+    run_checks,
+    summarize_checks,
 )
 from torchrl_prorl.policy import save_policy
 from torchrl_prorl.tasks import Task
@@ -190,8 +190,9 @@ def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool =
     checks = [("static", cfg.evaluation.episodes)] + [(v, n) for v in ("static", "drift", "abrupt")]
     seed = cfg.seed + 2
     gym_episodes = cfg.evaluation.gym_episodes if gym else 0
-    metrics = validate(actor, task, checks=checks, gym_episodes=gym_episodes, seed=seed)
-    episodes = run_episodes(actor, task, episodes=n, seed=seed + 1)  # the static_{n} check again
+    results = run_checks(actor, task, checks=checks, gym_episodes=gym_episodes, seed=seed)
+    metrics = summarize_checks(results, task)
+    episodes = results[f"static_{n}"]
     plot_returns(episodes, task, run_dir / "returns.png")
     if task.target is not None:  # a task with a target set to settle in (Pendulum's upright)
         plot_stabilisation(episodes, task, run_dir / "stabilisation.png")

@@ -12,7 +12,7 @@ from torchrl_prorl.evaluation.summary import (
     summarize,
     time_to_stabilise,
 )
-from torchrl_prorl.evaluation.validate import CHECKS, validate
+from torchrl_prorl.evaluation.validate import CHECKS, run_checks, summarize_checks, validate
 
 __all__ = [
     "CHECKS",
@@ -25,12 +25,14 @@ __all__ = [
     "plot_reward_map",
     "plot_stabilisation",
     "reward_map",
+    "run_checks",
     "run_episodes",
     "run_gym_episodes",
     "score_policy",
     "stabilise_step",
     "success",
     "summarize",
+    "summarize_checks",
     "time_to_stabilise",
     "validate",
 ]

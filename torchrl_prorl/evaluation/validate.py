@@ -3,7 +3,7 @@ on gymnasium, and the reliability certificate, as one flat dict of metrics."""
 from __future__ import annotations
 
 import logging
-from typing import Sequence
+from typing import Mapping, Sequence
 
 from torchrl_prorl.evaluation.episodes import Episodes, Policy, run_episodes
 from torchrl_prorl.evaluation.gym_episodes import run_gym_episodes
@@ -11,7 +11,7 @@ from torchrl_prorl.evaluation.summary import summarize
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
 
-__all__ = ["CHECKS", "validate"]
+__all__ = ["CHECKS", "run_checks", "summarize_checks", "validate"]
 
 logger = logging.getLogger(__name__)
 
@@ -25,6 +25,114 @@ CHECKS: tuple[tuple[str, int], ...] = (
 )
 
 
+def run_checks(
+    policy: Policy,
+    task: Task,
+    uncertainty: Uncertainty | None = None,
+    *,
+    checks: Sequence[tuple[str, int]] = CHECKS,
+    gym_episodes: int = 100,
+    horizon: int | None = None,
+    seed: int = 0,
+) -> dict[str, Episodes]:
+    """The episodes of :func:`validate`'s checks, keyed by their prefixes.
+
+    Each check ``(variation, episodes)`` is one :func:`run_episodes` batch, the ``i``-th with
+    seed ``seed + i``, under the key ``f"{variation}_{episodes}"`` (e.g. ``"static_1000"``);
+    ``f"gym_{gym_episodes}"`` is :func:`run_gym_episodes` with seed ``seed`` (with the default
+    checks it meets the φ and initial states of ``static_100``). The keys come in that order.
+    :func:`summarize_checks` turns the result into :func:`validate`'s metrics; the episodes
+    themselves serve plots (:func:`~torchrl_prorl.evaluation.plot_returns`) without running a
+    check again.
+
+    Args:
+        policy: as in :func:`run_episodes`.
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        checks: the ``(variation, episodes)`` batches to run: distinct pairs, at least one
+            static (the certificate's).
+        gym_episodes: episodes on gymnasium's own env; 0 skips that check.
+        horizon: the steps per episode; defaults to ``task.horizon``.
+        seed: the seed of the first check.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.evaluation import run_checks
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_right = TensorDictModule(
+        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> results = run_checks(push_right, CartPole(), checks=[("static", 20)], gym_episodes=2)
+        >>> {prefix: result.episodes for prefix, result in results.items()}
+        {'static_20': 20, 'gym_2': 2}
+    """
+    if not isinstance(gym_episodes, int) or gym_episodes < 0:
+        raise ValueError(f"gym_episodes must be an int >= 0, got {gym_episodes!r}")
+    prefixes = [f"{variation}_{episodes}" for variation, episodes in checks]
+    if len(set(prefixes)) != len(prefixes):
+        raise ValueError(f"checks must be distinct (variation, episodes) pairs, got {list(checks)}")
+    if not any(variation == "static" for variation, _ in checks):
+        raise ValueError(
+            f"checks must include a static check for the certificate, got {list(checks)}"
+        )
+    results = {
+        prefix: run_episodes(
+            policy, task, uncertainty, episodes=episodes, variation=variation,
+            horizon=horizon, seed=seed + i,
+        )
+        for i, (prefix, (variation, episodes)) in enumerate(zip(prefixes, checks))
+    }
+    if gym_episodes:
+        results[f"gym_{gym_episodes}"] = run_gym_episodes(
+            policy, task, uncertainty, episodes=gym_episodes, horizon=horizon, seed=seed
+        )
+    return results
+
+
+def summarize_checks(
+    results: Mapping[str, Episodes], task: Task, *, confidence: float = 0.95
+) -> dict[str, float]:
+    """:func:`validate`'s metrics of the episodes of :func:`run_checks`.
+
+    :func:`summarize` of every check, its keys prefixed with the check's (e.g.
+    ``static_100/success_rate``, the paper's check), and the ``certificate/`` keys of the static
+    check with the most episodes: ``episodes``, ``successes``, ``confidence`` and
+    ``reliability_lower``, the Clopper-Pearson bound of
+    :func:`~torchrl_prorl.evaluation.clopper_pearson_lower`. ``transitions`` is the number of
+    simulator steps of all the checks (each check's own count is under its prefix). Logs each
+    check's success rate.
+
+    Args:
+        results: the episodes of each check, keyed ``f"{variation}_{episodes}"`` or
+            ``f"gym_{episodes}"`` as :func:`run_checks` returns them.
+        task: their task.
+
+    Keyword Args:
+        confidence: the confidence of the success bounds.
+    """
+    static = [prefix for prefix in results if prefix.startswith("static_")]
+    if not static:
+        raise ValueError(f"results must include a static check for the certificate, got {list(results)}")
+    metrics: dict[str, float] = {}
+    for prefix, result in results.items():
+        summary = summarize(result, task, confidence=confidence)
+        logger.info("%s: success rate %.4f", prefix, summary["success_rate"])
+        metrics.update({f"{prefix}/{k}": v for k, v in summary.items()})
+    best = max(static, key=lambda prefix: results[prefix].episodes)
+    successes = round(metrics[f"{best}/success_rate"] * metrics[f"{best}/episodes"])
+    metrics["certificate/episodes"] = metrics[f"{best}/episodes"]
+    metrics["certificate/successes"] = successes
+    metrics["certificate/confidence"] = confidence
+    metrics["certificate/reliability_lower"] = metrics[f"{best}/success_lower"]
+    metrics["transitions"] = sum(metrics[f"{prefix}/transitions"] for prefix in results)
+    return metrics
+
+
 def validate(
     policy: Policy,
     task: Task,
@@ -36,7 +144,7 @@ def validate(
     seed: int = 0,
     confidence: float = 0.95,
 ) -> dict[str, float]:
-    """The validation of a policy: :func:`summarize` of every check, with prefixed keys.
+    """The validation of a policy: :func:`summarize_checks` of :func:`run_checks`.
 
     Each check ``(variation, episodes)`` is one :func:`run_episodes` batch, the ``i``-th with
     seed ``seed + i``; its keys are prefixed ``f"{variation}_{episodes}/"``, e.g.
@@ -80,44 +188,8 @@ def validate(
         >>> metrics["transitions"] == sum(metrics[f"{p}/transitions"] for p in prefixes)
         True
     """
-    if not isinstance(gym_episodes, int) or gym_episodes < 0:
-        raise ValueError(f"gym_episodes must be an int >= 0, got {gym_episodes!r}")
-    prefixes = [f"{variation}_{episodes}" for variation, episodes in checks]
-    if len(set(prefixes)) != len(prefixes):
-        raise ValueError(f"checks must be distinct (variation, episodes) pairs, got {list(checks)}")
-    static = [episodes for variation, episodes in checks if variation == "static"]
-    if not static:
-        raise ValueError(
-            f"checks must include a static check for the certificate, got {list(checks)}"
-        )
-    metrics: dict[str, float] = {}
-
-    def add(prefix: str, result: Episodes) -> None:
-        summary = summarize(result, task, confidence=confidence)
-        logger.info("%s: success rate %.4f", prefix, summary["success_rate"])
-        metrics.update({f"{prefix}/{k}": v for k, v in summary.items()})
-
-    for i, (prefix, (variation, episodes)) in enumerate(zip(prefixes, checks)):
-        add(
-            prefix,
-            run_episodes(
-                policy, task, uncertainty, episodes=episodes, variation=variation,
-                horizon=horizon, seed=seed + i,
-            ),
-        )
-    if gym_episodes:
-        prefixes.append(f"gym_{gym_episodes}")
-        add(
-            prefixes[-1],
-            run_gym_episodes(
-                policy, task, uncertainty, episodes=gym_episodes, horizon=horizon, seed=seed
-            ),
-        )
-    best = f"static_{max(static)}"
-    successes = round(metrics[f"{best}/success_rate"] * metrics[f"{best}/episodes"])
-    metrics["certificate/episodes"] = metrics[f"{best}/episodes"]
-    metrics["certificate/successes"] = successes
-    metrics["certificate/confidence"] = confidence
-    metrics["certificate/reliability_lower"] = metrics[f"{best}/success_lower"]
-    metrics["transitions"] = sum(metrics[f"{prefix}/transitions"] for prefix in prefixes)
-    return metrics
+    results = run_checks(
+        policy, task, uncertainty, checks=checks, gym_episodes=gym_episodes, horizon=horizon,
+        seed=seed,
+    )
+    return summarize_checks(results, task, confidence=confidence)
