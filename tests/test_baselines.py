@@ -74,6 +74,20 @@ def test_epopt_runs_in_its_own_regime_of_whole_trajectories():
 
 
 @pytest.mark.parametrize("task", ["cartpole", "pendulum"])
+def test_epopt_keeps_its_own_update_only_where_its_task_says_so(task):
+    with initialize_config_dir(str(RECIPES), version_base="1.3"):
+        dr = compose(f"baselines/config_{task}", overrides=["method=dr"])
+        epopt = compose(f"baselines/config_{task}", overrides=["method=epopt"])
+        given = compose(f"baselines/config_{task}", overrides=["method=epopt", "loss.ppo_epochs=3"])
+    differs = {k for k in dr.loss if dr.loss[k] != epopt.loss[k]}
+    # CartPole's EPOpt (../method/cartpole/epopt.yaml) keeps 10 epochs of minibatches of 400 for
+    # its updates on a tenth of each batch; on Pendulum it shares the update but for its clip
+    own = {"clip_epsilon", "ppo_epochs", "mini_batch_size"} if task == "cartpole" else {"clip_epsilon"}
+    assert differs == own
+    assert given.loss.ppo_epochs == 3  # the command line still decides
+
+
+@pytest.mark.parametrize("task", ["cartpole", "pendulum"])
 def test_baselines_share_every_ppo_setting_with_prorl(task):
     with initialize_config_dir(str(RECIPES), version_base="1.3"):
         prorl = compose(f"prorl/config_{task}")

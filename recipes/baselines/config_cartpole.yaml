@@ -8,6 +8,7 @@ defaults:
   - /ppo/cartpole@_here_
   - _self_
   - /method: dr              # nominal | dr | epopt (../method/*.yaml: each method's settings)
+  - optional /method/cartpole@_global_: ${method}  # a method's own settings on CartPole (EPOpt's update)
 
 epopt:
   epsilon: 0.1               # the fraction of each batch's episodes, by return, an update uses

@@ -38,9 +38,11 @@ loss:
   gae_lambda: 0.95
   clip_epsilon: 0.1          # 0.2 before: PRO-RL seeds 0-17 0.944 -> 0.987 static, collapsed
                              # seeds (< 0.9) 2 -> 1 (README)
-  ppo_epochs: 10
+  ppo_epochs: 5              # 10 before, with minibatches of 400: a quarter of the gradient steps;
+                             # PRO-RL seeds 0-17 1.000 either way, a run 23-31 s against 32-37 (README);
+                             # EPOpt keeps 10 of 400 (../method/cartpole/epopt.yaml)
   advantage_each_epoch: true # GAE again with the updated critic before each epoch (false: once a batch)
-  mini_batch_size: 400      # 8 minibatches an epoch
+  mini_batch_size: 800       # 4 minibatches an epoch
   entropy_coeff: 0.03         # 0.01 before: 9 seeds, PRO-RL 0.934 -> 0.985, DR 0.687 -> 0.766 (README)
   critic_coeff: 0.5
   loss_critic_type: smooth_l1
