@@ -114,10 +114,30 @@ def summarize_checks(
 
     Keyword Args:
         confidence: the confidence of the success bounds.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.evaluation import run_checks, summarize_checks
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_left = TensorDictModule(
+        ...     lambda obs: torch.tensor([1, 0]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> checks = [("static", 10), ("static", 30)]
+        >>> results = run_checks(push_left, CartPole(), checks=checks, gym_episodes=0)
+        >>> metrics = summarize_checks(results, CartPole())
+        >>> metrics["certificate/episodes"]  # the static check with the most episodes
+        30
+        >>> metrics["transitions"] == sum(result.transitions for result in results.values())
+        True
     """
     static = [prefix for prefix in results if prefix.startswith("static_")]
     if not static:
-        raise ValueError(f"results must include a static check for the certificate, got {list(results)}")
+        raise ValueError(
+            f"results must include a static check for the certificate, got {list(results)}"
+        )
     metrics: dict[str, float] = {}
     for prefix, result in results.items():
         summary = summarize(result, task, confidence=confidence)
