@@ -1,6 +1,6 @@
 """How much does the env plumbing cost on top of the surrogate's arithmetic, at scale?
 
-For each (B, K) of :data:`CONFIGS`, the PRO-RL training env
+For each (B, K) of ``--configs`` (:data:`CONFIGS` by default), the PRO-RL training env
 ``TransformedEnv(SurrogateEnv(model, batch_size=(B,), num_realizations=K),
 ReliabilityTransform(task.threshold))`` is stepped through the EnvBase API with a fixed random
 action tensor, two ways: ``env.step(td)`` + ``step_mdp`` (the step alone) and
@@ -22,12 +22,18 @@ seconds after a warm-up, in ``--rounds`` interleaved rounds, and the best round 
 machine may be shared). The model is a ``DynamicsModel`` fitted for one epoch on a small LHS
 buffer: its accuracy does not change its speed.
 
+The default configs are, in order: one env with one realization (the step's fixed cost,
+which no batch shares out: ``B / ms_per_step`` bounds the frames/s of B envs); the recipes'
+operating points, CartPole's B = 128, K = 64 and Pendulum's B = 512, K = 16; and three
+large ones, where the plumbing target applies.
+
 Prints one JSON line (and writes it to ``--out`` when given).
 
 Usage::
 
     python benchmarks/surrogate_throughput.py [--task cartpole|pendulum|all] [--threads 1]
-        [--duration 1.0] [--rounds 2] [--out result.json]
+        [--configs BxK ...] [--duration 1.0] [--rounds 2] [--out result.json]
+    python benchmarks/surrogate_throughput.py --task cartpole --threads 2 --configs 1x1 128x64
 """
 from __future__ import annotations
 
@@ -51,11 +57,22 @@ from torchrl_prorl.tasks import TASKS, Task
 from torchrl_prorl.transforms.kde import kde_mode
 from torchrl_prorl.transforms.reliability import reliability
 
-CONFIGS = ((64, 256), (64, 1024), (16, 4096))
+CONFIGS = ((1, 1), (128, 64), (512, 16), (64, 256), (64, 1024), (16, 4096))  # (B, K)
 TARGET = 1.5  # env time / raw time
 TARGET_MIN_REALIZATIONS = 65536  # B·K from which the target applies
 MATMUL_SIZE = 2048
 TRAIN_TRANSITIONS = 2000
+
+
+def config(text: str) -> tuple[int, int]:
+    """``"BxK"`` as ``(B, K)``, both ints >= 1 (``--configs``)."""
+    try:
+        B, K = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        B = K = 0
+    if B < 1 or K < 1:
+        raise argparse.ArgumentTypeError(f"a config is BxK with ints B, K >= 1 (as 128x64), got {text!r}")
+    return B, K
 
 
 def train_model(task: Task, seed: int) -> DynamicsModel:
@@ -138,7 +155,7 @@ def benchmark_task(task: Task, matmul: float, args: argparse.Namespace) -> dict:
     flops = mlp_flops_per_row(model)
     chunk_size = ReliabilityTransform(task.threshold).chunk_size
     results = {}
-    for B, K in CONFIGS:
+    for B, K in args.configs:
         work = {
             **env_steppers(model, B, K, args.seed),
             **raw_work(model, B, K, chunk_size, args.seed),
@@ -175,6 +192,10 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--duration", type=float, default=1.0, help="seconds per rate and round")
     parser.add_argument("--warmup", type=float, default=0.2, help="seconds run before each timing")
     parser.add_argument("--rounds", type=int, default=2, help="interleaved timings, best kept")
+    parser.add_argument(
+        "--configs", type=config, nargs="+", default=list(CONFIGS), metavar="BxK",
+        help="envs B and realizations K of each measured step (default: %(default)s)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="also write the JSON to this path")
     args = parser.parse_args(argv)

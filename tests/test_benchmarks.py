@@ -1,7 +1,9 @@
-"""The analysis in benchmarks/pendulum_failures.py (the true-φ swap and the breakdown's bins) and
-the settings and arithmetic of benchmarks/ppo_update.py."""
+"""The analysis in benchmarks/pendulum_failures.py (the true-φ swap and the breakdown's bins),
+the settings and arithmetic of benchmarks/ppo_update.py and the configs of
+benchmarks/surrogate_throughput.py."""
 from __future__ import annotations
 
+import argparse
 import runpy
 from pathlib import Path
 
@@ -67,3 +69,21 @@ def test_ppo_update_times_the_recipes_own_update():
 def test_ppo_update_refuses_what_it_cannot_time(recipe, overrides, match):
     with pytest.raises((SystemExit, ValueError), match=match):
         PPO_UPDATE["settings"](recipe, overrides)
+
+
+def test_surrogate_throughput_steps_the_configs_asked_for(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # it imports env_throughput's timer
+    throughput = runpy.run_path(str(BENCHMARKS / "surrogate_throughput.py"))
+    assert throughput["config"]("128x64") == (128, 64)
+    for bad in ("128", "0x4", "4x-1", "2x3x4", "axb"):
+        with pytest.raises(argparse.ArgumentTypeError, match="BxK"):
+            throughput["config"](bad)
+    out = throughput["main"](["--configs", "1x1", "3x2", "--duration", "0.01", "--warmup", "0",
+                              "--rounds", "1"])
+    configs = out["tasks"]["cartpole"]["configs"]
+    assert list(configs) == ["B1_K1", "B3_K2"]
+    step = configs["B3_K2"]["step"]
+    assert (configs["B3_K2"]["B"], configs["B3_K2"]["K"]) == (3, 2)
+    assert step["env_steps_per_s"] == pytest.approx(3e3 / step["ms_per_step"], rel=1e-2)
+    assert step["realization_predictions_per_s"] == pytest.approx(2 * step["env_steps_per_s"], rel=1e-2)
+    assert "target_met" not in configs["B3_K2"]  # the plumbing target starts at B·K = 65,536
