@@ -2,18 +2,21 @@
 
 For each (B, K) of ``--configs`` (:data:`CONFIGS` by default), the PRO-RL training env
 ``TransformedEnv(SurrogateEnv(model, batch_size=(B,), num_realizations=K),
-ReliabilityTransform(task.threshold))`` is stepped through the EnvBase API with a fixed random
-action tensor, two ways: ``env.step(td)`` + ``step_mdp`` (the step alone) and
-``env.step_and_maybe_reset(td)`` (what a collector calls: the envs that terminate are reset).
+ReliabilityTransform(task.threshold, next_state=R))`` (R of ``--next-state``) is stepped
+through the EnvBase API with a fixed random action tensor, two ways: ``env.step(td)`` +
+``step_mdp`` (the step alone) and ``env.step_and_maybe_reset(td)`` (what a collector calls: the
+envs that terminate are reset).
 Next to it, in the same run, the same arithmetic is timed on plain tensors of the same shapes:
 
 - ``mlp``: the model's network on the rows the env feeds it, B own next states and B·K
   realizations (in the model's chunks of 64k rows), already normalised;
 - ``kde``: :func:`~torchrl_prorl.transforms.kde.kde_mode` on ``[B, K, obs_dim]`` with the
-  transform's chunk size (the next state, Eq. 8);
+  transform's chunk size (the next state, Eq. 8), timed only under ``--next-state mode`` (the
+  transform's default, the paper's); the recipes' ``env`` takes the episode's own next state
+  and computes none;
 - ``reliability``: the empirical reliability of ``[B, K]`` rewards (Eq. 9).
 
-``raw`` is the sum of the three; the plumbing cost is env time / raw time per step (the target
+``raw`` is the sum of those timed; the plumbing cost is env time / raw time per step (the target
 is <= 1.5 where B·K >= 65k). Everything else the env does (drawing Φ and the noises, features,
 control, reward, termination, observation, TensorDicts, specs, the transform's checks and
 gathers) is in the difference. The MLP's achieved GFLOP/s (2·in·out per Linear per row) is set
@@ -24,16 +27,19 @@ buffer: its accuracy does not change its speed.
 
 The default configs are, in order: one env with one realization (the step's fixed cost,
 which no batch shares out: ``B / ms_per_step`` bounds the frames/s of B envs); the recipes'
-operating points, CartPole's B = 128, K = 64 and Pendulum's B = 512, K = 16; and three
-large ones, where the plumbing target applies.
+operating points, CartPole's B = 128, K = 64 and Pendulum's B = 512, K = 16 (measure them
+with ``--next-state env``, the recipes' rule); and three large ones, where the plumbing target
+applies.
 
 Prints one JSON line (and writes it to ``--out`` when given).
 
 Usage::
 
     python benchmarks/surrogate_throughput.py [--task cartpole|pendulum|all] [--threads 1]
-        [--configs BxK ...] [--duration 1.0] [--rounds 2] [--out result.json]
-    python benchmarks/surrogate_throughput.py --task cartpole --threads 2 --configs 1x1 128x64
+        [--configs BxK ...] [--next-state mode|env|...] [--duration 1.0] [--rounds 2]
+        [--out result.json]
+    python benchmarks/surrogate_throughput.py --task cartpole --threads 2 --next-state env \
+        --configs 1x1 128x64
 """
 from __future__ import annotations
 
@@ -55,7 +61,7 @@ from torchrl_prorl import DynamicsModel, LatinHypercubeSource, ReliabilityTransf
 from torchrl_prorl.models.dynamics import _CHUNK
 from torchrl_prorl.tasks import TASKS, Task
 from torchrl_prorl.transforms.kde import kde_mode
-from torchrl_prorl.transforms.reliability import reliability
+from torchrl_prorl.transforms.reliability import NEXT_STATE_RULES, reliability
 
 CONFIGS = ((1, 1), (128, 64), (512, 16), (64, 256), (64, 1024), (16, 4096))  # (B, K)
 TARGET = 1.5  # env time / raw time
@@ -88,11 +94,12 @@ def mlp_flops_per_row(model: DynamicsModel) -> int:
 
 
 def env_steppers(
-    model: DynamicsModel, B: int, K: int, seed: int
+    model: DynamicsModel, B: int, K: int, next_state: str, seed: int
 ) -> dict[str, Callable[[], None]]:
     """The two EnvBase ways of stepping the transformed surrogate env once."""
     base = SurrogateEnv(model, batch_size=(B,), num_realizations=K, seed=seed)
-    env = TransformedEnv(base, ReliabilityTransform(model.task.threshold, seed=seed))
+    transform = ReliabilityTransform(model.task.threshold, next_state=next_state, seed=seed)
+    env = TransformedEnv(base, transform)
     action = env.action_spec.rand()
     tds = {"step": env.reset(), "step_and_maybe_reset": env.reset()}
 
@@ -109,9 +116,10 @@ def env_steppers(
 
 
 def raw_work(
-    model: DynamicsModel, B: int, K: int, chunk_size: int, seed: int
+    model: DynamicsModel, B: int, K: int, chunk_size: int, next_state: str, seed: int
 ) -> dict[str, Callable[[], None]]:
-    """The env step's arithmetic on plain tensors of the same shapes."""
+    """The env step's arithmetic on plain tensors of the same shapes (the KDE only where the
+    next-state rule computes one)."""
     task = model.task
     g = torch.Generator().manual_seed(seed)
     n_in = len(model.input_names)
@@ -125,11 +133,10 @@ def raw_work(
             for chunk in x.split(_CHUNK):
                 model.net(chunk)
 
-    return {
-        "mlp": mlp,
-        "kde": lambda: kde_mode(points, chunk_size=chunk_size),
-        "reliability": lambda: reliability(rewards, task.threshold),
-    }
+    work = {"mlp": mlp, "reliability": lambda: reliability(rewards, task.threshold)}
+    if next_state == "mode":
+        work["kde"] = lambda: kde_mode(points, chunk_size=chunk_size)
+    return work
 
 
 def matmul_gflops(duration: float, warmup: float) -> float:
@@ -156,12 +163,10 @@ def benchmark_task(task: Task, matmul: float, args: argparse.Namespace) -> dict:
     chunk_size = ReliabilityTransform(task.threshold).chunk_size
     results = {}
     for B, K in args.configs:
-        work = {
-            **env_steppers(model, B, K, args.seed),
-            **raw_work(model, B, K, chunk_size, args.seed),
-        }
+        raw_parts = raw_work(model, B, K, chunk_size, args.next_state, args.seed)
+        work = {**env_steppers(model, B, K, args.next_state, args.seed), **raw_parts}
         s = best_seconds(work, args.duration, args.warmup, args.rounds)
-        raw = s["mlp"] + s["kde"] + s["reliability"]
+        raw = sum(s[name] for name in raw_parts)
         entry = {"B": B, "K": K, "realizations_per_step": B * K}
         for api in ("step", "step_and_maybe_reset"):
             entry[api] = {
@@ -170,7 +175,7 @@ def benchmark_task(task: Task, matmul: float, args: argparse.Namespace) -> dict:
                 "ms_per_step": round(1e3 * s[api], 3),
                 "plumbing_ratio": round(s[api] / raw, 3),
             }
-        entry["raw_ms"] = {name: round(1e3 * s[name], 3) for name in ("mlp", "kde", "reliability")}
+        entry["raw_ms"] = {name: round(1e3 * s[name], 3) for name in raw_parts}
         entry["raw_ms"]["total"] = round(1e3 * raw, 3)
         entry["raw_env_steps_per_s"] = round(B / raw)
         mlp_gflops = flops * B * (K + 1) / s["mlp"] / 1e9
@@ -196,6 +201,10 @@ def main(argv: list[str] | None = None) -> dict:
         "--configs", type=config, nargs="+", default=list(CONFIGS), metavar="BxK",
         help="envs B and realizations K of each measured step (default: %(default)s)",
     )
+    parser.add_argument(
+        "--next-state", choices=NEXT_STATE_RULES, default="mode",
+        help="the transform's next-state rule (mode: the paper's and the default; the recipes: env)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="also write the JSON to this path")
     args = parser.parse_args(argv)
@@ -208,8 +217,10 @@ def main(argv: list[str] | None = None) -> dict:
     result = {
         "benchmark": "surrogate_throughput",
         "env": "TransformedEnv(SurrogateEnv(model, batch_size=(B,), num_realizations=K), "
-        "ReliabilityTransform(task.threshold))",
-        "plumbing_ratio": "env seconds per step / raw seconds per step (mlp + kde + reliability)",
+        f"ReliabilityTransform(task.threshold, next_state={args.next_state!r}))",
+        "next_state": args.next_state,
+        "plumbing_ratio": "env seconds per step / raw seconds per step (mlp + kde where timed "
+        "+ reliability)",
         "target": {"plumbing_ratio_max": TARGET, "from_B_times_K": TARGET_MIN_REALIZATIONS},
         "tasks": per_task,
         "matmul_gflops": round(matmul, 1),

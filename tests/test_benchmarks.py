@@ -87,3 +87,10 @@ def test_surrogate_throughput_steps_the_configs_asked_for(monkeypatch):
     assert step["env_steps_per_s"] == pytest.approx(3e3 / step["ms_per_step"], rel=1e-2)
     assert step["realization_predictions_per_s"] == pytest.approx(2 * step["env_steps_per_s"], rel=1e-2)
     assert "target_met" not in configs["B3_K2"]  # the plumbing target starts at B·K = 65,536
+    raw = configs["B3_K2"]["raw_ms"]
+    assert set(raw) == {"mlp", "kde", "reliability", "total"}  # the paper's mode: a KDE a step
+    assert raw["total"] == pytest.approx(raw["mlp"] + raw["kde"] + raw["reliability"], abs=2e-3)
+    env_rule = throughput["main"](["--configs", "2x2", "--next-state", "env", "--duration", "0.01",
+                                   "--warmup", "0", "--rounds", "1"])
+    assert env_rule["next_state"] == "env" and "next_state='env'" in env_rule["env"]
+    assert set(env_rule["tasks"]["cartpole"]["configs"]["B2_K2"]["raw_ms"]) == {"mlp", "reliability", "total"}
