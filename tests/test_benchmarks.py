@@ -74,6 +74,10 @@ def test_ppo_update_refuses_what_it_cannot_time(recipe, overrides, match):
 def test_surrogate_throughput_steps_the_configs_asked_for(monkeypatch):
     monkeypatch.syspath_prepend(str(BENCHMARKS))  # it imports env_throughput's timer
     throughput = runpy.run_path(str(BENCHMARKS / "surrogate_throughput.py"))
+    for task in ("cartpole", "pendulum"):  # its default configs hold the recipes' operating points
+        cfg = PPO_UPDATE["settings"](f"prorl/{task}", [])
+        assert (cfg.env.num_envs, cfg.env.num_realizations) in throughput["CONFIGS"]
+        assert cfg.reliability.next_state == "env"  # what --next-state env measures them with
     assert throughput["config"]("128x64") == (128, 64)
     for bad in ("128", "0x4", "4x-1", "2x3x4", "axb"):
         with pytest.raises(argparse.ArgumentTypeError, match="BxK"):
