@@ -9,10 +9,11 @@ import torch
 from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
+from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform
-from torchrl_prorl.policy import make_actor_critic, policy_transforms
+from torchrl_prorl.policy import make_actor_critic, policy_transforms, probabilistic_actor
 from torchrl_prorl.tasks import CartPole, Pendulum
 from torchrl_prorl.training import PPO, collect, env_generators, staggered_reset, worst_episodes
 
@@ -236,6 +237,24 @@ def test_compiled_update_gives_the_eager_losses_and_gradients(monkeypatch):
     # compiled losses instead of compiling them again
     monkeypatch.setattr(torch._dynamo.config, "error_on_recompile", True)
     ppo.update(batch.select(*reversed(list(batch.keys()))))
+
+
+def test_ppo_resumes_from_a_checkpoint_of_the_functional_loss():
+    """The loss calls the actor and critic with their own parameters (``functional=False``); a
+    checkpoint of the functional loss before it names the same parameters
+    ``"actor_network_params.…"``: it still loads, into the actor and critic themselves."""
+    torch.manual_seed(0)
+    actor, critic = make_actor_critic(CartPole())
+    old = ClipPPOLoss(probabilistic_actor(actor), critic, functional=True).state_dict()
+    assert any(k.startswith("actor_network_params.") for k in old)
+    fresh_actor, fresh_critic = make_actor_critic(CartPole())
+    ppo = PPO(fresh_actor, fresh_critic, frames_per_batch=80, mini_batch_size=40)
+    ppo.load_state_dict({"loss": old, "optimizer": ppo.optimizer.state_dict(), "updates": 3})
+    assert ppo.updates == 3
+    for module, source in ((fresh_actor, actor), (fresh_critic, critic)):
+        for (name, p), q in zip(module.named_parameters(), source.parameters()):
+            assert torch.equal(p, q), name
+    assert list(ppo.state_dict()["loss"]) == [k.replace("_network_params.", "_network.", 1) for k in old]
 
 
 def test_env_generators_finds_the_env_and_transform_generators_by_name():

@@ -254,6 +254,10 @@ class PPO:
             entropy_bonus=entropy_coeff != 0,  # TanhNormal's entropy is a sampled estimate
             # sequences: per-frame terms, averaged here over the frames a mask selects
             reduction="none" if self.recurrent else None,
+            # the actor and critic called with their own parameters, not swapped-in functional
+            # copies: the same updates bit for bit, and compiled, about half the guards to check
+            # before each minibatch and half the compilation (README, the functional change)
+            functional=False,
         ).to(device)
         self._terms = ("loss_objective", "loss_critic") + (("loss_entropy",) if entropy_coeff else ())
         self.estimator = phi_estimator(actor)
@@ -395,7 +399,10 @@ class PPO:
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.loss.load_state_dict(state["loss"])
+        # a checkpoint of a functional loss (before the functional change) names the same
+        # parameters "actor_network_params.…" and "critic_network_params.…"
+        loss = {k.replace("_network_params.", "_network.", 1): v for k, v in state["loss"].items()}
+        self.loss.load_state_dict(loss)
         self.optimizer.load_state_dict(state["optimizer"])
         self.updates = int(state["updates"])
 
