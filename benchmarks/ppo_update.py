@@ -35,7 +35,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from prorl_recipes.config import check_settings
 from prorl_recipes.ppo import make_ppo
-from prorl_recipes.run import network_settings
+from prorl_recipes.run import hold_freed_memory, network_settings
 from torch.profiler import profile
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
@@ -85,6 +85,7 @@ def share(events, names) -> float:
 
 def run(recipe: str, overrides: list[str], repeats: int, with_profile: bool) -> dict:
     cfg = settings(recipe, overrides)
+    hold_freed_memory()  # as the recipe's start does
     torch.set_num_threads(cfg.threads)
     batch, ppo = batch_and_update(cfg)
     start = time.perf_counter()

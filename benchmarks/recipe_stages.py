@@ -6,7 +6,9 @@ Runs ``python recipes/<recipe>.py`` with the given Hydra overrides in a fresh ou
 imports, Hydra: the wall time the run itself did not measure); the recipe's own stages
 (``data``, ``fit``, ``collect``, ``update``, ``evaluation``, ``validation``, as the recipes
 record them in ``time/<stage>_s``); collection in frames/s and the PPO update in
-frame-epochs/s (frames × ``loss.ppo_epochs`` per second of update); and the run's figures
+frame-epochs/s (frames × ``loss.ppo_epochs`` per second of update); the process's CPU time in
+user and kernel mode with its page faults (memory the kernel had to hand it, zeroed, again);
+and the run's figures
 (success over the 1,000 static realizations, under drift and abrupt change, on gymnasium,
 surrogate error).
 
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -45,12 +48,14 @@ def run(recipe: str, overrides: list[str], keep: Path | None = None) -> dict:
         raise SystemExit(f"no recipe {recipe!r}: {script} does not exist")
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = keep if keep is not None else Path(tmp) / "run"
+        used = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         subprocess.run(
             [sys.executable, str(script), f"hydra.run.dir={run_dir}", *overrides],
             check=True, stdout=subprocess.DEVNULL,
         )
         wall = time.perf_counter() - start
+        now = resource.getrusage(resource.RUSAGE_CHILDREN)
         metrics = json.loads((run_dir / "metrics.json").read_text())
         cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     seconds = {s: metrics.get(f"time/{s}_s", 0.0) for s in STAGES}
@@ -60,6 +65,9 @@ def run(recipe: str, overrides: list[str], keep: Path | None = None) -> dict:
         "wall_s": round(wall, 2),
         "startup_s": round(wall - metrics["time/total_s"], 2),
         **{f"{s}_s": round(v, 2) for s, v in seconds.items()},
+        "cpu_user_s": round(now.ru_utime - used.ru_utime, 2),
+        "cpu_system_s": round(now.ru_stime - used.ru_stime, 2),
+        "page_faults": now.ru_minflt - used.ru_minflt,
     }
     frames = metrics.get("train/frames", 0.0)
     if seconds["collect"]:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 import re
 import subprocess
 import sys
@@ -252,6 +253,36 @@ def test_start_run_checks_every_setting_before_touching_the_directory(common, tm
     with pytest.raises(ValueError, match=r"'collector.total_frames' must be a multiple of 'collector.frames_per_batch' \(12800\).* got 3000"):
         common.start_run(cfg, tmp_path / "run", "pendulum")
     assert not (tmp_path / "run").exists()
+
+
+_HELD_MEMORY = """
+import ctypes, torch
+from prorl_recipes.run import hold_freed_memory
+
+class Mallinfo2(ctypes.Structure):  # glibc's struct mallinfo2
+    _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks", "hblkhd",
+                "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+
+info = ctypes.CDLL(None).mallinfo2
+info.restype = Mallinfo2
+applied = hold_freed_memory()
+before = info()
+tensor = torch.ones(4 * 2**20)  # 16 MiB
+alive = info()
+del tensor
+print(applied, alive.hblkhd - before.hblkhd, alive.arena - before.arena, info().arena - before.arena)
+"""
+
+
+@pytest.mark.skipif(platform.libc_ver() < ("glibc", "2.33"), reason="glibc's mallopt and mallinfo2")
+def test_a_run_keeps_the_memory_it_frees():
+    # by default glibc maps a 16 MiB tensor on its own and unmaps it when freed, so the next
+    # one faults its pages in again; a run's start keeps it in the heap, and the heap keeps it
+    out = subprocess.run([sys.executable, "-c", _HELD_MEMORY], capture_output=True, text=True, check=True)
+    applied, mapped, grown, kept = out.stdout.split()
+    assert applied == "True"
+    assert int(mapped) == 0, "the tensor was mapped on its own"
+    assert int(kept) == int(grown), "the heap gave the freed tensor back"
 
 
 def test_training_episodes_run_past_the_horizon_that_validation_scores(common, tmp_path):

@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import ctypes
 import fcntl
 import json
 import logging
 import math
 import os
 import shutil
+import sys
 import time
 from pathlib import Path
 from typing import IO, Any
@@ -47,6 +49,8 @@ RESUMABLE = {"resume", "overwrite", "checkpoint.stop_after", "logger.backend"}
 # next run, as the jobs of a multirun do under Hydra's basic launcher) and its clock, which
 # counts the time of the invocations a resumed run continues (time/train_s).
 _RUN: dict[str, Any] = {}
+# glibc's mallopt parameters (malloc.h); 32 MiB is mallopt(3)'s ceiling on the mmap threshold (64-bit)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX = -1, -3, 32 * 2**20
 
 
 def _flat(cfg: DictConfig, prefix: str = "") -> dict[str, Any]:
@@ -107,10 +111,27 @@ def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
                 path.unlink()
 
 
+def hold_freed_memory() -> bool:
+    """Keeps the memory this process frees for its next tensors instead of handing it back to
+    the OS (glibc's ``mallopt``); returns whether it applied (``False`` off glibc).
+
+    By default glibc hands large freed blocks back, so the next tensor of that size faults its
+    pages in again, zeroed by the kernel: a Pendulum run made 5 to 7 million page faults and
+    spent 19 to 24 CPU-seconds in the kernel, against 0.2 million and 3 s with this. Blocks of
+    up to 32 MiB then come from the process's heap, which keeps its peak size until the process
+    exits. Where the memory comes from changes, no value does.
+    """
+    mallopt = getattr(ctypes.CDLL(None), "mallopt", None) if sys.platform.startswith("linux") else None
+    if mallopt is None:
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX)) and bool(mallopt(_M_TRIM_THRESHOLD, 2**30))
+
+
 def start_run(cfg: DictConfig, run_dir: Path, recipe_task: str | None = None) -> tuple[Task, torch.device]:
-    """Checks the config and the run directory, locks and prepares it, saves the config,
-    seeds; returns the task and the device. ``recipe_task`` is the task the recipe's settings
-    are for (``None``: any task, as the reference controllers)."""
+    """Checks the config and the run directory, locks and prepares it, saves the config, keeps
+    freed memory (:func:`hold_freed_memory`), seeds; returns the task and the device.
+    ``recipe_task`` is the task the recipe's settings are for (``None``: any task, as the
+    reference controllers)."""
     check_settings(cfg, recipe_task)
     task = make_task(cfg.task)
     # training episodes may run on past the horizon (they then see where a slow drift ends);
@@ -125,6 +146,7 @@ def start_run(cfg: DictConfig, run_dir: Path, recipe_task: str | None = None) ->
     _RUN.update(lock=lock_run_dir(run_dir), t_start=time.perf_counter(), resumed_s=0.0)
     prepare_run_dir(run_dir, cfg)
     OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    hold_freed_memory()
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     return task, torch.device(cfg.device)
