@@ -7,10 +7,10 @@ imports, Hydra: the wall time the run itself did not measure); the recipe's own 
 (``data``, ``fit``, ``collect``, ``update``, ``evaluation``, ``validation``, as the recipes
 record them in ``time/<stage>_s``); collection in frames/s and the PPO update in
 frame-epochs/s (frames × ``loss.ppo_epochs`` per second of update); the process's CPU time in
-user and kernel mode with its page faults (memory the kernel had to hand it, zeroed, again);
-and the run's figures
-(success over the 1,000 static realizations, under drift and abrupt change, on gymnasium,
-surrogate error).
+user and kernel mode, and its page faults (pages the kernel mapped for it: the libraries it
+loads, and memory it took again after handing it back); and the run's figures (success
+over the 1,000 static realizations, under drift and abrupt change, on gymnasium, surrogate
+error).
 
 Usage::
 
