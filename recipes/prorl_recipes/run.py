@@ -49,8 +49,10 @@ RESUMABLE = {"resume", "overwrite", "checkpoint.stop_after", "logger.backend"}
 # next run, as the jobs of a multirun do under Hydra's basic launcher) and its clock, which
 # counts the time of the invocations a resumed run continues (time/train_s).
 _RUN: dict[str, Any] = {}
-# glibc's mallopt parameters (malloc.h); 32 MiB is mallopt(3)'s ceiling on the mmap threshold (64-bit)
-_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX = -1, -3, 32 * 2**20
+# glibc's mallopt parameters (malloc.h); 32 MiB is mallopt(3)'s ceiling on the mmap threshold
+# (64-bit); a trim threshold of 1 GiB means the heap is in effect never trimmed
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_MMAP_THRESHOLD_MAX, _TRIM_THRESHOLD = 32 * 2**20, 2**30
 
 
 def _flat(cfg: DictConfig, prefix: str = "") -> dict[str, Any]:
@@ -124,7 +126,7 @@ def hold_freed_memory() -> bool:
     mallopt = getattr(ctypes.CDLL(None), "mallopt", None) if sys.platform.startswith("linux") else None
     if mallopt is None:
         return False
-    return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX)) and bool(mallopt(_M_TRIM_THRESHOLD, 2**30))
+    return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX)) and bool(mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD))
 
 
 def start_run(cfg: DictConfig, run_dir: Path, recipe_task: str | None = None) -> tuple[Task, torch.device]:
