@@ -321,11 +321,11 @@ class TaskEnv(EnvBase):
         if reset is None or not B or reset.all():
             return self._initial(given, B, kwargs.get("set_state", False))
         # EnvBase.reset keeps the rows not reset from its input: draw only the rows reset
-        rows = reset.reshape(B)
-        fresh = self._initial(given[rows], (int(rows.sum()),), kwargs.get("set_state", False))
-        out = fresh.apply(lambda x: x.new_zeros((*B, *x.shape[1:])), batch_size=B)
-        out[rows] = fresh
-        return out
+        index = reset.reshape(B).nonzero().squeeze(-1)
+        fresh = self._initial(given[index], index.shape, kwargs.get("set_state", False))
+        return fresh.apply(
+            lambda x: x.new_zeros((*B, *x.shape[1:])).index_copy_(0, index, x), batch_size=B
+        )
 
     def _step_and_maybe_reset(
         self, tensordict: TensorDictBase
