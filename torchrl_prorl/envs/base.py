@@ -320,7 +320,8 @@ class TaskEnv(EnvBase):
         reset = given.get("_reset", None)
         if reset is None or not B or reset.all():
             return self._initial(given, B, kwargs.get("set_state", False))
-        # EnvBase.reset keeps the rows not reset from its input: draw only the rows reset
+        # EnvBase.reset keeps the rows not reset from its input: draw only the rows reset and
+        # write them into zeros by index (a boolean-mask setitem took twice as long)
         index = reset.reshape(B).nonzero().squeeze(-1)
         fresh = self._initial(given[index], index.shape, kwargs.get("set_state", False))
         return fresh.apply(
