@@ -12,7 +12,7 @@ from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform
+from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform, training
 from torchrl_prorl.policy import make_actor_critic, policy_transforms, probabilistic_actor
 from torchrl_prorl.tasks import CartPole, Pendulum
 from torchrl_prorl.training import PPO, collect, env_generators, staggered_reset, worst_episodes
@@ -98,38 +98,117 @@ def test_masked_update_trains_on_the_selected_frames_only():
 def test_advantages_come_from_the_critic_of_each_epoch_or_of_the_batch(each_epoch):
     ppo, _, batch = _ppo_and_batch()
     ppo.epochs, ppo.advantage_each_epoch = 3, each_epoch
-    gae, advantages = ppo.gae, []
+    gae, advantages = ppo._advantages, []
 
     def recording(td):
-        out = gae(td)
+        gae(td)
         advantages.append(td["advantage"].clone())
-        return out
 
-    ppo.gae = recording
+    ppo._advantages = recording
     ppo.update(batch)
     assert len(advantages) == (3 if each_epoch else 1)
     if each_epoch:  # the critic trained in between: the later advantages differ
         assert not torch.equal(advantages[0], advantages[-1])
 
 
-@pytest.mark.parametrize("policy,critic_params", [("mlp", False), ("history", False), ("osi", True)])
-def test_advantages_equal_torchrl_gae_under_vmap(policy, critic_params):
-    """PPO's GAE runs the root and next critic passes one after the other (``deactivate_vmap``):
-    the same advantages and value targets as TorchRL's default, under ``vmap``, bit for bit."""
+def _gae_batch(task, policy: str, critic_params: bool = False, steps: int = 24):
+    """16 envs: frames a multiple of 16, as ``test_advantages_of_recipe_sized_batches`` needs."""
     torch.manual_seed(0)
-    task = Pendulum()
     actor, critic = make_actor_critic(task, policy=policy, window=4, critic_params=critic_params)
-    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(6,), seed=0), StepCounter(10))
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(16,), seed=0), StepCounter(10))
     if policy_transforms(actor) is not None:
         env.append_transform(policy_transforms(actor))
-    batch, _ = collect(env, actor, 25)  # episodes of 10 steps: resets inside the rows
-    ppo = PPO(actor, critic, frames_per_batch=150, epochs=1, mini_batch_size=50)
-    ours, theirs = batch.clone(), batch.clone()
+    batch, _ = collect(env, actor, steps)  # episodes of at most 10 steps: resets inside the rows
+    ppo = PPO(actor, critic, frames_per_batch=batch.numel(), epochs=1, mini_batch_size=16)
+    return ppo, critic, batch
+
+
+def _torchrl_gae(critic, batch):
     with torch.no_grad():
-        ppo.gae(ours)
-        GAE(gamma=0.99, lmbda=0.95, value_network=critic, average_gae=False)(theirs)
+        GAE(gamma=0.99, lmbda=0.95, value_network=critic, average_gae=False)(batch)
+    return batch
+
+
+@pytest.mark.parametrize(
+    "task,policy,critic_params",
+    [
+        (Pendulum(), "mlp", False),
+        (Pendulum(), "history", False),
+        (Pendulum(), "osi", True),
+        (CartPole(), "mlp", False),  # terminations: episodes of a few steps
+        (Pendulum(), "recurrent", False),  # the GRU actor's critic reads a window
+    ],
+)
+def test_advantages_equal_torchrl_gae_under_vmap(task, policy, critic_params):
+    """PPO's advantages, the critic run once on each distinct input: the same advantages,
+    value targets and values as TorchRL's default GAE, under ``vmap``, bit for bit."""
+    ppo, critic, batch = _gae_batch(task, policy, critic_params)
+    ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
+    assert ours["next", "done"][:, :-1].any()  # the values of reset steps are computed again
+    ppo._advantages(ours)
+    for key in ("advantage", "value_target", "state_value", ("next", "state_value")):
+        assert torch.equal(ours[key], theirs[key]), key
+
+
+def test_advantages_of_a_recurrent_critic_are_torchrl_gae(monkeypatch):
+    """A critic holding a recurrent module may read more than its frame: PPO leaves the
+    batch to TorchRL's GAE, which runs the critic on every frame and every next one."""
+    ppo, critic, batch = _gae_batch(Pendulum(), "mlp")
+    critic.module.add_module("gru", torch.nn.GRU(1, 1))  # unused: only its presence counts
+    ppo = PPO(ppo.loss.actor_network, critic, frames_per_batch=batch.numel(), mini_batch_size=16)
+
+    def refused(*args):
+        raise AssertionError("the values of a recurrent critic were written frame by frame")
+
+    monkeypatch.setattr(training, "_write_state_values", refused)
+    ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
+    ppo._advantages(ours)
     assert torch.equal(ours["advantage"], theirs["advantage"])
-    assert torch.equal(ours["value_target"], theirs["value_target"])
+
+
+def test_advantages_of_recipe_sized_batches_equal_torchrl_gae():
+    """Batches of up to 1,600 frames with resets inside the rows, the recipes' critic: bit for
+    bit, whatever the number of next inputs evaluated again (the rows past a matrix product's
+    last full group of rows round otherwise, so the critic runs on a multiple of 16 rows; so do
+    TorchRL's two passes where the batch's frames are a multiple of 16, as the recipes' are)."""
+    torch.manual_seed(0)
+    task = Pendulum()
+    actor, critic = make_actor_critic(task, policy="osi", window=8, critic_params=True)
+    env = TransformedEnv(ProbabilisticEnv(task, batch_size=(64,), seed=0), StepCounter(10))
+    env.append_transform(policy_transforms(actor))
+    ppo = PPO(actor, critic, frames_per_batch=1600, epochs=1, mini_batch_size=400)
+    carry = staggered_reset(env, torch.Generator().manual_seed(0))
+    for _ in range(2):
+        batch, carry = collect(env, actor, 25, carry)
+        for rows in range(16, 65, 16):  # frames a multiple of 16, as TorchRL's passes need too
+            ours, theirs = batch[:rows].clone(), _torchrl_gae(critic, batch[:rows].clone())
+            ppo._advantages(ours)
+            assert torch.equal(ours["next", "state_value"], theirs["next", "state_value"])
+            assert torch.equal(ours["advantage"], theirs["advantage"])
+
+
+def test_advantages_with_a_nan_next_input_are_torchrl_gae():
+    """A NaN among the next inputs (TorchRL's GAE replaces it by the frame's own input): PPO
+    leaves the whole batch to TorchRL's GAE, and gets its advantages."""
+    ppo, critic, batch = _gae_batch(Pendulum(), "mlp")
+    batch["next", "observation"][2, 7, 1] = float("nan")
+    ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
+    ppo._advantages(ours)
+    assert ours["advantage"].isfinite().all()
+    assert torch.equal(ours["advantage"], theirs["advantage"])
+
+
+def test_advantages_of_one_step_rows_and_of_a_flat_batch():
+    """``[B, 1]`` (no following frame: every next input evaluated) and ``[T]`` batches."""
+    ppo, critic, batch = _gae_batch(Pendulum(), "mlp", steps=1)
+    ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
+    ppo._advantages(ours)
+    assert torch.equal(ours["advantage"], theirs["advantage"])
+    ppo, critic, batch = _gae_batch(Pendulum(), "mlp", steps=32)
+    row = batch[1]  # time the only dim
+    ours, theirs = row.clone(), _torchrl_gae(critic, row.clone())
+    ppo._advantages(ours)
+    assert torch.equal(ours["advantage"], theirs["advantage"])
 
 
 def test_masked_update_rejects_a_bad_mask():

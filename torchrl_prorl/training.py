@@ -146,6 +146,55 @@ def collect(
     return torch.stack(frames, dim=len(env.batch_size)), td
 
 
+#: the critic runs on a multiple of this many rows (see :func:`_write_state_values`)
+_ROWS = 16
+
+
+def _write_state_values(critic: nn.Module, batch: TensorDictBase, key: str) -> bool:
+    """Writes the critic's value of each frame and of its next step into ``batch`` (``key`` and
+    ``("next", key)``), each distinct input evaluated once; returns whether it wrote them.
+
+    ``batch`` is ``[*B, T]``, time last, as :func:`collect` stacks it. Within an episode a
+    frame's next inputs are the following frame's own, so the critic runs once on the frames
+    and on the next inputs that differ from the following frame's (each row's last step, the
+    steps after which an env was reset): about half the rows of TorchRL's GAE, which runs it
+    on every frame and on every next one. It runs on a multiple of ``_ROWS`` rows: a matrix
+    product's last rows past a full group take another kernel and round otherwise (on the CPU
+    measured, the critic's output layer past a multiple of 4 rows). The values are then
+    TorchRL's bit for bit wherever its own two passes are a multiple of ``_ROWS`` rows, as the
+    recipes' batches are (``tests/test_training.py``); elsewhere a few rows may differ in the
+    last bit. ``critic`` must read one frame at a time (no recurrent module). Nothing is
+    written, and ``False`` returned, where a next input to evaluate holds a NaN, which
+    TorchRL's GAE replaces by the frame's own input.
+    """
+    if "time" in batch.names[:-1]:
+        return False
+    in_keys = critic.in_keys
+    root, following = batch.select(*in_keys), batch.get("next").select(*in_keys)
+    T, dim = batch.shape[-1], batch.ndim - 1
+    same = torch.ones((*batch.shape[:-1], T - 1), dtype=torch.bool, device=batch.device)
+    for k in in_keys:
+        equal = following.get(k).narrow(dim, 0, T - 1) == root.get(k).narrow(dim, 1, T - 1)
+        same &= equal.flatten(batch.ndim).all(-1) if equal.ndim > batch.ndim else equal
+    fresh = torch.cat([~same, same.new_ones((*batch.shape[:-1], 1))], -1)
+    extra = following[fresh]
+    if any(v.isnan().any() for v in extra.values(True, True) if v.is_floating_point()):
+        return False
+    n = batch.numel()
+    inputs = [root.reshape(n), extra]
+    pad = -(n + len(extra)) % _ROWS
+    if pad:  # rows past the last full group of _ROWS take another kernel, rounded otherwise
+        inputs.append(inputs[0][:1].expand(pad))
+    values = critic(torch.cat(inputs)).get(key)
+    value = values[:n].reshape(*batch.shape, *values.shape[1:])
+    next_value = torch.empty_like(value)
+    next_value[fresh] = values[n : n + len(extra)]
+    next_value.narrow(dim, 0, T - 1)[same] = value.narrow(dim, 1, T - 1)[same]
+    batch.set(key, value)
+    batch.set(("next", key), next_value)
+    return True
+
+
 class PPO:
     """Proximal policy optimisation over batches of collected trajectories.
 
@@ -155,6 +204,11 @@ class PPO:
     updated critic before each pass, as TorchRL's recipes do, or with
     ``advantage_each_epoch=False`` computed once per batch from the critic that collected it,
     as Stable-Baselines3 and CleanRL do (one critic pass over the batch instead of ``epochs``).
+    GAE is TorchRL's, on values the critic gives once for each distinct input: the frames,
+    and the next steps that are not the following frame (a row's last step, a reset), about
+    half the rows of TorchRL's two passes, with the same advantages (bit for bit on the
+    recipes' batches); a critic with a recurrent module, or a NaN among those next inputs,
+    leaves the whole batch to TorchRL's GAE and its two passes.
 
     An actor with a recurrent module (``policy="recurrent"``) trains on sequences: the batch
     ``[B, T]`` is cut into minibatches of whole rows (``mini_batch_size // T`` of them), each run
@@ -243,6 +297,16 @@ class PPO:
             gamma=gamma, lmbda=gae_lambda, value_network=critic, average_gae=False,
             deactivate_vmap=True, device=device,
         )
+        # the same GAE on the values _write_state_values wrote, each distinct critic input
+        # evaluated once; self.gae (the critic run on every frame and every next one) where it
+        # does not apply: a recurrent critic, a NaN among the next inputs
+        self._gae_of_values = GAE(
+            gamma=gamma, lmbda=gae_lambda, value_network=None, average_gae=False, device=device
+        )
+        self._critic = critic
+        self._critic_recurrent = any(
+            isinstance(m, (GRUModule, LSTMModule, nn.RNNBase)) for m in critic.modules()
+        )
         self.loss = ClipPPOLoss(
             probabilistic_actor(actor),
             critic,
@@ -309,8 +373,7 @@ class PPO:
         n = 0
         for epoch in range(self.epochs):
             if epoch == 0 or self.advantage_each_epoch:
-                with torch.no_grad():
-                    self.gae(batch)
+                self._advantages(batch)
             for minibatch, weight in self._minibatches(batch, mask):
                 terms = self._minibatch_terms(minibatch, weight)
                 self.optimizer.zero_grad()
@@ -324,6 +387,15 @@ class PPO:
         out = {k: v.item() / max(n, 1) for k, v in sums.items()}
         out["lr"] = lr
         return out
+
+    @torch.no_grad()
+    def _advantages(self, batch: TensorDictBase) -> None:
+        """GAE's advantages and value targets on the whole batch, from the current critic."""
+        key = self.gae.tensor_keys.value
+        if self._critic_recurrent or not _write_state_values(self._critic, batch, key):
+            self.gae(batch)
+        else:
+            self._gae_of_values(batch)
 
     def _loss_terms(self, minibatch: TensorDictBase, weight: torch.Tensor | None) -> list[torch.Tensor]:
         """The loss terms of one minibatch (``weight``: the frames of its sequences to average)."""
