@@ -100,8 +100,8 @@ def test_advantages_come_from_the_critic_of_each_epoch_or_of_the_batch(each_epoc
     ppo.epochs, ppo.advantage_each_epoch = 3, each_epoch
     gae, advantages = ppo._advantages, []
 
-    def recording(td):
-        gae(td)
+    def recording(td, inputs):
+        gae(td, inputs)
         advantages.append(td["advantage"].clone())
 
     ppo._advantages = recording
@@ -121,6 +121,11 @@ def _gae_batch(task, policy: str, critic_params: bool = False, steps: int = 24):
     batch, _ = collect(env, actor, steps)  # episodes of at most 10 steps: resets inside the rows
     ppo = PPO(actor, critic, frames_per_batch=batch.numel(), epochs=1, mini_batch_size=16)
     return ppo, critic, batch
+
+
+def _advantages(ppo, batch):
+    """PPO's advantages of ``batch``, as its update computes them before an epoch."""
+    ppo._advantages(batch, ppo._distinct_inputs(batch))
 
 
 def _torchrl_gae(critic, batch):
@@ -145,7 +150,7 @@ def test_advantages_equal_torchrl_gae_under_vmap(task, policy, critic_params):
     ppo, critic, batch = _gae_batch(task, policy, critic_params)
     ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
     assert ours["next", "done"][:, :-1].any()  # the values of reset steps are computed again
-    ppo._advantages(ours)
+    _advantages(ppo, ours)
     for key in ("advantage", "value_target", "state_value", ("next", "state_value")):
         assert torch.equal(ours[key], theirs[key]), key
 
@@ -162,7 +167,8 @@ def test_advantages_of_a_recurrent_critic_are_torchrl_gae(monkeypatch):
 
     monkeypatch.setattr(training, "_write_state_values", refused)
     ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
-    ppo._advantages(ours)
+    assert ppo._distinct_inputs(ours) is None
+    _advantages(ppo, ours)
     assert torch.equal(ours["advantage"], theirs["advantage"])
 
 
@@ -182,7 +188,7 @@ def test_advantages_of_recipe_sized_batches_equal_torchrl_gae():
         batch, carry = collect(env, actor, 25, carry)
         for rows in range(16, 65, 16):  # frames a multiple of 16, as TorchRL's passes need too
             ours, theirs = batch[:rows].clone(), _torchrl_gae(critic, batch[:rows].clone())
-            ppo._advantages(ours)
+            _advantages(ppo, ours)
             assert torch.equal(ours["next", "state_value"], theirs["next", "state_value"])
             assert torch.equal(ours["advantage"], theirs["advantage"])
 
@@ -193,7 +199,7 @@ def test_advantages_with_a_nan_next_input_are_torchrl_gae():
     ppo, critic, batch = _gae_batch(Pendulum(), "mlp")
     batch["next", "observation"][2, 7, 1] = float("nan")
     ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
-    ppo._advantages(ours)
+    _advantages(ppo, ours)
     assert ours["advantage"].isfinite().all()
     assert torch.equal(ours["advantage"], theirs["advantage"])
 
@@ -202,12 +208,12 @@ def test_advantages_of_one_step_rows_and_of_a_flat_batch():
     """``[B, 1]`` (no following frame: every next input evaluated) and ``[T]`` batches."""
     ppo, critic, batch = _gae_batch(Pendulum(), "mlp", steps=1)
     ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
-    ppo._advantages(ours)
+    _advantages(ppo, ours)
     assert torch.equal(ours["advantage"], theirs["advantage"])
     ppo, critic, batch = _gae_batch(Pendulum(), "mlp", steps=32)
     row = batch[1]  # time the only dim
     ours, theirs = row.clone(), _torchrl_gae(critic, row.clone())
-    ppo._advantages(ours)
+    _advantages(ppo, ours)
     assert torch.equal(ours["advantage"], theirs["advantage"])
 
 

@@ -5,7 +5,7 @@ import math
 import os
 import random
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -146,30 +146,42 @@ def collect(
     return torch.stack(frames, dim=len(env.batch_size)), td
 
 
-#: the critic runs on a multiple of this many rows (see :func:`_write_state_values`)
+#: the critic runs on a multiple of this many rows (see :func:`_distinct_inputs`)
 _ROWS = 16
 
 
-def _write_state_values(critic: nn.Module, batch: TensorDictBase, key: str) -> bool:
-    """Writes the critic's value of each frame and of its next step into ``batch`` (``key`` and
-    ``("next", key)``), each distinct input evaluated once; returns whether it wrote them.
+class _DistinctInputs(NamedTuple):
+    """A batch's distinct critic inputs, from :func:`_distinct_inputs`.
+
+    Attributes:
+        rows: the frames' inputs, then the next inputs in ``fresh``, then padding.
+        fresh: ``[*B, T]``, the steps whose next inputs are evaluated.
+        same: ``[*B, T - 1]``, the steps whose next inputs are the following frame's.
+    """
+
+    rows: TensorDictBase
+    fresh: torch.Tensor
+    same: torch.Tensor
+
+
+def _distinct_inputs(in_keys: list, batch: TensorDictBase) -> _DistinctInputs | None:
+    """The critic inputs of ``batch`` that GAE needs, each once, or ``None`` where they are not
+    found that way: a ``"time"`` dim not last, or a NaN among the next inputs to evaluate
+    (TorchRL's GAE replaces it by the frame's own input).
 
     ``batch`` is ``[*B, T]``, time last, as :func:`collect` stacks it. Within an episode a
-    frame's next inputs are the following frame's own, so the critic runs once on the frames
-    and on the next inputs that differ from the following frame's (each row's last step, the
-    steps after which an env was reset): about half the rows of TorchRL's GAE, which runs it
-    on every frame and on every next one. It runs on a multiple of ``_ROWS`` rows: a matrix
+    frame's next inputs are the following frame's own, so only the next inputs that differ
+    from the following frame's (each row's last step, the steps after which an env was reset)
+    join the frames': about half the rows of TorchRL's GAE, which runs the critic on every
+    frame and on every next one. The rows are padded to a multiple of ``_ROWS``: a matrix
     product's last rows past a full group take another kernel and round otherwise (on the CPU
     measured, the critic's output layer past a multiple of 4 rows). The values are then
     TorchRL's bit for bit wherever its own two passes are a multiple of ``_ROWS`` rows, as the
     recipes' batches are (``tests/test_training.py``); elsewhere a few rows may differ in the
-    last bit. ``critic`` must read one frame at a time (no recurrent module). Nothing is
-    written, and ``False`` returned, where a next input to evaluate holds a NaN, which
-    TorchRL's GAE replaces by the frame's own input.
+    last bit. The critic must read one frame at a time (no recurrent module).
     """
     if "time" in batch.names[:-1]:
-        return False
-    in_keys = critic.in_keys
+        return None
     root, following = batch.select(*in_keys), batch.get("next").select(*in_keys)
     T, dim = batch.shape[-1], batch.ndim - 1
     same = torch.ones((*batch.shape[:-1], T - 1), dtype=torch.bool, device=batch.device)
@@ -179,20 +191,28 @@ def _write_state_values(critic: nn.Module, batch: TensorDictBase, key: str) -> b
     fresh = torch.cat([~same, same.new_ones((*batch.shape[:-1], 1))], -1)
     extra = following[fresh]
     if any(v.isnan().any() for v in extra.values(True, True) if v.is_floating_point()):
-        return False
-    n = batch.numel()
-    inputs = [root.reshape(n), extra]
-    pad = -(n + len(extra)) % _ROWS
-    if pad:  # rows past the last full group of _ROWS take another kernel, rounded otherwise
-        inputs.append(inputs[0][:1].expand(pad))
-    values = critic(torch.cat(inputs)).get(key)
+        return None
+    rows = [root.reshape(batch.numel()), extra]
+    pad = -(batch.numel() + len(extra)) % _ROWS
+    if pad:
+        rows.append(rows[0][:1].expand(pad))
+    return _DistinctInputs(torch.cat(rows), fresh, same)
+
+
+def _write_state_values(
+    critic: nn.Module, batch: TensorDictBase, key: str, inputs: _DistinctInputs
+) -> None:
+    """Writes the critic's value of each frame and of its next step into ``batch`` (``key`` and
+    ``("next", key)``) from one pass over the batch's distinct ``inputs``."""
+    n, T, dim = batch.numel(), batch.shape[-1], batch.ndim - 1
+    values = critic(inputs.rows.clone(False)).get(key)
     value = values[:n].reshape(*batch.shape, *values.shape[1:])
     next_value = torch.empty_like(value)
-    next_value[fresh] = values[n : n + len(extra)]
+    next_value[inputs.fresh] = values[n : n + int(inputs.fresh.sum())]
+    same = inputs.same
     next_value.narrow(dim, 0, T - 1)[same] = value.narrow(dim, 1, T - 1)[same]
     batch.set(key, value)
     batch.set(("next", key), next_value)
-    return True
 
 
 class PPO:
@@ -298,8 +318,8 @@ class PPO:
             deactivate_vmap=True, device=device,
         )
         # the same GAE on the values _write_state_values wrote, each distinct critic input
-        # evaluated once; self.gae (the critic run on every frame and every next one) where it
-        # does not apply: a recurrent critic, a NaN among the next inputs
+        # evaluated once; self.gae (the critic run on every frame and every next one) where
+        # there are no distinct inputs: a recurrent critic, a NaN among the next inputs
         self._gae_of_values = GAE(
             gamma=gamma, lmbda=gae_lambda, value_network=None, average_gae=False, device=device
         )
@@ -371,9 +391,10 @@ class PPO:
             mask = mask.to(batch.device)
         sums: dict[str, float] = {}
         n = 0
+        inputs = self._distinct_inputs(batch)  # the batch's, whatever the critic
         for epoch in range(self.epochs):
             if epoch == 0 or self.advantage_each_epoch:
-                self._advantages(batch)
+                self._advantages(batch, inputs)
             for minibatch, weight in self._minibatches(batch, mask):
                 terms = self._minibatch_terms(minibatch, weight)
                 self.optimizer.zero_grad()
@@ -388,13 +409,19 @@ class PPO:
         out["lr"] = lr
         return out
 
+    def _distinct_inputs(self, batch: TensorDictBase) -> _DistinctInputs | None:
+        """The batch's distinct critic inputs, or ``None``: a recurrent critic reads more than
+        its frame, and :func:`_distinct_inputs` may find none."""
+        return None if self._critic_recurrent else _distinct_inputs(self._critic.in_keys, batch)
+
     @torch.no_grad()
-    def _advantages(self, batch: TensorDictBase) -> None:
-        """GAE's advantages and value targets on the whole batch, from the current critic."""
-        key = self.gae.tensor_keys.value
-        if self._critic_recurrent or not _write_state_values(self._critic, batch, key):
+    def _advantages(self, batch: TensorDictBase, inputs: _DistinctInputs | None) -> None:
+        """GAE's advantages and value targets on the whole batch, from the current critic: on
+        its values of the batch's distinct ``inputs``, or without them TorchRL's GAE."""
+        if inputs is None:
             self.gae(batch)
         else:
+            _write_state_values(self._critic, batch, self.gae.tensor_keys.value, inputs)
             self._gae_of_values(batch)
 
     def _loss_terms(self, minibatch: TensorDictBase, weight: torch.Tensor | None) -> list[torch.Tensor]:
