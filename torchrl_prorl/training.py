@@ -391,7 +391,8 @@ class PPO:
             mask = mask.to(batch.device)
         sums: dict[str, float] = {}
         n = 0
-        inputs = self._distinct_inputs(batch)  # the batch's, whatever the critic
+        # found once: the critic changes between epochs, its inputs do not
+        inputs = self._distinct_inputs(batch)
         for epoch in range(self.epochs):
             if epoch == 0 or self.advantage_each_epoch:
                 self._advantages(batch, inputs)
