@@ -154,14 +154,16 @@ class _DistinctInputs(NamedTuple):
     """A batch's distinct critic inputs, from :func:`_distinct_inputs`.
 
     Attributes:
-        rows: the frames' inputs, then the next inputs in ``fresh``, then padding.
+        rows: the frames' inputs, then the ``evaluated`` next inputs of ``fresh``, then padding.
         fresh: ``[*B, T]``, the steps whose next inputs are evaluated.
         same: ``[*B, T - 1]``, the steps whose next inputs are the following frame's.
+        evaluated: how many steps ``fresh`` marks.
     """
 
     rows: TensorDictBase
     fresh: torch.Tensor
     same: torch.Tensor
+    evaluated: int
 
 
 def _distinct_inputs(in_keys: list, batch: TensorDictBase) -> _DistinctInputs | None:
@@ -196,7 +198,7 @@ def _distinct_inputs(in_keys: list, batch: TensorDictBase) -> _DistinctInputs | 
     pad = -(batch.numel() + len(extra)) % _ROWS
     if pad:
         rows.append(rows[0][:1].expand(pad))
-    return _DistinctInputs(torch.cat(rows), fresh, same)
+    return _DistinctInputs(torch.cat(rows), fresh, same, len(extra))
 
 
 def _write_state_values(
@@ -208,7 +210,7 @@ def _write_state_values(
     values = critic(inputs.rows.clone(False)).get(key)
     value = values[:n].reshape(*batch.shape, *values.shape[1:])
     next_value = torch.empty_like(value)
-    next_value[inputs.fresh] = values[n : n + int(inputs.fresh.sum())]
+    next_value[inputs.fresh] = values[n : n + inputs.evaluated]
     same = inputs.same
     next_value.narrow(dim, 0, T - 1)[same] = value.narrow(dim, 1, T - 1)[same]
     batch.set(key, value)
