@@ -112,7 +112,8 @@ def test_advantages_come_from_the_critic_of_each_epoch_or_of_the_batch(each_epoc
 
 
 def _gae_batch(task, policy: str, critic_params: bool = False, steps: int = 24):
-    """16 envs: frames a multiple of 16, as ``test_advantages_of_recipe_sized_batches`` needs."""
+    """16 envs: frames a multiple of 16, so that TorchRL's passes, like PPO's, end on a full
+    group of rows (``training._ROWS``)."""
     torch.manual_seed(0)
     actor, critic = make_actor_critic(task, policy=policy, window=4, critic_params=critic_params)
     env = TransformedEnv(ProbabilisticEnv(task, batch_size=(16,), seed=0), StepCounter(10))
