@@ -325,7 +325,6 @@ class PPO:
         self._gae_of_values = GAE(
             gamma=gamma, lmbda=gae_lambda, value_network=None, average_gae=False, device=device
         )
-        self._critic = critic
         self._critic_recurrent = any(
             isinstance(m, (GRUModule, LSTMModule, nn.RNNBase)) for m in critic.modules()
         )
@@ -415,7 +414,8 @@ class PPO:
     def _distinct_inputs(self, batch: TensorDictBase) -> _DistinctInputs | None:
         """The batch's distinct critic inputs, or ``None``: a recurrent critic reads more than
         its frame, and :func:`_distinct_inputs` may find none."""
-        return None if self._critic_recurrent else _distinct_inputs(self._critic.in_keys, batch)
+        critic = self.gae.value_network  # the critic of both ways
+        return None if self._critic_recurrent else _distinct_inputs(critic.in_keys, batch)
 
     @torch.no_grad()
     def _advantages(self, batch: TensorDictBase, inputs: _DistinctInputs | None) -> None:
@@ -424,7 +424,7 @@ class PPO:
         if inputs is None:
             self.gae(batch)
         else:
-            _write_state_values(self._critic, batch, self.gae.tensor_keys.value, inputs)
+            _write_state_values(self.gae.value_network, batch, self.gae.tensor_keys.value, inputs)
             self._gae_of_values(batch)
 
     def _loss_terms(self, minibatch: TensorDictBase, weight: torch.Tensor | None) -> list[torch.Tensor]:
