@@ -10,7 +10,8 @@ frame-epochs/s (frames × ``loss.ppo_epochs`` per second of update); the process
 user and kernel mode, and its page faults (pages the kernel mapped for it: the libraries it
 loads, and memory it took again after handing it back); and the run's figures (success
 over the 1,000 static realizations, under drift and abrupt change, on gymnasium, surrogate
-error).
+error). Stopped (Ctrl-C, SIGTERM or SIGHUP), it stops the recipe run too, so that no run goes
+on alone, holding the CPU of the next timing.
 
 Usage::
 
@@ -25,6 +26,7 @@ import argparse
 import json
 import platform
 import resource
+import signal
 import subprocess
 import sys
 import tempfile
@@ -50,7 +52,7 @@ def run(recipe: str, overrides: list[str], keep: Path | None = None) -> dict:
         run_dir = keep if keep is not None else Path(tmp) / "run"
         used = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
-        subprocess.run(
+        subprocess.run(  # on any exception (Ctrl-C, SystemExit) it kills the run and waits
             [sys.executable, str(script), f"hydra.run.dir={run_dir}", *overrides],
             check=True, stdout=subprocess.DEVNULL,
         )
@@ -87,6 +89,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, help="also write the JSON line to this file")
     parser.add_argument("--run-dir", type=Path, help="keep the run in this (new) directory")
     args = parser.parse_args()
+    for stop in (signal.SIGTERM, signal.SIGHUP):  # an exception, as Ctrl-C: the run stops too
+        signal.signal(stop, lambda signum, _: sys.exit(128 + signum))
     line = json.dumps(run(args.recipe, args.overrides, args.run_dir))
     print(line)
     if args.out:

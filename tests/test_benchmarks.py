@@ -1,10 +1,16 @@
 """The analysis in benchmarks/pendulum_failures.py (the true-φ swap and the breakdown's bins),
-the settings and arithmetic of benchmarks/ppo_update.py and the configs of
-benchmarks/surrogate_throughput.py."""
+the settings and arithmetic of benchmarks/ppo_update.py, the configs of
+benchmarks/surrogate_throughput.py and how benchmarks/recipe_stages.py stops."""
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import runpy
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -98,3 +104,37 @@ def test_surrogate_throughput_steps_the_configs_asked_for(monkeypatch):
                                    "--warmup", "0", "--rounds", "1"])
     assert env_rule["next_state"] == "env" and "next_state='env'" in env_rule["env"]
     assert set(env_rule["tasks"]["cartpole"]["configs"]["B2_K2"]["raw_ms"]) == {"mlp", "reliability", "total"}
+
+
+def test_recipe_stages_stopped_stops_the_recipe_run_it_started(tmp_path):
+    """SIGTERM to ``benchmarks/recipe_stages.py`` (as ``kill`` or a job scheduler sends) ends
+    the recipe run it started, which would otherwise go on alone, holding the CPU of the next
+    timing; here the "recipe" writes its pid and sleeps."""
+    (tmp_path / "recipes" / "fake").mkdir(parents=True)
+    pid_file = tmp_path / "pid"
+    (tmp_path / "recipes" / "fake" / "sleeper.py").write_text(
+        f"import os, time\nopen({str(pid_file)!r}, 'w').write(str(os.getpid()))\ntime.sleep(120)\n"
+    )
+    driver = (
+        "import runpy, sys\nfrom pathlib import Path\n"
+        f"bench = runpy.run_path({str(BENCHMARKS / 'recipe_stages.py')!r})\n"
+        f"bench['run'].__globals__['RECIPES'] = Path({str(tmp_path / 'recipes')!r})\n"
+        "sys.argv = ['recipe_stages.py', 'fake/sleeper']\n"
+        "bench['main']()\n"
+    )
+    benchmark = subprocess.Popen([sys.executable, "-c", driver])
+    try:
+        deadline = time.monotonic() + 60
+        while not (pid_file.is_file() and pid_file.read_text()):
+            assert benchmark.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        run_pid = int(pid_file.read_text())
+        benchmark.send_signal(signal.SIGTERM)
+        assert benchmark.wait(timeout=60) == 128 + signal.SIGTERM
+        with pytest.raises(ProcessLookupError):
+            os.kill(run_pid, 0)  # stopped, and reaped by the benchmark
+    finally:
+        benchmark.kill()
+        if pid_file.is_file() and pid_file.read_text():
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(int(pid_file.read_text()), signal.SIGKILL)
