@@ -12,6 +12,7 @@ from torchrl.envs import GymEnv
 from torchrl.envs.utils import check_env_specs
 
 from torchrl_prorl.envs import ProbabilisticEnv
+from torchrl_prorl.tasks import EXTRA_TASKS
 from torchrl_prorl.envs.gym_bridge import GYM_IDS, UncertainPhysics, make_gym_env, step_batch
 from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum, angle_normalize, make_task
 from torchrl_prorl.uncertainty import Fixed
@@ -34,6 +35,19 @@ def _noise_free(task):
 def _unwrapped_params(task, env):
     """φ read back from gymnasium's attributes, and the derived attributes it must imply."""
     u = env.unwrapped
+    if hasattr(task, "model_parameters"):  # a MuJoCo task: φ read back from the model
+        m = u.model
+        read = {
+            "body_mass": lambda t: m.body(t).mass[0],
+            "dof_damping": lambda t: m.joint(t).damping[0],
+            "geom_friction": lambda t: m.geom(t).friction[0],
+            "actuator_gear": lambda t: m.actuator(t).gear[0],
+        }
+        return {
+            p.name: float(np.linalg.norm(m.opt.gravity)) if p.field == "gravity"
+            else float(read[p.field](p.targets[0]))
+            for p in task.model_parameters
+        }
     if isinstance(task, CartPole):
         assert u.total_mass == u.masscart + u.masspole
         assert u.polemass_length == u.masspole * u.length
@@ -250,6 +264,9 @@ VARIATIONS = ("static", "drift", "abrupt")
 @pytest.mark.parametrize("variation", VARIATIONS)
 @pytest.mark.parametrize("env_id", sorted(GYM_IDS))
 def test_check_env_passes_on_every_registered_id(env_id, variation):
+    extra = EXTRA_TASKS.get(GYM_IDS[env_id])
+    if extra is not None:
+        pytest.importorskip(extra.extra, reason=f"{env_id} needs the [{extra.extra}] extra")
     task = make_task(GYM_IDS[env_id])
     # a Φ given as an object must survive gymnasium's recreation of the env from its spec
     phi = task.default_uncertainty().replace(**{task.control_noise: Fixed(0.2)})

@@ -18,6 +18,7 @@ __all__ = [
     "OBSERVATION",
     "PARAMS",
     "PHI_ESTIMATE",
+    "PHYSICS_DIVERGED",
     "REALIZATIONS",
     "REALIZATION_PARAMS",
     "RECURRENT_STATE",
@@ -60,3 +61,7 @@ RECURRENT_STATE = "recurrent_state"
 PHI_ESTIMATE = "phi_estimate"
 #: Whether the surrogate's prediction of a step (or of one of its realizations) was not finite.
 SURROGATE_NONFINITE = "surrogate_nonfinite"
+#: Whether the exact physics of a step (or of one of its realizations) diverged, ``[*batch, 1]``
+#: bool: a MuJoCo row that raised a warning or gave a non-finite state (tasks that
+#: ``can_diverge``); the row is terminated, keeps its input state and counts as a failure.
+PHYSICS_DIVERGED = "physics_diverged"

@@ -239,6 +239,22 @@ class TaskEnv(EnvBase):
         (``valid`` of the step, ``realized`` of its realizations, either ``None`` when all
         are). The exact physics never flags a row; a learned model does."""
 
+    def _mark_failed(self, td: TensorDictBase, ok: torch.Tensor | None) -> torch.Tensor:
+        """Marks the rows of ``td`` that are not ``ok``, or whose reward is not finite, as
+        failures: ``terminated`` and ``done``, and a reward capped at ``task.threshold - 1``
+        (so they count as failures for reliability). Returns those rows, ``[*batch, 1]``."""
+        finite = td["reward"].isfinite()
+        bad = ~finite if ok is None else ~(ok & finite)
+        if bad.any():
+            for key in ("terminated", "done"):
+                if key in td.keys():
+                    td[key] = td[key] | bad
+            cap = self.task.threshold - 1
+            # nan_to_num first: torch.minimum passes NaN through
+            capped = td["reward"].nan_to_num(cap, cap, cap).clamp_max(cap)
+            td["reward"] = torch.where(bad, capped, td["reward"])
+        return bad
+
     def _realizations(
         self,
         state: torch.Tensor,

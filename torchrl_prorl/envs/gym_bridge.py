@@ -21,7 +21,7 @@ from tensordict import TensorDict
 from torchrl.envs import GymWrapper
 
 from torchrl_prorl.sampling import PhiSampler
-from torchrl_prorl.tasks import TASKS, Task, make_task
+from torchrl_prorl.tasks import EXTRA_TASKS, TASKS, Task, make_task, task_class
 from torchrl_prorl.uncertainty import Uncertainty
 
 __all__ = [
@@ -224,7 +224,7 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self._set_params(self._given_params(params))
         self._t = 0
         if state is not None:
-            self.unwrapped.state = self._given_state(state)
+            self.task.set_gym_state(self.unwrapped, self._given_state(state))
         return self._observation(), self._info(info)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -252,7 +252,8 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return _observe([self])[0]
 
     def _info(self, info: dict[str, Any], control: float | None = None) -> dict[str, Any]:
-        info = {**info, "params": dict(self._params_dict), "state": np.array(self.unwrapped.state)}
+        info = {**info, "params": dict(self._params_dict),
+                "state": self.task.gym_state(self.unwrapped)}
         if control is not None:
             info["control"] = control
         return info
@@ -335,7 +336,7 @@ def step_batch(
 def _true_states(envs: Sequence[gym.Env]) -> torch.Tensor:
     """The true states ``[len(envs), state_dim]`` (float64) of gymnasium's unwrapped envs."""
     return torch.from_numpy(
-        np.stack([np.asarray(env.unwrapped.state, dtype=np.float64) for env in envs])
+        np.stack([envs[0].task.gym_state(env.unwrapped) for env in envs])
     )
 
 
@@ -371,19 +372,22 @@ def make_gym_env(task: Task, uncertainty: Uncertainty | None = None, **kwargs) -
 
 
 #: The gymnasium ids registered on import, each mapped to the name of its task in
-#: :data:`~torchrl_prorl.tasks.TASKS`: ``"torchrl_prorl/CartPole-v1"``,
-#: ``"torchrl_prorl/Pendulum-v1"``.
+#: :data:`~torchrl_prorl.tasks.TASKS` or :data:`~torchrl_prorl.tasks.EXTRA_TASKS`:
+#: ``"torchrl_prorl/CartPole-v1"``, ``"torchrl_prorl/InvertedPendulum-v5"``, ... (an extra's id
+#: imports its task only when made).
 GYM_IDS: dict[str, str] = {
-    f"torchrl_prorl/{cls.gym_id}": name
-    for name, cls in TASKS.items()
-    if cls.gym_env_class is not None
+    **{f"torchrl_prorl/{cls.gym_id}": name
+       for name, cls in TASKS.items() if cls.gym_env_class is not None},
+    **{f"torchrl_prorl/{extra.gym_id}": name for name, extra in EXTRA_TASKS.items()},
 }
+_HORIZONS = {**{n: cls.horizon for n, cls in TASKS.items()},
+             **{n: extra.horizon for n, extra in EXTRA_TASKS.items()}}
 
 
 def _make_registered(task: str, render_mode: str | None = None, **kwargs) -> UncertainPhysics:
     """The entry point of the ids in :data:`GYM_IDS`: the bare gymnasium env under Φ."""
     # the task goes by name: gymnasium compares a recreated env's arguments with the recorded ones
-    env = TASKS[task].gym_env_class(render_mode=render_mode)
+    env = task_class(task).gym_env_class(render_mode=render_mode)
     return UncertainPhysics(env, task, **kwargs)
 
 
@@ -395,5 +399,5 @@ for _id, _task in GYM_IDS.items():
         _id,
         entry_point=f"{__name__}:_make_registered",
         kwargs={"task": _task},
-        max_episode_steps=TASKS[_task].horizon,
+        max_episode_steps=_HORIZONS[_task],
     )

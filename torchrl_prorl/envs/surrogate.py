@@ -96,16 +96,8 @@ class SurrogateEnv(TaskEnv):
 
     def _fail(self, td: TensorDictBase, finite: torch.Tensor) -> torch.Tensor:
         """Marks the rows of ``td`` whose prediction was non-finite as failures."""
-        # a finite but absurd prediction (1e30) can still give a reward of -inf
-        bad = ~(finite & td["reward"].isfinite())
+        bad = self._mark_failed(td, finite)
         if bad.any():
-            for key in ("terminated", "done"):
-                if key in td.keys():
-                    td[key] = td[key] | bad
-            cap = self.task.threshold - 1
-            # nan_to_num first: torch.minimum passes NaN through
-            capped = td["reward"].nan_to_num(cap, cap, cap).clamp_max(cap)
-            td["reward"] = torch.where(bad, capped, td["reward"])
             count = int(bad.sum())
             if self.nonfinite_count == 0:
                 logger.warning(

@@ -6,6 +6,7 @@ from abc import ABC, abstractmethod
 from functools import cached_property
 from typing import Any, Mapping, Sequence
 
+import numpy as np
 import torch
 from torchrl.data import OneHot, TensorSpec
 
@@ -75,8 +76,9 @@ class Task(ABC):
     """A problem as the paper poses it: state, observation, reward, termination, p0, control.
 
     Subclasses fill in the class attributes and the physics. Everything is batched over any
-    leading shape: a state is ``[*batch, state_dim]``, a control ``[*batch, 1]``, and each
-    parameter in ``params`` a tensor broadcastable to ``[*batch]``.
+    leading shape: a state is ``[*batch, state_dim]``, a control ``[*batch, control_dim]``
+    (``[*batch, 1]`` for the classic tasks), and each parameter in ``params`` a tensor
+    broadcastable to ``[*batch]``.
 
     Attributes:
         name: short name ("cartpole").
@@ -97,6 +99,9 @@ class Task(ABC):
         reward_scale: the magnitude of the task reward's range (for normalising it).
         horizon: episode length.
         discrete: whether actions are one-hot choices (else a continuous box).
+        control_dim: the size of the applied control (1 but for multi-actuator MuJoCo models).
+        can_diverge: whether :meth:`step` can fail on a row (a MuJoCo simulation that
+            diverges); the exact env then flags the rows :meth:`transition` reports.
         reward_maps: the pairs of physics parameters whose reward maps the paper draws
             (:func:`~torchrl_prorl.evaluation.default_maps`); ``()`` for none.
         units: the unit of each parameter, for plot labels (:meth:`label`).
@@ -148,6 +153,8 @@ class Task(ABC):
     reward_scale: float
     horizon: int = 200
     discrete: bool
+    control_dim: int = 1
+    can_diverge: bool = False
     reward_maps: tuple[tuple[str, str], ...] = ()
     units: Mapping[str, str] = {}
     target: str | None = None
@@ -173,6 +180,14 @@ class Task(ABC):
     @abstractmethod
     def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
         """The exact next state under the applied ``control`` and parameters ``params``."""
+
+    def transition(
+        self, state: torch.Tensor, control: torch.Tensor, params: Params
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """:meth:`step` and whether each row's step succeeded (``[*batch, 1]`` bool), or
+        ``None`` when every row does (the torch physics); a task that :attr:`can_diverge`
+        returns its failed rows' input state, flagged."""
+        return self.step(state, control, params), None
 
     @abstractmethod
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
@@ -251,6 +266,15 @@ class Task(ABC):
         its step is :meth:`step` under ``params``."""
         raise self._lacks("apply_gym_physics", "gymnasium bridge")
 
+    def gym_state(self, env: Any) -> Any:
+        """The task state (float64 numpy) of gymnasium's unwrapped ``env``; by default its
+        ``state`` attribute, as gymnasium's classic-control envs hold it."""
+        return np.asarray(env.state, dtype=np.float64)
+
+    def set_gym_state(self, env: Any, state: Any) -> None:
+        """Sets gymnasium's unwrapped ``env`` to the task state ``state`` (float64 numpy)."""
+        env.state = state
+
     def gym_action(self, env: Any, control: float) -> Any:
         """The action of gymnasium's unwrapped ``env`` that applies ``control``."""
         raise self._lacks("gym_action", "gymnasium bridge")
@@ -320,14 +344,16 @@ class Task(ABC):
             )
 
     def check_control(self, control: torch.Tensor) -> None:
-        """Raises a clear error unless ``control`` is a float tensor of shape ``[*batch, 1]``."""
+        """Raises a clear error unless ``control`` is a float tensor of shape
+        ``[*batch, control_dim]``."""
         if (
             not isinstance(control, torch.Tensor)
             or not control.is_floating_point()
-            or control.shape[-1:] != (1,)
+            or control.shape[-1:] != (self.control_dim,)
         ):
             raise ValueError(
-                f"control of {self.name} must be a float tensor of shape [*batch, 1], "
+                f"control of {self.name} must be a float tensor of shape "
+                f"[*batch, {self.control_dim}], "
                 f"got {_describe(control)}"
             )
 
