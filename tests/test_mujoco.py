@@ -184,3 +184,53 @@ def test_registered_gym_id_takes_params(name):
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert obs.shape == (task.observation_dim,) and np.isfinite(obs).all()
     assert env.spec.max_episode_steps == 1000
+
+
+# -- policies, score_policy and the grid protocol ---------------------------------------------
+
+def _pd(obs):  # push the cart under the pole: a crude balance, enough to outlast falling
+    return np.clip(np.array([3.0 * obs[1] + 0.5 * obs[3] + 0.3 * obs[2]]), -3, 3)
+
+
+def test_score_policy_on_the_registered_id_counts_gymnasium_success():
+    from torchrl_prorl.evaluation import score_policy
+
+    idle = score_policy(lambda obs: np.zeros(1), "torchrl_prorl/InvertedPendulum-v5",
+                        episodes=4, horizon=100)
+    assert idle["success_rate"] == 0.0  # the pole falls long before 100 steps
+    held = score_policy(_pd, "torchrl_prorl/InvertedPendulum-v5", episodes=4, horizon=100)
+    assert held["return_mean"] > idle["return_mean"]
+
+
+def test_load_policy_drives_torchrls_gymenv_with_no_adapter(tmp_path):
+    from torchrl.envs import GymEnv
+
+    from torchrl_prorl import load_policy
+    from torchrl_prorl.policy import make_actor_critic, save_policy
+
+    for name in NAMES:
+        task = make_task(name, nthread=1)
+        actor, _ = make_actor_critic(task, hidden=(16,))
+        path = save_policy(tmp_path / f"{name}.pt", actor, task, hidden=(16,))
+        env = GymEnv(task.gym_id)
+        td = env.rollout(5, load_policy(path))
+        assert td["action"].shape == (5, task.control_dim)
+        assert env.action_spec.is_in(td["action"])
+
+
+def test_grid_protocol_on_the_pendulum_counts_each_points_episodes():
+    from torchrl_prorl.evaluation import grid_protocol
+    from tensordict.nn import TensorDictModule
+
+    task = InvertedPendulum(nthread=1)
+    idle = TensorDictModule(lambda o: torch.zeros(*o.shape[:-1], 1), ["observation"], ["action"])
+    scores = grid_protocol(idle, task, values=3, episodes=2, horizon=60, batch=5)
+    assert scores.returns.shape == (3, 3)
+    assert scores.axes["polemass"].tolist() == [1.0, 16.0, 31.0]
+    # an idle cart: the return counts the steps alive; the heaviest pole (its inertia kept, as
+    # RRLS keeps it: more torque, no more inertia) falls first, within 60 steps
+    assert (scores.returns <= 60).all() and (scores.success[-1] == 0).all()
+    assert (scores.returns[-1] < scores.returns[0]).all()
+    assert scores.success.mean() < 0.5
+    s = scores.summary()
+    assert s["worst_return"] == scores.returns.min() and s["points"] == 9

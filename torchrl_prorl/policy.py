@@ -63,8 +63,10 @@ SEPARATE_NETWORK_POLICIES = ("recurrent", "osi")
 
 
 class _Scale(nn.Module):
-    """Divides the observation by a fixed per-coordinate scale; an observation of another
-    size (a policy driving another task's env) is refused by name, not deep in a matmul."""
+    """Divides the observation by a fixed per-coordinate scale, in the network's dtype (an env
+    of float64 observations, as gymnasium's MuJoCo envs are, drives a float32 policy); an
+    observation of another size (a policy driving another task's env) is refused by name, not
+    deep in a matmul."""
 
     def __init__(self, scale: Sequence[float], task_name: str) -> None:
         super().__init__()
@@ -77,7 +79,7 @@ class _Scale(nn.Module):
                 f"this policy was trained on {self.task_name} and reads observations of size "
                 f"{self.scale.shape[0]}, got shape {tuple(x.shape)}"
             )
-        return x / self.scale.to(x.dtype)
+        return x.to(self.scale.dtype) / self.scale
 
 
 class _OneHotCategorical(OneHotCategorical):

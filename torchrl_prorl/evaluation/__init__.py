@@ -4,6 +4,7 @@ from torchrl_prorl.evaluation.certificate import clopper_pearson_lower
 from torchrl_prorl.evaluation.maps import RewardMap, default_maps, reward_map
 from torchrl_prorl.evaluation.plots import plot_returns, plot_reward_map, plot_stabilisation
 from torchrl_prorl.evaluation.episodes import Episodes, run_episodes
+from torchrl_prorl.evaluation.grid import GridScores, grid_axes, grid_protocol
 from torchrl_prorl.evaluation.gym_episodes import run_gym_episodes, score_policy
 from torchrl_prorl.evaluation.summary import (
     first_max_step,
@@ -21,6 +22,9 @@ __all__ = [
     "clopper_pearson_lower",
     "default_maps",
     "first_max_step",
+    "GridScores",
+    "grid_axes",
+    "grid_protocol",
     "plot_returns",
     "plot_reward_map",
     "plot_stabilisation",
