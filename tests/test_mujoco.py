@@ -75,7 +75,8 @@ def test_parity_with_gymnasium(task):
 def test_initial_state_is_gymnasiums_reset_observation(task):
     env = gym.make(task.gym_id).unwrapped
     env.reset(seed=0)
-    state = task.initial_state((50,), generator=torch.Generator().manual_seed(1), dtype=torch.float64)
+    g = torch.Generator().manual_seed(1)
+    state = task.initial_state((50,), generator=g, dtype=torch.float64)
     for s in state:
         task.set_gym_state(env, s.numpy())
         np.testing.assert_allclose(task.gym_state(env), s.numpy(), atol=1e-12)
@@ -139,7 +140,8 @@ def test_invalid_phi_is_refused_before_stepping():
     phi = task.default_uncertainty().nominal((2,), dtype=torch.float64)
     phi["polemass"] = torch.tensor([5.0, -1.0], dtype=torch.float64)
     with pytest.raises(ValueError, match="'polemass'.*> 0.*-1.0"):
-        task.step(torch.zeros(2, 4, dtype=torch.float64), torch.zeros(2, 1, dtype=torch.float64), phi)
+        zeros = torch.zeros(2, 4, dtype=torch.float64)
+        task.step(zeros, zeros[:, :1], phi)
     with pytest.raises(ValueError, match="polemass.*> 0"):
         ProbabilisticEnv(task, task.default_uncertainty().replace(polemass=Uniform(-1.0, 31.0)))
 

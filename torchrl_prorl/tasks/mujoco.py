@@ -256,7 +256,8 @@ class BatchPhysics:
                 changed |= (f["body_mass"][:n, ids] != new).any(1)
                 f["body_mass"][:n, ids] = new
                 if p.scale_inertia:
-                    f["body_inertia"][:n, ids] = m.body_inertia[ids] * (new / m.body_mass[ids])[..., None]
+                    ratio = new / m.body_mass[ids]
+                    f["body_inertia"][:n, ids] = m.body_inertia[ids] * ratio[..., None]
             elif p.field == "geom_friction":
                 f["geom_friction"][:n, ids, 0] = v[:, None]
             elif p.field == "dof_damping":
@@ -287,7 +288,8 @@ class BatchPhysics:
         extra = np.stack([self._outputs[f][(slice(0, n), *i)] for f, i in self.data_fields], -1) \
             if self.data_fields else np.empty((n, 0))
         ok = (b.warning[:n, :, 1] == 0).all(1)
-        ok &= np.isfinite(next_qpos).all(1) & np.isfinite(next_qvel).all(1) & np.isfinite(extra).all(1)
+        for values in (next_qpos, next_qvel, extra):
+            ok &= np.isfinite(values).all(1)
         if not ok.all():
             bad = np.flatnonzero(~ok)
             warned = np.flatnonzero(b.warning[bad, :, 1].sum(0))
@@ -486,7 +488,8 @@ class MujocoTask(Task):
             if p.field == "body_mass":
                 m.body_mass[ids] = value
                 if p.scale_inertia:
-                    m.body_inertia[ids] = nominal.body_inertia[ids] * (value / nominal.body_mass[ids])[:, None]
+                    ratio = value / nominal.body_mass[ids]
+                    m.body_inertia[ids] = nominal.body_inertia[ids] * ratio[:, None]
             elif p.field == "geom_friction":
                 m.geom_friction[ids, 0] = value
             elif p.field == "dof_damping":

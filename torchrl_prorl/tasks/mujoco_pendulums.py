@@ -133,7 +133,8 @@ class InvertedDoublePendulum(MujocoTask):
     kept, not recomputed from qpos; they do not enter the next step. The observation is
     gymnasium's ``(slider, sin hinge, sin hinge2, cos hinge, cos hinge2, clip(qvel, ±10),
     clip(slider_constraint, ±10))``; the reward gymnasium's ``10·alive − 0.01 tip_x² −
-    (tip_y − 2)² − 0.001 hinge_vel² − 0.005 hinge2_vel²``, of the state reached; termination
+    (tip_y − 2)² − 0.001 hinge_vel² − 0.005 hinge2_vel²``, of the state reached;
+    termination
     ``tip_y <= 1`` (or a non-finite state). p0 is gymnasium's: qpos U(-0.1, 0.1), qvel
     N(0, 0.1²).
 
@@ -250,5 +251,6 @@ class InvertedDoublePendulum(MujocoTask):
         a1, a12 = qpos[..., 1], qpos[..., 1] + qpos[..., 2]
         tip_x = qpos[..., 0] + 0.6 * (a1.sin() + a12.sin())
         tip_y = 0.6 * (a1.cos() + a12.cos())
-        state = torch.cat([qpos, qvel, torch.stack([tip_x, tip_y, torch.zeros_like(tip_x)], -1)], -1)
+        kept = torch.stack([tip_x, tip_y, torch.zeros_like(tip_x)], -1)
+        state = torch.cat([qpos, qvel, kept], -1)
         return state.to(dtype=dtype, device=device)
