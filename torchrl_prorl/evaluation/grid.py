@@ -77,6 +77,16 @@ class GridScores:
         returns: each point's mean return over its episodes, ``[values] * d``.
         success: each point's success rate, same shape.
         episodes: episodes a point.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.evaluation import GridScores
+        >>> axes = {"m": torch.tensor([1.0, 2.0]), "l": torch.tensor([0.5, 1.0])}
+        >>> scores = GridScores(axes, torch.tensor([[10.0, 4.0], [8.0, 6.0]]),
+        ...                     torch.tensor([[1.0, 0.0], [1.0, 0.5]]), episodes=2)
+        >>> s = scores.summary()
+        >>> s["worst_return"], s["average_return"], s["worst_return_at"]
+        (4.0, 7.0, {'m': 1.0, 'l': 1.0})
     """
 
     axes: dict[str, torch.Tensor]

@@ -21,6 +21,11 @@ class ExtraTask(NamedTuple):
         gym_id: the gymnasium id its physics reproduce (registered as ``torchrl_prorl/<id>``).
         horizon: its episode length.
         extra: the extra that brings its dependencies.
+
+    Examples:
+        >>> from torchrl_prorl.tasks import EXTRA_TASKS
+        >>> EXTRA_TASKS["inverted_pendulum"].gym_id, EXTRA_TASKS["inverted_pendulum"].extra
+        ('InvertedPendulum-v5', 'mujoco')
     """
 
     target: str

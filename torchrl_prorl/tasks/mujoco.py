@@ -336,6 +336,19 @@ class MujocoTask(Task):
     Keyword Args:
         nthread: threads of MuJoCo's batch (0: every CPU).
         max_rows: simulations of the batch; larger batches run in chunks.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.tasks.mujoco import MujocoTask
+        >>> from torchrl_prorl.tasks.mujoco_pendulums import InvertedDoublePendulum
+        >>> task = InvertedDoublePendulum(nthread=1)
+        >>> isinstance(task, MujocoTask), task.control_dim, task.physics_parameters
+        (True, 1, ('pole_mass', 'pole2_mass', 'hinge_damping', 'gravity'))
+        >>> s = task.initial_state((4,), generator=torch.Generator().manual_seed(0))
+        >>> phi = task.default_uncertainty().nominal((4,))
+        >>> nxt, ok = task.transition(s, torch.zeros(4, 1), phi)
+        >>> nxt.shape, ok.all().item()
+        (torch.Size([4, 9]), True)
     """
 
     xml_file: str | None = None
