@@ -3,8 +3,8 @@
 A parameter is *physical* (masses, lengths), *environmental* (gravity), *observation* noise (a
 measurement model on what the policy sees) or *control* noise (a perturbation of the applied
 control). Physical and environmental parameters are what the dynamics network learns to take as
-input; the two noise kinds are known models applied around it (DESIGN.md, "Noise that is known is
-not learned").
+input; the two noise kinds are known models applied around it (docs/concepts.rst, "Design
+principles": "Known noise is not learned").
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The PPO baselines: the PRO-RL recipe's PPO on the exact probabilistic env, task reward.
 
-Each differs from PRO-RL only in the parts it swaps (DESIGN.md): the training env is the exact
+Each differs from PRO-RL only in what it swaps (docs/concepts.rst): the training env is the exact
 simulator instead of the surrogate, the reward is the task's (scaled to unit range) instead of
 the reliability, and EPOpt selects the episodes an update trains on. The loop, the networks,
 the hyperparameters and the validation are :mod:`.ppo`'s and :mod:`.run`'s.

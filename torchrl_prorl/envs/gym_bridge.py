@@ -1,6 +1,6 @@
 """The bridge to gymnasium's own environments: φ drawn from Φ and applied to their attributes.
 
-Final validation runs on gymnasium itself (DESIGN.md, "The real environment is gymnasium's"):
+Final validation runs on gymnasium itself (docs/concepts.rst, "Design principles"):
 :class:`UncertainPhysics` wraps gymnasium's ``CartPole-v1`` / ``Pendulum-v1``, sets the episode's
 physical and environmental parameters on the unwrapped env, perturbs the applied control and
 returns the observation of the noisy measured state, with the same draws, measurement model and
