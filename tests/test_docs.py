@@ -74,3 +74,76 @@ def test_public_name_has_summary_and_example(name, obj):
     doc = inspect.cleandoc(obj.__doc__ or "")
     assert doc and doc.splitlines()[0].strip(), f"{name} has no summary line"
     assert "Examples:" in doc, f"{name} has no Examples: section"
+
+
+# -- the results tables (docs/_ext/results_tables.py) ------------------------------------------
+
+import json  # noqa: E402
+
+import results_tables  # noqa: E402  (puts recipes/ on the path, for compare.py)
+
+import compare  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
+
+
+def _metrics(success: float, p5: float, **extra: float) -> dict:
+    return {"certificate/episodes": 1000, "transitions/training": 5000, "time/total_s": 21.4,
+            "static_1000/success_rate": success, "static_1000/return_mean": -150.25,
+            "static_1000/return_p5": p5, "map_m_l/fraction_passing": 0.5,
+            "map_g_l/fraction_passing": 0.75, "drift_1000/success_rate": success - 0.01,
+            "abrupt_1000/success_rate": success - 0.02, "certificate/reliability_lower": 0.9, **extra}
+
+
+def test_results_tables_render_the_tables_compare_py_writes():
+    rows = [
+        compare.Row("PRO-RL", "pendulum", "", [{"metrics": _metrics(0.97, -358.0)},
+                                                {"metrics": _metrics(0.962, -401.5)}]),
+        compare.Row("N = 5000", "pendulum", "data", [{"metrics": _metrics(0.95, -372.9)},
+                                                     {"metrics": _metrics(0.96, -380.0)},
+                                                     {"metrics": _metrics(0.97, -390.0)}]),
+        compare.Row("LQR (oracle)", "cartpole", "", [{"metrics": _metrics(1.0, 200.0)}]),
+    ]
+    del rows[1].runs[2]["metrics"]["time/total_s"]  # a run without a metric: two seeds count
+    del rows[2].runs[0]["metrics"]["certificate/reliability_lower"]  # no run has it: a dash
+    study = json.loads(json.dumps({"rows": compare.summarize_rows(rows)}))  # as the file holds it
+    rendered = [line for task, lines in results_tables.tables(study).items()
+                for line in results_tables.list_table(task, lines)]
+    written = compare.restructuredtext(rows, "T").splitlines()
+    assert rendered == written[3:-1]  # compare.py's title above, its note below
+    assert "   * - data: N = 5000" in rendered  # a sweep's row, named by its group
+    assert "     - \N{MINUS SIGN}381.0 ± 8.6" in rendered  # its p5 over the three seeds
+    assert rendered[rendered.index("   * - LQR (oracle)") + 1:][:3] == ["     - 1", "     - 5,000", "     - 21"]
+    assert rendered[-2:] == ["     - \N{EM DASH}", ""]  # no run has a certificate: a dash
+
+
+def test_results_tables_pick_a_task_columns_and_rows_in_the_order_named():
+    study = json.loads((RESULTS / "methods.json").read_text())
+    found = results_tables.tables(study, "cartpole", ["static_{n}/success_rate", "transitions/training"],
+                                  ["PPO DR", "PRO-RL"])
+    assert list(found) == ["cartpole"]
+    assert found["cartpole"] == [
+        ["method", "seeds", "success, 1,000 static", "real-sim transitions (training)"],
+        ["PPO DR", "9", "1.000 ± 0.001", "160,000 ± 0"],
+        ["PRO-RL", "9", "1.000 ± 0.000", "5,000 ± 0"],
+    ]
+
+
+@pytest.mark.parametrize("kwargs, named", [
+    ({"task": "hopper"}, "'hopper'"), ({"columns": ["static/success"]}, "'static/success'"),
+    ({"task": "cartpole", "rows": ["PPO SAC"]}, "'PPO SAC'"),
+])
+def test_results_tables_refuse_a_name_the_file_lacks(kwargs, named):
+    study = json.loads((RESULTS / "methods.json").read_text())
+    with pytest.raises(ValueError, match=re.escape(named)):
+        results_tables.tables(study, **kwargs)
+
+
+@pytest.mark.parametrize("path", sorted(RESULTS.glob("*.json")), ids=lambda p: p.name)
+def test_committed_results_say_where_they_come_from(path):
+    study = json.loads(path.read_text())
+    assert study["runs"] or "per-run metrics" in study["source"], f"{path.name}: no runs and no source"
+    keys = {key for _, key, _ in compare.COLUMNS}
+    for entry in study["rows"]:
+        assert keys <= set(entry), f"{path.name}: {results_tables.label(entry)} lacks {keys - set(entry)}"
+    assert all(len(lines) > 1 for lines in results_tables.tables(study).values())
