@@ -2,7 +2,9 @@
 CartPole recipe that its comment names."""
 from __future__ import annotations
 
+import json
 import re
+import sys
 from pathlib import Path
 
 import prorl_recipes.config  # noqa: F401  (registers the recipes' schemas with Hydra)
@@ -36,3 +38,31 @@ def test_the_composition_example_runs_with_the_cartpole_recipes_settings():
     reward = env.rollout(3, break_when_any_done=False)["next", "reward"]
     assert reward.shape == (cfg.env.num_envs, 3, 1)
     assert bool(((reward >= 0) & (reward <= 1)).all())  # the reliability: a fraction of the K
+
+
+RESULTS = ROOT / "docs" / "results"
+
+
+def _readme_tables() -> dict[str, list[list[str]]]:
+    """The README's results tables by task: the table after each bold task name, as cells."""
+    text = (ROOT / "README.md").read_text().split("## Results", 1)[1].split("\n## ", 1)[0]
+    found = re.findall(r"^\*\*(\w+)\*\*[\s\S]*?\n\n((?:\|.*\|\n)+)", text, re.MULTILINE)
+    return {task.lower(): [[c.strip() for c in line.strip("|").split(" | ")]
+                           for line in table.splitlines() if not line.startswith("|---")]
+            for task, table in found}
+
+
+def test_the_results_tables_carry_the_figures_of_the_docs_results():
+    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+    import results_tables
+
+    keys = {header: key for key, (header, _) in results_tables.HEADERS.items()}
+    tables = _readme_tables()
+    assert set(tables) == {"pendulum", "cartpole", "acrobot"}
+    studies = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
+    for task, lines in tables.items():
+        header, rows = lines[0], [cells[0] for cells in lines[1:]]
+        (study,) = [s for s in studies if not any(e.get("group") for e in s["rows"])
+                    and any(e["task"] == task for e in s["rows"])]
+        expected = results_tables.tables(study, task, [keys[h] for h in header[2:]], rows)[task]
+        assert lines == expected, f"the README's {task} table differs from the docs' figures"
