@@ -38,6 +38,7 @@ extensions = [
     "sphinx_gallery.gen_gallery",
     "apigen",
     "offline_inventories",
+    "results_tables",  # the results page's tables, from compare.py's JSON files
 ]
 
 templates_path = ["_templates"]
@@ -86,8 +87,8 @@ html_css_files = ["prorl.css"]
 html_theme_options = {
     "navbar_align": "left",
     "show_toc_level": 2,
-    # the results page: its wide tables get the width of the page outline
-    "secondary_sidebar_items": {"**": ["page-toc"], "results": []},
+    # the results and performance pages: their wide tables get the width of the page outline
+    "secondary_sidebar_items": {"**": ["page-toc"], "results": [], "performance": []},
 }
 # pages without children of their own: no empty section navigation, the text gets the width
-html_sidebars = {page: [] for page in ("index", "concepts", "results")}
+html_sidebars = {page: [] for page in ("index", "concepts", "recipes", "results", "performance")}
