@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import json
 import re
 import sys
 from pathlib import Path
@@ -14,8 +15,11 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "_ext"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "recipes"))  # compare.py
 
 import apigen  # noqa: E402
+import compare  # noqa: E402
+import results_tables  # noqa: E402
 
 ENTRIES = apigen.entries()
 
@@ -78,12 +82,6 @@ def test_public_name_has_summary_and_example(name, obj):
 
 # -- the results tables (docs/_ext/results_tables.py) ------------------------------------------
 
-import json  # noqa: E402
-
-import results_tables  # noqa: E402  (puts recipes/ on the path, for compare.py)
-
-import compare  # noqa: E402
-
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 
 
@@ -92,7 +90,8 @@ def _metrics(success: float, p5: float, **extra: float) -> dict:
             "static_1000/success_rate": success, "static_1000/return_mean": -150.25,
             "static_1000/return_p5": p5, "map_m_l/fraction_passing": 0.5,
             "map_g_l/fraction_passing": 0.75, "drift_1000/success_rate": success - 0.01,
-            "abrupt_1000/success_rate": success - 0.02, "certificate/reliability_lower": 0.9, **extra}
+            "abrupt_1000/success_rate": success - 0.02, "certificate/reliability_lower": 0.9,
+            **extra}
 
 
 def test_results_tables_render_the_tables_compare_py_writes():
@@ -113,14 +112,15 @@ def test_results_tables_render_the_tables_compare_py_writes():
     assert rendered == written[3:-1]  # compare.py's title above, its note below
     assert "   * - data: N = 5000" in rendered  # a sweep's row, named by its group
     assert "     - \N{MINUS SIGN}381.0 ± 8.6" in rendered  # its p5 over the three seeds
-    assert rendered[rendered.index("   * - LQR (oracle)") + 1:][:3] == ["     - 1", "     - 5,000", "     - 21"]
+    lqr = rendered.index("   * - LQR (oracle)")
+    assert rendered[lqr + 1:lqr + 4] == ["     - 1", "     - 5,000", "     - 21"]
     assert rendered[-2:] == ["     - \N{EM DASH}", ""]  # no run has a certificate: a dash
 
 
 def test_results_tables_pick_a_task_columns_and_rows_in_the_order_named():
     study = json.loads((RESULTS / "methods.json").read_text())
-    found = results_tables.tables(study, "cartpole", ["static_{n}/success_rate", "transitions/training"],
-                                  ["PPO DR", "PRO-RL"])
+    columns = ["static_{n}/success_rate", "transitions/training"]
+    found = results_tables.tables(study, "cartpole", columns, ["PPO DR", "PRO-RL"])
     assert list(found) == ["cartpole"]
     assert found["cartpole"] == [
         ["method", "seeds", "success, 1,000 static", "real-sim transitions (training)"],
@@ -142,8 +142,9 @@ def test_results_tables_refuse_a_name_the_file_lacks(kwargs, named):
 @pytest.mark.parametrize("path", sorted(RESULTS.glob("*.json")), ids=lambda p: p.name)
 def test_committed_results_say_where_they_come_from(path):
     study = json.loads(path.read_text())
-    assert study["runs"] or "per-run metrics" in study["source"], f"{path.name}: no runs and no source"
+    assert study["runs"] or "per-run metrics" in study["source"], f"{path.name}: no runs, no source"
     keys = {key for _, key, _ in compare.COLUMNS}
     for entry in study["rows"]:
-        assert keys <= set(entry), f"{path.name}: {results_tables.label(entry)} lacks {keys - set(entry)}"
+        missing = keys - set(entry)
+        assert not missing, f"{path.name}: {results_tables.label(entry)} lacks {missing}"
     assert all(len(lines) > 1 for lines in results_tables.tables(study).values())

@@ -99,7 +99,8 @@ def list_table(title: str, lines: list[list[str]]) -> list[str]:
     """The reStructuredText ``list-table`` of one table, as compare.py's ``<study>.rst`` has it."""
     out = [f".. list-table:: {title}", "   :header-rows: 1", ""]
     for cells in lines:
-        cells = [c.replace("-", "\N{MINUS SIGN}") if c.startswith("-") else c for c in cells]  # not a bullet
+        # a leading hyphen would start a bullet list
+        cells = [c.replace("-", "\N{MINUS SIGN}") if c.startswith("-") else c for c in cells]
         out += [f"   * - {cells[0]}"] + [f"     - {c}" for c in cells[1:]]
     return out + [""]
 
