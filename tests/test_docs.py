@@ -148,3 +148,5 @@ def test_committed_results_say_where_they_come_from(path):
         missing = keys - set(entry)
         assert not missing, f"{path.name}: {results_tables.label(entry)} lacks {missing}"
     assert all(len(lines) > 1 for lines in results_tables.tables(study).values())
+    if "source" in study:  # the page says it too, under the tables
+        assert f"*Source:* {study['source']}" in results_tables.render(study)

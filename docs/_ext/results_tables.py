@@ -25,10 +25,6 @@ import math
 import sys
 from pathlib import Path
 
-from docutils import nodes
-from docutils.parsers.rst import Directive, directives
-from docutils.statemachine import StringList
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "recipes"))
 
 from compare import COLUMNS, NOTE  # noqa: E402  (the columns' headers, keys and decimals)
@@ -105,41 +101,51 @@ def list_table(title: str, lines: list[list[str]]) -> list[str]:
     return out + [""]
 
 
+def render(study: dict, task: str | None = None, columns: list[str] | None = None,
+           rows: list[str] | None = None, title: str | None = None) -> list[str]:
+    """The directive's reStructuredText: the tables (:func:`tables`' arguments; each captioned
+    ``title`` or its task), compare.py's note, the file's commands and its source."""
+    text: list[str] = []
+    for name, lines in tables(study, task, columns, rows).items():
+        text += list_table(title or name, lines)
+    text += [NOTE, ""]
+    if commands := study.get("commands"):
+        text += ["*Produced by:* " + "; ".join(f"``{c}``" for c in commands), ""]
+    if source := study.get("source"):
+        text += [f"*Source:* {source}", ""]
+    return text
+
+
 def _names(argument: str) -> list[str]:
     return [part.strip() for part in argument.split(",") if part.strip()]
 
 
-class ResultsTable(Directive):
-    """``.. results-table:: <json file, relative to the page>`` with ``:task:``, ``:columns:``,
-    ``:rows:`` and ``:title:`` (the table's caption; the task's name by default)."""
-
-    required_arguments = 1
-    option_spec = {"task": directives.unchanged, "columns": _names, "rows": _names,
-                   "title": directives.unchanged}
-
-    def run(self) -> list[nodes.Node]:
-        env = self.state.document.settings.env
-        relative, path = env.relfn2path(self.arguments[0])
-        env.note_dependency(relative)
-        try:
-            study = json.loads(Path(path).read_text(encoding="utf-8"))
-            found = tables(study, self.options.get("task"), self.options.get("columns"),
-                           self.options.get("rows"))
-        except (OSError, ValueError, KeyError) as error:
-            raise self.error(f"results-table {self.arguments[0]}: {error}") from error
-        text: list[str] = []
-        for task, lines in found.items():
-            text += list_table(self.options.get("title", task), lines)
-        text += [NOTE, ""]
-        if commands := study.get("commands"):
-            text += ["*Produced by:* " + "; ".join(f"``{c}``" for c in commands), ""]
-        if source := study.get("source"):
-            text += [f"*Source:* {source}", ""]
-        node = nodes.container(classes=["results-table"])
-        self.state.nested_parse(StringList(text, source=path), self.content_offset, node)
-        return [node]
-
-
 def setup(app) -> dict:
+    # docutils only here: the functions above serve the tests, which run without Sphinx
+    from docutils import nodes
+    from docutils.parsers.rst import Directive, directives
+    from docutils.statemachine import StringList
+
+    class ResultsTable(Directive):
+        """``.. results-table:: <json file, relative to the page>`` with ``:task:``,
+        ``:columns:``, ``:rows:`` and ``:title:`` (the caption; the task's name by default)."""
+
+        required_arguments = 1
+        option_spec = {"task": directives.unchanged, "columns": _names, "rows": _names,
+                       "title": directives.unchanged}
+
+        def run(self) -> list[nodes.Node]:
+            env = self.state.document.settings.env
+            relative, path = env.relfn2path(self.arguments[0])
+            env.note_dependency(relative)
+            try:
+                study = json.loads(Path(path).read_text(encoding="utf-8"))
+                text = render(study, **self.options)
+            except (OSError, ValueError, KeyError) as error:
+                raise self.error(f"results-table {self.arguments[0]}: {error}") from error
+            node = nodes.container(classes=["results-table"])
+            self.state.nested_parse(StringList(text, source=path), self.content_offset, node)
+            return [node]
+
     app.add_directive("results-table", ResultsTable)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
