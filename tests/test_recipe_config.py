@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import re
 import subprocess
 import sys
 import time
@@ -23,16 +24,19 @@ from torchrl_prorl.transforms.kde import BANDWIDTH_RULES
 from torchrl_prorl.transforms.reliability import ESTIMATORS, NEXT_STATE_RULES
 
 RECIPES = Path(__file__).resolve().parents[1] / "recipes"
+CONF = RECIPES / "conf"
 
-# (script, its config, the task its settings are for; None: any)
+# (script, its config, the task it runs)
 ENTRY_POINTS = [
-    ("prorl/cartpole.py", "prorl/config_cartpole", "cartpole"),
-    ("prorl/pendulum.py", "prorl/config_pendulum", "pendulum"),
-    ("baselines/cartpole.py", "baselines/config_cartpole", "cartpole"),
-    ("baselines/pendulum.py", "baselines/config_pendulum", "pendulum"),
-    ("baselines/reference.py", "baselines/config_reference", None),
-    ("beyond_ppo/sac_pendulum.py", "beyond_ppo/config_sac_pendulum", "pendulum"),
+    ("prorl.py", "prorl", "cartpole"),
+    ("prorl.py", "prorl", "pendulum"),
+    ("prorl.py", "prorl", "acrobot"),
+    ("baseline.py", "baseline", "cartpole"),
+    ("baseline.py", "baseline", "pendulum"),
+    ("reference.py", "reference", "pendulum"),
+    ("sac.py", "sac", "pendulum"),
 ]
+IDS = [f"{name}-{task}" for _, name, task in ENTRY_POINTS]
 # (kind, override, text the message must hold); every recipe has these settings
 BAD = [
     ("unknown-key", "+evaluation.episode=3", "evaluation.episode"),
@@ -44,8 +48,8 @@ BAD = [
 ]
 
 
-def _compose(name: str, *overrides: str):
-    with initialize_config_dir(str(RECIPES), version_base="1.3"):
+def _compose(name: str, *overrides: str, conf: Path = CONF):
+    with initialize_config_dir(str(conf), version_base="1.3"):
         return compose(name, overrides=list(overrides))
 
 
@@ -64,33 +68,103 @@ def test_the_schema_choices_are_the_library_tables():
     assert set(config.CONTROLLERS) == set(CONTROLLERS)
 
 
-@pytest.mark.parametrize("name, recipe_task", [e[1:] for e in ENTRY_POINTS], ids=[e[1] for e in ENTRY_POINTS])
-def test_each_recipe_config_is_its_schema_with_every_value_set(name, recipe_task):
-    cfg = _compose(name)
-    assert OmegaConf.get_type(cfg).__name__.endswith("Config")
-    assert not OmegaConf.missing_keys(cfg)  # the YAML sets every setting of the schema
-    config.check_settings(cfg, recipe_task)  # the defaults make a valid run
+@pytest.mark.parametrize("name, task", [e[1:] for e in ENTRY_POINTS], ids=IDS)
+def test_each_recipe_config_is_its_schema_and_its_defaults_make_a_valid_run(name, task):
+    cfg = _compose(name, f"task={task}")
+    assert OmegaConf.get_type(cfg).__name__.endswith("Config") and cfg.task == task
+    assert not OmegaConf.missing_keys(cfg)
+    config.check_settings(cfg)
+    assert [rule(cfg) for rule in config.CROSS_RULES] == [None] * len(config.CROSS_RULES)
+
+
+@pytest.mark.parametrize("schema", list(config.SCHEMAS.values()), ids=list(config.SCHEMAS))
+def test_every_schema_carries_its_defaults(schema):
+    """A schema alone is a whole config: the YAML files hold only what a task changes."""
+    cfg = OmegaConf.structured(schema)
+    assert not OmegaConf.missing_keys(cfg)
+    assert cfg.evaluation.final_episodes == 1000 and cfg.seed == 0
+
+
+def test_a_task_yaml_holds_only_what_differs_from_the_schema():
+    """Each value a task's YAML sets differs from the default it replaces."""
+    defaults = {
+        "ppo": OmegaConf.structured(config.ProRLConfig),
+        "prorl": OmegaConf.structured(config.ProRLConfig),
+        "baseline": OmegaConf.structured(config.BaselineConfig),
+        "reference": OmegaConf.structured(config.ReferenceConfig),
+        "reliability": OmegaConf.structured(config.ReliabilityConfig),
+    }
+    checked = 0
+    for path in sorted((CONF / "tasks").glob("*/*.yaml")):
+        if path.parent.name not in defaults:
+            continue
+        values = OmegaConf.load(path)
+        for key in _leaves(values):
+            default = OmegaConf.select(defaults[path.parent.name], key)
+            assert OmegaConf.select(values, key) != default, f"{path.relative_to(CONF)}: {key} repeats its default"
+            checked += 1
+    assert checked >= 20
+
+
+def _leaves(cfg, prefix: str = "") -> list[str]:
+    out = []
+    for key, value in cfg.items():
+        if OmegaConf.is_dict(value):
+            out += _leaves(value, f"{prefix}{key}.")
+        else:
+            out.append(f"{prefix}{key}")
+    return out
+
+
+def test_a_task_yaml_with_a_key_the_schema_lacks_is_refused_naming_the_key(tmp_path):
+    import shutil
+
+    conf = tmp_path / "conf"
+    shutil.copytree(CONF, conf)
+    with open(conf / "tasks" / "prorl" / "acrobot.yaml", "a") as f:
+        f.write("collector:\n  total_frame: 30\n")  # a typo of total_frames
+    with pytest.raises(Exception) as info:
+        _compose("prorl", "task=acrobot", conf=conf)
+    message = f"{info.value} {info.value.__cause__}"
+    assert "collector.total_frame" in message and "tasks/prorl/acrobot" in message, message
+
+
+def test_an_unknown_task_is_refused_naming_the_known_ones_before_torch_is_imported(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-X", "importtime", str(RECIPES / "prorl.py"), f"hydra.run.dir={tmp_path}", "task=hopper_v9"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode != 0 and "task/hopper_v9" in proc.stderr
+    listed = proc.stderr.split("Available options in 'task':", 1)[1].split("Config search path", 1)[0].split()
+    assert listed == sorted(TASKS)
+    assert not re.search(r"\|\s+torch(\.|$)", proc.stderr, re.MULTILINE)  # -X importtime: no torch module
+
+
+def test_the_task_names_come_from_the_registry_without_torch():
+    code = "import sys; from prorl_recipes import config; print(' '.join(config.TASKS), 'torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == [*sorted(TASKS), "False"]
 
 
 @pytest.mark.parametrize("kind, override, needle", [b for b in BAD], ids=[b[0] for b in BAD])
-@pytest.mark.parametrize("name, recipe_task", [e[1:] for e in ENTRY_POINTS], ids=[e[1] for e in ENTRY_POINTS])
-def test_a_bad_setting_is_refused_naming_its_key(name, recipe_task, kind, override, needle):
+@pytest.mark.parametrize("name, task", [e[1:] for e in ENTRY_POINTS], ids=IDS)
+def test_a_bad_setting_is_refused_naming_its_key(name, task, kind, override, needle):
     with pytest.raises(Exception) as info:
-        config.check_settings(_compose(name, override), recipe_task)
+        config.check_settings(_compose(name, f"task={task}", override))
     error = info.value
     message = f"{error} {error.__cause__}"  # Hydra's composition error holds OmegaConf's as cause
     assert needle in message, message
 
 
 @pytest.mark.parametrize(
-    "script, override, needle",
-    [(script, *BAD[i % len(BAD)][1:]) for i, (script, _, _) in enumerate(ENTRY_POINTS)],
-    ids=[script for script, _, _ in ENTRY_POINTS],
+    "script, task, override, needle",
+    [(script, task, *BAD[i % len(BAD)][1:]) for i, (script, _, task) in enumerate(ENTRY_POINTS)],
+    ids=IDS,
 )
-def test_a_recipe_refuses_a_bad_setting_within_five_seconds(tmp_path, script, override, needle):
+def test_a_recipe_refuses_a_bad_setting_within_five_seconds(tmp_path, script, task, override, needle):
     start = time.monotonic()
     proc = subprocess.run(
-        [sys.executable, str(RECIPES / script), f"hydra.run.dir={tmp_path}", override],
+        [sys.executable, str(RECIPES / script), f"hydra.run.dir={tmp_path}", f"task={task}", override],
         capture_output=True, text=True, env={**os.environ, "HYDRA_FULL_ERROR": "1"}, timeout=60,
     )
     elapsed = time.monotonic() - start
@@ -101,8 +175,8 @@ def test_a_recipe_refuses_a_bad_setting_within_five_seconds(tmp_path, script, ov
 
 @pytest.mark.parametrize("backend", ["tensorboard", "wandb"])
 def test_a_logger_whose_package_is_missing_is_refused_at_start(monkeypatch, backend):
-    cfg = _compose("prorl/config_cartpole", f"logger.backend={backend}")
+    cfg = _compose("prorl", f"logger.backend={backend}")
     find_spec = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == backend else find_spec(name, *a))
     with pytest.raises(ValueError, match=rf"'logger.backend' is '{backend}' but the {backend} package is not installed"):
-        config.check_settings(cfg, "cartpole")
+        config.check_settings(cfg)

@@ -3,7 +3,8 @@
 Each differs from PRO-RL only in the parts it swaps (DESIGN.md): the training env is the exact
 simulator instead of the surrogate, the reward is the task's (scaled to unit range) instead of
 the reliability, and EPOpt selects the episodes an update trains on. The loop, the networks,
-the hyperparameters and the validation are :mod:`.ppo`'s and :mod:`.run`'s.
+the hyperparameters and the validation are :mod:`.ppo`'s and :mod:`.run`'s; ``recipes/baseline.py``
+composes them.
 
 - ``nominal``: φ fixed at Φ's mean, no noise; what most users train on.
 - ``dr``: domain randomization, φ ~ Φ at every episode, observation and control noise on.
@@ -12,10 +13,6 @@ the hyperparameters and the validation are :mod:`.ppo`'s and :mod:`.run`'s.
 """
 from __future__ import annotations
 
-import logging
-import time
-from pathlib import Path
-
 from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
 
@@ -23,10 +20,7 @@ from torchrl_prorl import ProbabilisticEnv
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.training import worst_episodes
 
-from .ppo import train_ppo, training_frames
-from .run import Stopwatch, finish_run, start_run
-
-log = logging.getLogger("baselines")
+from .ppo import Selection
 
 
 def make_exact_env(cfg: DictConfig, task: Task, device) -> TransformedEnv:
@@ -43,19 +37,14 @@ def make_exact_env(cfg: DictConfig, task: Task, device) -> TransformedEnv:
     return TransformedEnv(env, transforms)
 
 
-def run_baseline(cfg: DictConfig, run_dir: Path, recipe_task: str) -> dict[str, float]:
-    """Runs one PPO baseline for ``recipe_task`` in ``run_dir``; returns the final metrics."""
-    task, device = start_run(cfg, run_dir, recipe_task)
-    t_start, clock = time.perf_counter(), Stopwatch()
-    log.info("PPO '%s' on the exact env, %d real-simulator frames", cfg.method, cfg.collector.total_frames)
-    train_env = make_exact_env(cfg, task, device)
+def epopt_selection(cfg: DictConfig) -> Selection | None:
+    """EPOpt's episode selection for :func:`~prorl_recipes.ppo.train_ppo` (``None``: the other
+    methods train on every episode): the worst ``epopt.epsilon`` by return, after
+    ``epopt.warmup`` iterations on all of them."""
+    if cfg.method != "epopt":
+        return None
 
-    def epopt(batch, iteration):
+    def select(batch, iteration):
         return None if iteration < cfg.epopt.warmup else worst_episodes(batch, cfg.epopt.epsilon)
 
-    select = epopt if cfg.method == "epopt" else None
-    actor = train_ppo(cfg, task, train_env, run_dir, device, name=cfg.method, clock=clock, select=select)
-    if actor is None:
-        return {}
-    frames = float(training_frames(cfg))  # every training frame is a real-simulator transition
-    return finish_run(cfg, task, actor, run_dir, t_start, {"transitions/training": frames, "train/frames": frames}, clock)
+    return select

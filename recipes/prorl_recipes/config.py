@@ -1,10 +1,12 @@
-"""The recipes' config schemas: dataclasses in Hydra's ConfigStore, each field with its rule.
+"""The recipes' config schemas: dataclasses in Hydra's ConfigStore, each field with its default and rule.
 
 OmegaConf checks every value's type and refuses a key the schema lacks when Hydra composes the
-config, before the recipe starts; the YAML files beside the recipes only set values.
-:func:`check_settings` then checks each field's range (the rule its schema field declares) and
-the rules that tie settings together, before any data is drawn. This module imports neither
-torch nor the library, so that a recipe refuses a bad setting within a couple of seconds.
+config, before the recipe starts; the YAML files under ``recipes/conf/`` hold only the values that
+differ from these defaults. :func:`check_settings` then checks each field's range (the rule its
+schema field declares) and the rules of :data:`CROSS_RULES`, which tie settings together, before
+any data is drawn. This module imports neither torch nor the library, so that a recipe refuses a
+bad setting within a couple of seconds; the task names come from the library's registry file,
+read without importing the package.
 """
 from __future__ import annotations
 
@@ -12,17 +14,29 @@ import functools
 import importlib.util
 import math
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any, Callable, Optional
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 Rule = tuple[Callable[[Any], bool], str]  # (the test a value passes, what it allows, in words)
 
-# The choices of the library's tables (torchrl_prorl's TASKS, SOURCES, ...), named here so that
-# a bad setting fails before torch and torchrl are imported; tests/test_recipe_config.py holds
-# each to its table.
-TASKS = ("acrobot", "cartpole", "pendulum")
+
+def _registered_tasks() -> tuple[str, ...]:
+    """The task names of ``torchrl_prorl/tasks/registry.py``, read without importing torch."""
+    package = importlib.util.find_spec("torchrl_prorl")  # finds, does not import, the package
+    path = Path(package.origin).parent / "tasks" / "registry.py"
+    spec = importlib.util.spec_from_file_location("_torchrl_prorl_task_registry", path)
+    registry = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(registry)
+    return tuple(sorted(registry.TASK_PATHS))
+
+
+# The choices of the library's tables (torchrl_prorl's SOURCES, POLICIES, ...), named here so
+# that a bad setting fails before torch and torchrl are imported; tests/test_recipe_config.py
+# holds each to its table. The tasks are the registry's own.
+TASKS = _registered_tasks()
 SOURCES = ("lhs", "random")
 SURROGATE_ACTIVATIONS = ("elu", "tanh", "relu", "silu")
 SCHEDULES = ("constant", "cosine")
@@ -63,9 +77,13 @@ _FINITE: Rule = (lambda v: math.isfinite(v)), "finite"
 _WIDTHS: Rule = (lambda v: len(v) >= 1 and all(w >= 1 for w in v)), "a non-empty list of layer widths >= 1"
 
 
-def setting(rule: Rule | None = None) -> Any:
-    """A schema field: its value comes from the YAML, and satisfies ``rule`` unless null."""
-    return field(default=MISSING, metadata={"rule": rule} if rule else {})
+def setting(default: Any, rule: Rule | None = None) -> Any:
+    """A schema field: ``default`` unless the YAML or the command line sets it; its value
+    satisfies ``rule`` unless null."""
+    metadata = {"rule": rule} if rule else {}
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=metadata)
+    return field(default=default, metadata=metadata)
 
 
 def block(schema: type) -> Any:
@@ -78,161 +96,175 @@ def block(schema: type) -> Any:
 
 @dataclass
 class DataConfig:
-    n: int = setting(_at_least(3))  # real-simulator transitions
-    source: str = setting(_one_of(SOURCES))
+    n: int = setting(20000, _at_least(3))  # real-simulator transitions of the Latin hypercube
+    source: str = setting("lhs", _one_of(SOURCES))  # random: random-policy rollouts, the paper's contrast
 
 
 @dataclass
 class SurrogateConfig:
-    hidden: list[int] = setting(_WIDTHS)
-    activation: str = setting(_one_of(SURROGATE_ACTIVATIONS))
-    epochs: int = setting(_at_least(1))
-    batch_size: int = setting(_at_least(1))
-    lr: float = setting(_above(0))
-    weight_decay: float = setting(_at_least(0))
-    schedule: str = setting(_one_of(SCHEDULES))
-    holdout: float = setting(((lambda v: 0 < v < 1), "in (0, 1)"))
+    """The surrogate's training. The paper's: epochs 50, batch_size 32, lr 1e-3, weight_decay
+    1e-4, schedule constant."""
+
+    hidden: list[int] = setting([32, 32], _WIDTHS)
+    activation: str = setting("elu", _one_of(SURROGATE_ACTIVATIONS))
+    epochs: int = setting(600, _at_least(1))
+    batch_size: int = setting(512, _at_least(1))
+    lr: float = setting(3.0e-3, _above(0))
+    weight_decay: float = setting(0.0, _at_least(0))
+    schedule: str = setting("cosine", _one_of(SCHEDULES))
+    holdout: float = setting(0.1, ((lambda v: 0 < v < 1), "in (0, 1)"))
 
 
 @dataclass
 class EnvConfig:
-    num_envs: int = setting(_at_least(1))
-    max_steps: int = setting(_at_least(1))
+    num_envs: int = setting(128, _at_least(1))  # envs stepped in parallel
+    max_steps: int = setting(200, _at_least(1))  # training episodes' step limit, >= the task's horizon
 
 
 @dataclass
 class SurrogateEnvConfig(EnvConfig):
-    num_realizations: int = setting(_at_least(1))
-    hold_realizations: bool = setting()
-    realization_spread: Optional[float] = setting(((lambda v: math.isfinite(v) and v >= 0), "null or finite and >= 0"))
+    num_realizations: int = setting(16, _at_least(1))  # K, realizations of Φ per step
+    hold_realizations: bool = setting(False)  # true: K realizations fixed per episode (false: fresh each step, Eq. 6)
+    # null: the K realizations from all of Φ (Eq. 6); s: around the episode's φ, s·σ
+    realization_spread: Optional[float] = setting(None, ((lambda v: math.isfinite(v) and v >= 0), "null or finite and >= 0"))
 
 
 @dataclass
 class ProRLEnvConfig(SurrogateEnvConfig):
-    simulator: str = setting(_one_of(SIMULATORS))  # what PPO steps: the surrogate, or the exact physics
+    simulator: str = setting("surrogate", _one_of(SIMULATORS))  # what PPO steps: the surrogate, or the exact physics
 
 
 @dataclass
 class ReliabilityConfig:
-    threshold: float = setting(_FINITE)
-    estimator: str = setting(_one_of(ESTIMATORS))
-    next_state: str = setting(_one_of(NEXT_STATE_RULES))
-    bandwidth: str = setting(_one_of(BANDWIDTH_RULES))
-    shaping: float = setting(_FINITE)
-    weight: float = setting(_FINITE)
+    threshold: float = setting(0.0, _FINITE)  # r_threshold: the step is reliable where r_t >= this
+    estimator: str = setting("empirical", _one_of(ESTIMATORS))
+    next_state: str = setting("env", _one_of(NEXT_STATE_RULES))  # mode is the paper's; env: the episode's own φ
+    bandwidth: str = setting("scott", _one_of(BANDWIDTH_RULES))
+    shaping: float = setting(0.0, _FINITE)  # weight of the normalised task reward added (0 = the paper)
+    weight: float = setting(1.0, _FINITE)  # of the reliability in the reward (0 with shaping 1: the task reward)
 
 
 @dataclass
 class NetworkConfig:
-    hidden: list[int] = setting(_WIDTHS)
-    activation: str = setting(_one_of(ACTIVATIONS))
-    shared: bool = setting()
+    hidden: list[int] = setting([64, 64], _WIDTHS)
+    activation: str = setting("tanh", _one_of(ACTIVATIONS))
+    shared: bool = setting(False)  # one trunk for actor and critic
 
 
 @dataclass
 class PPONetworkConfig(NetworkConfig):
-    critic_params: bool = setting()
+    critic_params: bool = setting(False)  # the critic also reads the episode's true φ (asymmetric actor-critic)
 
 
 @dataclass
 class PolicyConfig:
-    kind: str = setting(_one_of(POLICIES))
-    window: int = setting(_at_least(1))
+    kind: str = setting("mlp", _one_of(POLICIES))  # recipes/conf/policy/: mlp | history | recurrent | osi
+    window: int = setting(8, _at_least(1))  # H, past steps kept (history, osi)
 
 
 @dataclass
 class PPOCollectorConfig:
-    frames_per_batch: int = setting(_at_least(1))
-    reset_each_batch: bool = setting()
-    stagger: bool = setting()
-    total_frames: int = setting(_at_least(1))
+    frames_per_batch: int = setting(3200, _at_least(1))  # num_envs x the steps of each env per batch
+    reset_each_batch: bool = setting(False)  # true: every batch starts new episodes (EPOpt ranks whole ones)
+    stagger: bool = setting(False)  # the first episodes end at random steps (training.staggered_reset)
+    total_frames: int = setting(960000, _at_least(1))
 
 
 @dataclass
 class PPOLossConfig:
-    gamma: float = setting(_within(0, 1, open_low=True))
-    gae_lambda: float = setting(_within(0, 1))
-    clip_epsilon: float = setting(_above(0))
-    ppo_epochs: int = setting(_at_least(1))
-    advantage_each_epoch: bool = setting()
-    mini_batch_size: int = setting(_at_least(1))
-    entropy_coeff: float = setting(_at_least(0))
-    critic_coeff: float = setting(_at_least(0))
-    loss_critic_type: str = setting(_one_of(LOSSES))
+    gamma: float = setting(0.99, _within(0, 1, open_low=True))
+    gae_lambda: float = setting(0.95, _within(0, 1))
+    clip_epsilon: float = setting(0.2, _above(0))
+    ppo_epochs: int = setting(10, _at_least(1))
+    advantage_each_epoch: bool = setting(True)  # GAE again with the updated critic before each epoch
+    mini_batch_size: int = setting(400, _at_least(1))
+    entropy_coeff: float = setting(0.01, _at_least(0))
+    critic_coeff: float = setting(0.5, _at_least(0))
+    loss_critic_type: str = setting("smooth_l1", _one_of(LOSSES))
 
 
 @dataclass
 class PPOOptimConfig:
-    lr: float = setting(_above(0))
-    anneal_lr: bool = setting()
-    max_grad_norm: float = setting(_above(0))
+    lr: float = setting(3.0e-4, _above(0))
+    anneal_lr: bool = setting(True)
+    max_grad_norm: float = setting(0.5, _above(0))
 
 
 @dataclass
 class CheckpointConfig:
-    every: int = setting(_at_least(1))
-    stop_after: int = setting(_at_least(0))
+    every: int = setting(5, _at_least(1))  # iterations between checkpoints
+    stop_after: int = setting(0, _at_least(0))  # >0: stop after this many iterations of this invocation
 
 
 @dataclass
 class EvaluationConfig:
-    every: int = setting(_at_least(1))
-    episodes: int = setting(_at_least(1))
-    final_episodes: int = setting(_at_least(1))
-    gym_episodes: int = setting(_at_least(0))
-    map_size: int = setting(_at_least(2))
-    map_episodes_per_cell: int = setting(_at_least(1))
+    """How every recipe validates its controller on the exact simulator and on gymnasium."""
+
+    every: int = setting(10, _at_least(1))  # iterations between evaluations on the exact env
+    episodes: int = setting(100, _at_least(1))
+    final_episodes: int = setting(1000, _at_least(1))
+    gym_episodes: int = setting(100, _at_least(0))
+    map_size: int = setting(21, _at_least(2))
+    map_episodes_per_cell: int = setting(4, _at_least(1))
 
 
 @dataclass
 class LoggerConfig:
-    backend: str = setting(_one_of(LOGGERS))
-    exp_name: str = setting()
+    backend: str = setting("csv", _one_of(LOGGERS))
+    exp_name: str = setting("")
 
 
 @dataclass
 class EpoptConfig:
-    epsilon: float = setting(_within(0, 1, open_low=True))
-    warmup: int = setting(_at_least(0))
+    epsilon: float = setting(0.1, _within(0, 1, open_low=True))  # the fraction of each batch's episodes an update uses
+    warmup: int = setting(2, _at_least(0))  # iterations that use every episode first
+
+
+@dataclass
+class SACEnvConfig(SurrogateEnvConfig):
+    num_envs: int = setting(8, _at_least(1))
+    num_realizations: int = setting(64, _at_least(1))
 
 
 @dataclass
 class SACNetworkConfig(NetworkConfig):
-    shared: bool = setting(((lambda v: not v), "false (SAC's actor and Q networks read different inputs)"))
+    hidden: list[int] = setting([128, 128], _WIDTHS)
+    activation: str = setting("relu", _one_of(ACTIVATIONS))
+    shared: bool = setting(False, ((lambda v: not v), "false (SAC's actor and Q networks read different inputs)"))
 
 
 @dataclass
 class SACCollectorConfig:
-    frames_per_batch: int = setting(_at_least(1))
-    total_frames: int = setting(_at_least(1))
-    init_random_frames: int = setting(_at_least(0))
+    frames_per_batch: int = setting(400, _at_least(1))
+    total_frames: int = setting(32000, _at_least(1))
+    init_random_frames: int = setting(2000, _at_least(0))  # uniform random actions before the first update
 
 
 @dataclass
 class BufferConfig:
-    size: int = setting(_at_least(1))
+    size: int = setting(100000, _at_least(1))  # transitions kept (LazyTensorStorage)
 
 
 @dataclass
 class SACLossConfig:
-    gamma: float = setting(_within(0, 1, open_low=True))
-    num_qvalue_nets: int = setting(_at_least(1))
-    loss_function: str = setting(_one_of(LOSSES))
-    alpha_init: float = setting(_above(0))
-    fixed_alpha: bool = setting()
-    target_entropy: float = setting(_FINITE)
+    gamma: float = setting(0.99, _within(0, 1, open_low=True))
+    num_qvalue_nets: int = setting(2, _at_least(1))
+    loss_function: str = setting("l2", _one_of(LOSSES))
+    alpha_init: float = setting(0.1, _above(0))  # the entropy temperature at the start
+    fixed_alpha: bool = setting(False)  # true: keep alpha_init; false: tune it to target_entropy
+    target_entropy: float = setting(-1.0, _FINITE)  # -(action dim)
 
 
 @dataclass
 class SACOptimConfig:
-    lr: float = setting(_above(0))
-    batch_size: int = setting(_at_least(1))
-    updates_per_batch: int = setting(_at_least(1))
+    lr: float = setting(1.0e-3, _above(0))
+    batch_size: int = setting(256, _at_least(1))
+    updates_per_batch: int = setting(400, _at_least(1))  # gradient steps per collected batch
 
 
 @dataclass
 class TargetUpdateConfig:
-    tau: float = setting(_within(0, 1, open_low=True))
+    tau: float = setting(0.005, _within(0, 1, open_low=True))  # SoftUpdate: target <- (1 - tau) target + tau online
 
 
 # -- the recipes ----------------------------------------------------------------------------
@@ -242,23 +274,23 @@ class TargetUpdateConfig:
 class RunConfig:
     """What every recipe run has: its task, seed, threads and run-directory policy."""
 
-    task: str = setting(_one_of(TASKS))
-    seed: int = setting(_at_least(0))
-    threads: int = setting(_at_least(1))
-    overwrite: bool = setting()
+    task: str = setting("cartpole", _one_of(TASKS))  # set by the task group (task=<name>)
+    seed: int = setting(0, _at_least(0))
+    threads: int = setting(2, _at_least(1))  # torch intra-op threads
+    overwrite: bool = setting(False)  # allow reusing an output directory that holds another run
     evaluation: EvaluationConfig = block(EvaluationConfig)
 
 
 @dataclass
 class TrainConfig(RunConfig):
-    device: str = setting()
-    resume: bool = setting()
+    device: str = setting("cpu")  # "cuda" moves the networks, the losses and any surrogate to the GPU
+    resume: bool = setting(False)  # continue the run in the output directory from its checkpoint
     logger: LoggerConfig = block(LoggerConfig)
 
 
 @dataclass
 class PPOConfig(TrainConfig):
-    compile: bool = setting()
+    compile: bool = setting(False)  # the PPO losses through torch.compile (needs a C++ compiler)
     env: EnvConfig = block(EnvConfig)
     policy: PolicyConfig = block(PolicyConfig)
     network: PPONetworkConfig = block(PPONetworkConfig)
@@ -278,22 +310,23 @@ class ProRLConfig(PPOConfig):
 
 @dataclass
 class BaselineConfig(PPOConfig):
-    method: str = setting(_one_of(METHODS))
+    method: str = setting("dr", _one_of(METHODS))  # set by the method group (method=<name>)
     epopt: EpoptConfig = block(EpoptConfig)
 
 
 @dataclass
 class ReferenceConfig(RunConfig):
-    controller: str = setting(_one_of(CONTROLLERS))
-    oracle: bool = setting()
+    controller: str = setting("lqr", _one_of(CONTROLLERS))
+    oracle: bool = setting(False)  # true: the controller reads every episode's true φ (not on gymnasium)
 
 
 @dataclass
 class SACConfig(TrainConfig):
-    resume: bool = setting(((lambda v: not v), "false (the SAC recipe keeps no checkpoint and does not support resume)"))
+    threads: int = setting(1, _at_least(1))
+    resume: bool = setting(False, ((lambda v: not v), "false (the SAC recipe keeps no checkpoint and does not support resume)"))
     data: DataConfig = block(DataConfig)
     surrogate: SurrogateConfig = block(SurrogateConfig)
-    env: SurrogateEnvConfig = block(SurrogateEnvConfig)
+    env: SACEnvConfig = block(SACEnvConfig)
     reliability: ReliabilityConfig = block(ReliabilityConfig)
     network: SACNetworkConfig = block(SACNetworkConfig)
     collector: SACCollectorConfig = block(SACCollectorConfig)
@@ -312,6 +345,8 @@ SCHEMAS = {
 }
 for _name, _schema in SCHEMAS.items():
     ConfigStore.instance().store(name=_name, node=_schema)
+for _task in TASKS:  # the task group: ``task=<name>`` picks a registered task (recipes/conf/README.md)
+    ConfigStore.instance().store(group="task", name=_task, node={"task": _task}, package="_global_")
 
 
 # -- the checks -----------------------------------------------------------------------------
@@ -333,110 +368,184 @@ def _check_fields(cfg: DictConfig, prefix: str = "") -> None:
                 raise ValueError(f"config {name!r} must be {text}, got {value!r}")
 
 
-def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
-    """Raises at start, before any data is drawn, for a setting that makes no valid run.
+#: The rules that tie settings together, each a small function of the config that returns what
+#: is wrong (``None`` where the config passes, or lacks the settings it ties).
+CROSS_RULES: list[Callable[[DictConfig], Optional[str]]] = []
 
-    Each key must be a field of the config's schema and each value must satisfy the field's
-    rule; the settings must agree with each other (whole batches, whole episodes where each
-    batch starts new ones, minibatches within a batch, a final validation distinct from the
-    periodic one), with the machine (an installed logger, an available device, a working
-    ``torch.compile`` where ``compile`` is true) and with the recipe: ``recipe_task`` is the
-    task its settings are for (``None``: any task).
-    """
-    _check_fields(cfg)
-    if recipe_task is not None and cfg.task != recipe_task:
-        raise ValueError(
-            f"task={cfg.task!r} given to the {recipe_task} recipe, whose settings (threshold, "
-            f"PPO, network) are {recipe_task}'s: run the {cfg.task} recipe instead"
+
+def cross_rule(rule: Callable[[DictConfig], Optional[str]]) -> Callable[[DictConfig], Optional[str]]:
+    """Adds ``rule`` to :data:`CROSS_RULES`."""
+    CROSS_RULES.append(rule)
+    return rule
+
+
+def _get(cfg: DictConfig, key: str) -> Any:
+    return OmegaConf.select(cfg, key)
+
+
+@cross_rule
+def whole_steps_a_batch(cfg: DictConfig) -> Optional[str]:
+    batch, envs = _get(cfg, "collector.frames_per_batch"), _get(cfg, "env.num_envs")
+    if batch is not None and batch % envs:
+        return (
+            f"config 'collector.frames_per_batch' must be a multiple of 'env.num_envs' ({envs}): "
+            f"every env steps frames_per_batch / num_envs times a batch, got {batch}"
         )
-    collector = cfg.get("collector")
-    if collector is not None and collector.frames_per_batch % cfg.env.num_envs:
-        raise ValueError(
-            f"config 'collector.frames_per_batch' must be a multiple of 'env.num_envs' "
-            f"({cfg.env.num_envs}): every env steps frames_per_batch / num_envs times a batch, "
-            f"got {collector.frames_per_batch}"
-        )
-    episode = cfg.env.num_envs * cfg.env.max_steps if "env" in cfg else 0
-    if collector is not None and collector.get("reset_each_batch") and collector.frames_per_batch % episode:
-        raise ValueError(
+    return None
+
+
+@cross_rule
+def whole_episodes_a_batch(cfg: DictConfig) -> Optional[str]:
+    batch = _get(cfg, "collector.frames_per_batch")
+    if not _get(cfg, "collector.reset_each_batch"):
+        return None
+    episode = cfg.env.num_envs * cfg.env.max_steps
+    if batch % episode:
+        return (
             f"config 'collector.frames_per_batch' must be a multiple of 'env.num_envs' x "
             f"'env.max_steps' ({episode}) with 'collector.reset_each_batch' true: every batch "
-            f"starts new episodes, which must have the steps to end, got {collector.frames_per_batch}"
+            f"starts new episodes, which must have the steps to end, got {batch}"
         )
-    if collector is not None and collector.get("reset_each_batch") and collector.get("stagger"):
-        raise ValueError(
+    return None
+
+
+@cross_rule
+def stagger_needs_running_episodes(cfg: DictConfig) -> Optional[str]:
+    if _get(cfg, "collector.reset_each_batch") and _get(cfg, "collector.stagger"):
+        return (
             "config 'collector.stagger' spreads episodes that run on across batches over the "
             "horizon: it needs 'collector.reset_each_batch' false, got true (every batch starts "
             "whole new episodes)"
         )
-    if OmegaConf.select(cfg, "env.realization_spread") is not None and cfg.env.hold_realizations:
-        raise ValueError(
+    return None
+
+
+@cross_rule
+def spread_needs_fresh_realizations(cfg: DictConfig) -> Optional[str]:
+    if _get(cfg, "env.realization_spread") is not None and _get(cfg, "env.hold_realizations"):
+        return (
             "config 'env.realization_spread' draws the realizations around the episode's φ at "
             "every step: it needs 'env.hold_realizations' false, got true "
             "(env.realization_spread=null holds K realizations from all of Φ)"
         )
-    if collector is not None and collector.total_frames % collector.frames_per_batch:
-        raise ValueError(
+    return None
+
+
+@cross_rule
+def whole_batches(cfg: DictConfig) -> Optional[str]:
+    total, batch = _get(cfg, "collector.total_frames"), _get(cfg, "collector.frames_per_batch")
+    if total is not None and total % batch:
+        return (
             f"config 'collector.total_frames' must be a multiple of 'collector.frames_per_batch' "
-            f"({collector.frames_per_batch}): a run collects whole batches, "
-            f"got {collector.total_frames}"
+            f"({batch}): a run collects whole batches, got {total}"
         )
-    mini = OmegaConf.select(cfg, "loss.mini_batch_size")
-    if mini is not None and mini > collector.frames_per_batch:
-        raise ValueError(
-            f"config 'loss.mini_batch_size' must be <= 'collector.frames_per_batch' "
-            f"({collector.frames_per_batch}), got {mini}"
-        )
-    steps = collector.frames_per_batch // cfg.env.num_envs if collector is not None else 0
-    if OmegaConf.select(cfg, "policy.kind") == "recurrent" and mini % steps:
-        raise ValueError(
+    return None
+
+
+@cross_rule
+def minibatch_within_batch(cfg: DictConfig) -> Optional[str]:
+    mini, batch = _get(cfg, "loss.mini_batch_size"), _get(cfg, "collector.frames_per_batch")
+    if mini is not None and mini > batch:
+        return f"config 'loss.mini_batch_size' must be <= 'collector.frames_per_batch' ({batch}), got {mini}"
+    return None
+
+
+@cross_rule
+def recurrent_minibatch_of_whole_rows(cfg: DictConfig) -> Optional[str]:
+    if _get(cfg, "policy.kind") != "recurrent":
+        return None
+    mini, steps = cfg.loss.mini_batch_size, cfg.collector.frames_per_batch // cfg.env.num_envs
+    if mini % steps:
+        return (
             f"config 'loss.mini_batch_size' must be a multiple of the steps of a batch "
             f"(frames_per_batch / num_envs = {steps}) with policy.kind recurrent: its "
             f"minibatches are whole env rows, got {mini}"
         )
-    network = cfg.get("network")
-    if network is not None and network.get("shared"):
-        kind = OmegaConf.select(cfg, "policy.kind")
-        needs = None
-        if network.get("critic_params"):
-            needs = "'network.critic_params' true"
-        elif kind in SEPARATE_NETWORK_POLICIES:
-            needs = f"policy.kind {kind}"
-        if needs is not None:
-            raise ValueError(
-                f"config 'network.shared' true shares one trunk between actor and critic, but "
-                f"{needs} needs separate networks: set network.shared=false"
-            )
+    return None
+
+
+@cross_rule
+def shared_trunk_needs_one_input(cfg: DictConfig) -> Optional[str]:
+    if not _get(cfg, "network.shared"):
+        return None
+    kind = _get(cfg, "policy.kind")
+    if _get(cfg, "network.critic_params"):
+        needs = "'network.critic_params' true"
+    elif kind in SEPARATE_NETWORK_POLICIES:
+        needs = f"policy.kind {kind}"
+    else:
+        return None
+    return (
+        f"config 'network.shared' true shares one trunk between actor and critic, but "
+        f"{needs} needs separate networks: set network.shared=false"
+    )
+
+
+@cross_rule
+def final_check_distinct(cfg: DictConfig) -> Optional[str]:
     evaluation = cfg.evaluation
     if evaluation.final_episodes == evaluation.episodes:
-        raise ValueError(
+        return (
             f"config 'evaluation.final_episodes' must differ from 'evaluation.episodes' "
             f"({evaluation.episodes}): both name a static check, got {evaluation.final_episodes}"
         )
-    backend = OmegaConf.select(cfg, "logger.backend")
+    return None
+
+
+@cross_rule
+def logger_installed(cfg: DictConfig) -> Optional[str]:
+    backend = _get(cfg, "logger.backend")
     if backend in ("tensorboard", "wandb") and importlib.util.find_spec(backend) is None:
-        raise ValueError(
+        return (
             f"config 'logger.backend' is {backend!r} but the {backend} package is not installed: "
             f"pip install -e \".[{backend}]\""
         )
-    if "device" in cfg and cfg.device != "cpu":
-        import torch  # here only: the checks of a CPU run load no torch, and fail within a second
+    return None
 
-        try:
-            device = torch.device(cfg.device)
-        except RuntimeError as err:
-            raise ValueError(f"config 'device' must be a torch device, got {cfg.device!r}") from err
-        if device.type == "cuda" and not torch.cuda.is_available():
-            raise ValueError(
-                f"config 'device' is {cfg.device!r} but this machine has no CUDA device"
-            )
-    if cfg.get("compile"):  # last: it loads torch and compiles, a bad setting above fails first
-        problem = _compile_problem(cfg.get("device", "cpu"))
+
+@cross_rule
+def device_available(cfg: DictConfig) -> Optional[str]:
+    if _get(cfg, "device") in (None, "cpu"):
+        return None
+    import torch  # here only: the checks of a CPU run load no torch, and fail within a second
+
+    try:
+        device = torch.device(cfg.device)
+    except RuntimeError:
+        return f"config 'device' must be a torch device, got {cfg.device!r}"
+    if device.type == "cuda" and not torch.cuda.is_available():
+        return f"config 'device' is {cfg.device!r} but this machine has no CUDA device"
+    return None
+
+
+@cross_rule
+def compile_works(cfg: DictConfig) -> Optional[str]:  # last: it loads torch and compiles
+    if not _get(cfg, "compile"):
+        return None
+    problem = _compile_problem(cfg.get("device", "cpu"))
+    if problem is not None:
+        return (
+            f"config 'compile' is true but torch.compile fails on this machine ({problem}); "
+            f"on CPU it needs a C++ compiler: set compile=false"
+        )
+    return None
+
+
+def check_settings(cfg: DictConfig) -> None:
+    """Raises at start, before any data is drawn, for a setting that makes no valid run.
+
+    Each key must be a field of the config's schema and each value must satisfy the field's
+    rule; then every rule of :data:`CROSS_RULES` must pass: the settings agree with each other
+    (whole batches, whole episodes where each batch starts new ones, minibatches within a
+    batch, a final validation distinct from the periodic one) and with the machine (an
+    installed logger, an available device, a working ``torch.compile`` where ``compile`` is
+    true). The recipes' entry points call it once, before torch is imported.
+    """
+    _check_fields(cfg)
+    for rule in CROSS_RULES:
+        problem = rule(cfg)
         if problem is not None:
-            raise ValueError(
-                f"config 'compile' is true but torch.compile fails on this machine ({problem}); "
-                f"on CPU it needs a C++ compiler: set compile=false"
-            )
+            raise ValueError(problem)
 
 
 @functools.lru_cache(maxsize=None)

@@ -67,6 +67,12 @@ def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
     )
 
 
+def make_models(cfg: DictConfig, task: Task, device) -> tuple[torch.nn.Module, torch.nn.Module]:
+    """The actor and the critic of the config's policy kind and network, on ``device``."""
+    actor, critic = make_actor_critic(task, **network_settings(cfg))
+    return actor.to(device), critic.to(device)
+
+
 Selection = Callable[[TensorDictBase, int], "torch.Tensor | None"]
 
 
@@ -74,6 +80,7 @@ def train_ppo(
     cfg: DictConfig,
     task: Task,
     train_env: TransformedEnv,
+    models: tuple[torch.nn.Module, torch.nn.Module],
     run_dir: Path,
     device: torch.device,
     *,
@@ -81,7 +88,7 @@ def train_ppo(
     clock: Stopwatch,
     select: Selection | None = None,
 ):
-    """PPO on ``train_env``, with evaluations, logging and atomic checkpoints in ``run_dir``.
+    """PPO of ``models`` (:func:`make_models`' actor and critic) on ``train_env``, with evaluations, logging and atomic checkpoints in ``run_dir``.
 
     Each iteration collects ``frames_per_batch / num_envs`` steps of every env with
     :func:`~torchrl_prorl.training.collect`; episodes run on across batches unless
@@ -95,8 +102,7 @@ def train_ppo(
     goes to ``clock`` under ``collect``, ``update`` and ``evaluation``. Returns the trained
     actor, or ``None`` when ``checkpoint.stop_after`` stopped the run early.
     """
-    actor, critic = make_actor_critic(task, **network_settings(cfg))
-    actor, critic = actor.to(device), critic.to(device)
+    actor, critic = models
     generators = env_generators(train_env)  # the env's draws, kept in every checkpoint
     needs = policy_transforms(actor)
     if needs is not None:

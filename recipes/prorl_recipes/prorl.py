@@ -1,15 +1,11 @@
-"""The PRO-RL recipe: LHS data → surrogate → PPO on the reliability reward → validation.
+"""The PRO-RL recipe's stages: the LHS data, the surrogate and the training env.
 
-``recipes/prorl/cartpole.py`` and ``pendulum.py`` are its Hydra entry points;
-``recipes/prorl/config_<task>.yaml`` sets PRO-RL's own values and composes ``ppo/<task>.yaml``,
-the PPO settings the baselines share. The training loop is :mod:`.ppo`'s; the stages of data and
-surrogate are shared with the SAC recipe.
+``recipes/prorl.py`` composes them with :mod:`.ppo`'s loop; the stages of data and surrogate
+are shared with the SAC recipe (``recipes/sac.py``).
 """
 from __future__ import annotations
 
 import json
-import logging
-import time
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -19,11 +15,6 @@ from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv
 from torchrl_prorl.data import SOURCES, load_buffer
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.transforms import RewardShaping
-
-from .ppo import train_ppo, training_frames
-from .run import Stopwatch, finish_run, start_run
-
-log = logging.getLogger("prorl")
 
 
 # -- the pipeline's parts -------------------------------------------------------------------
@@ -89,38 +80,3 @@ def make_train_env(cfg: DictConfig, task, model: DynamicsModel | None, device) -
         )
     transforms += [StepCounter(cfg.env.max_steps), RewardSum()]
     return TransformedEnv(env, Compose(*transforms))
-
-
-def run_prorl(cfg: DictConfig, run_dir: Path, recipe_task: str) -> dict[str, float]:
-    """Runs the whole PRO-RL recipe for ``recipe_task`` in ``run_dir``; returns the final metrics."""
-    task, device = start_run(cfg, run_dir, recipe_task)
-    t_start, clock = time.perf_counter(), Stopwatch()
-    exact = cfg.env.simulator == "exact"
-    if exact:
-        # what the surrogate costs: the same PPO and reward on the exact physics, whose K
-        # realizations a step are real-simulator transitions too
-        log.info("stages 1-2 skipped: env.simulator=exact, PPO steps the exact physics")
-        model, surrogate_stats = None, {}
-    else:
-        log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
-        with clock("data"):
-            buffer = make_dataset(cfg, task, run_dir)
-        log.info("stage 2/4: surrogate training (%d epochs, batch %d)", cfg.surrogate.epochs, cfg.surrogate.batch_size)
-        with clock("fit"):
-            model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
-        log.info("surrogate held-out normalised RMSE: %s", {k.split("_", 1)[1]: round(v, 4) for k, v in surrogate_stats.items()})
-    log.info("stage 3/4: PPO on the %s, K=%d realizations per step", "exact simulator" if exact else "surrogate", cfg.env.num_realizations)
-    train_env = make_train_env(cfg, task, model, device)
-    actor = train_ppo(cfg, task, train_env, run_dir, device, name="PRO-RL", clock=clock)
-    if actor is None:
-        return {}
-    log.info("stage 4/4: validation")
-    frames = training_frames(cfg)
-    extra = {
-        **surrogate_stats,
-        "transitions/lhs": 0.0 if exact else float(cfg.data.n),
-        # the exact env steps every env's own state and K realizations
-        "transitions/training": float(frames * (1 + cfg.env.num_realizations)) if exact else float(cfg.data.n),
-        "train/frames": float(frames),
-    }
-    return finish_run(cfg, task, actor, run_dir, t_start, extra, clock)

@@ -36,8 +36,6 @@ from torchrl_prorl.evaluation import (
 from torchrl_prorl.policy import save_policy
 from torchrl_prorl.tasks import Task
 
-from .config import check_settings
-
 log = logging.getLogger("recipes")
 
 RUN_MARKERS = ("checkpoint.pt", "metrics.json", "policy.pt")
@@ -129,12 +127,11 @@ def hold_freed_memory() -> bool:
     return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX)) and bool(mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD))
 
 
-def start_run(cfg: DictConfig, run_dir: Path, recipe_task: str | None = None) -> tuple[Task, torch.device]:
-    """Checks the config and the run directory, locks and prepares it, saves the config, keeps
-    freed memory (:func:`hold_freed_memory`), seeds; returns the task and the device.
-    ``recipe_task`` is the task the recipe's settings are for (``None``: any task, as the
-    reference controllers)."""
-    check_settings(cfg, recipe_task)
+def start_run(cfg: DictConfig, run_dir: Path) -> tuple[Task, torch.device]:
+    """Checks the config against its task and the run directory, locks and prepares it, saves
+    the config, keeps freed memory (:func:`hold_freed_memory`), seeds; returns the task and the
+    device. The settings themselves were checked by :func:`~prorl_recipes.config.check_settings`
+    before torch was imported."""
     task = make_task(cfg.task)
     # training episodes may run on past the horizon (they then see where a slow drift ends);
     # shorter ones would never train the steps that validation scores

@@ -1,22 +1,20 @@
-"""SAC on the PRO-RL training env (``recipes/beyond_ppo/sac_pendulum.py`` is the entry point).
+"""SAC on the PRO-RL training env (``recipes/sac.py`` is the entry point).
 
 The paper's claim that the reliability reward can drive any optimizer, shown on Pendulum: the
 same LHS data, surrogate and ``SurrogateEnv + ReliabilityTransform (+ RewardShaping)`` env as
-``recipes/prorl/pendulum.py``, but TorchRL's off-policy ``SACLoss`` (twin Q networks, tuned
+``recipes/prorl.py``, but TorchRL's off-policy ``SACLoss`` (twin Q networks, tuned
 entropy temperature, ``SoftUpdate`` targets, a ``ReplayBuffer`` over a ``LazyTensorStorage``)
 in place of PPO. The actor is PRO-RL's TanhNormal actor, so the saved ``policy.pt`` is read by
 ``torchrl_prorl.load_policy`` and the validation is the PRO-RL recipe's, figure for figure.
 
-The stages come from :mod:`prorl_recipes.prorl`, the configuration checks, run directory and
-validation from :mod:`prorl_recipes.run`. Unlike the PRO-RL recipes this one keeps no checkpoint and
-cannot resume: ``resume=true`` is refused at start, and an output directory that holds another run is
-refused unless ``overwrite=true``. Settings: ``recipes/beyond_ppo/config_sac_pendulum.yaml``.
+The stages come from :mod:`prorl_recipes.prorl`, the run directory and validation from
+:mod:`prorl_recipes.run`. Unlike the PRO-RL recipe this one keeps no checkpoint and cannot
+resume: ``resume=true`` is refused at start, and an output directory that holds another run is
+refused unless ``overwrite=true``. Settings: ``recipes/conf/sac.yaml``.
 """
 from __future__ import annotations
 
 import json
-import logging
-import time
 from pathlib import Path
 from typing import Sequence
 
@@ -34,16 +32,13 @@ from torchrl_prorl.evaluation import run_episodes, summarize
 from torchrl_prorl.policy import make_actor_critic
 from torchrl_prorl.tasks import Task
 
-from .prorl import make_dataset, make_surrogate, make_train_env
-from .run import Stopwatch, finish_run, on_cpu, scalars, start_run
+from .run import on_cpu, scalars
 
 # what SACLoss reads: the replay buffer keeps only these (sampling cost grows with the keys)
 SAC_KEYS = (
     "observation", "action", *(("next", k) for k in ("observation", "reward", "done", "terminated"))
 )
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
-
-log = logging.getLogger("sac")
 
 
 class QValueNet(nn.Module):
@@ -88,30 +83,16 @@ def make_sac(cfg: DictConfig, task: Task, device) -> tuple[nn.Module, SACLoss, S
     return actor, loss, SoftUpdate(loss, tau=cfg.target_update.tau)
 
 
-def run_sac(cfg: DictConfig, run_dir: Path, task_name: str) -> dict[str, float]:
-    """Runs the whole recipe for ``task_name`` in ``run_dir``; returns the final metrics."""
-    task, device = start_run(cfg, run_dir, task_name)
-    t_start, clock = time.perf_counter(), Stopwatch()
-
-    log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
-    with clock("data"):
-        buffer = make_dataset(cfg, task, run_dir)
-    log.info(
-        "stage 2/4: surrogate training (%d epochs, batch %d)",
-        cfg.surrogate.epochs, cfg.surrogate.batch_size,
-    )
-    with clock("fit"):
-        model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
-
-    log.info(
-        "stage 3/4: SAC on the surrogate, K=%d realizations per step", cfg.env.num_realizations
-    )
-    actor, loss, target_update = make_sac(cfg, task, device)
+def train_sac(
+    cfg: DictConfig, task: Task, train_env, actor: nn.Module, loss: SACLoss, target_update: SoftUpdate,
+    run_dir: Path, device,
+) -> dict[str, float]:
+    """SAC on ``train_env``: a ``Collector`` of ``actor``, a replay buffer, ``optim.updates_per_batch``
+    updates of ``loss`` a batch, evaluations and logging; returns the frames and updates done."""
     optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.optim.lr, foreach=True)  # = the per-tensor loop, faster
     replay = ReplayBuffer(
         storage=LazyTensorStorage(cfg.buffer.size, device=device), batch_size=cfg.optim.batch_size
     )
-    train_env = make_train_env(cfg, task, model, device)
     collector = Collector(
         train_env,
         actor,
@@ -169,11 +150,4 @@ def run_sac(cfg: DictConfig, run_dir: Path, task_name: str) -> dict[str, float]:
     pbar.close()
     collector.shutdown()
     torch.set_num_threads(cfg.threads)
-    log.info("stage 4/4: validation")
-    extra = {
-        **surrogate_stats,
-        "transitions/lhs": float(cfg.data.n),
-        "train/frames": float(frames),
-        "train/updates": float(updates),
-    }
-    return finish_run(cfg, task, actor, run_dir, t_start, extra, clock)
+    return {"train/frames": float(frames), "train/updates": float(updates)}

@@ -1,11 +1,34 @@
 """Tasks: the analytic side of each problem and its exact batched physics."""
+from __future__ import annotations
+
+import importlib
+from typing import Iterator, Mapping
+
 from torchrl_prorl.tasks.acrobot import Acrobot
 from torchrl_prorl.tasks.base import Task, angle_normalize, stack_columns
 from torchrl_prorl.tasks.cartpole import CartPole
 from torchrl_prorl.tasks.pendulum import Pendulum
+from torchrl_prorl.tasks.registry import TASK_PATHS
 
-#: The registered tasks by name, as :func:`make_task` and the recipes' ``task=`` look them up.
-TASKS = {"cartpole": CartPole, "pendulum": Pendulum, "acrobot": Acrobot}
+
+class _Registry(Mapping[str, type[Task]]):
+    """The task classes of :data:`~torchrl_prorl.tasks.registry.TASK_PATHS` by name, each
+    imported when it is first looked up."""
+
+    def __getitem__(self, name: str) -> type[Task]:
+        module, cls = TASK_PATHS[name].split(":")
+        return getattr(importlib.import_module(module), cls)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(TASK_PATHS)
+
+    def __len__(self) -> int:
+        return len(TASK_PATHS)
+
+
+#: The registered tasks by name, as :func:`make_task` and the recipes' ``task=`` look them up
+#: (:mod:`torchrl_prorl.tasks.registry` lists them).
+TASKS: Mapping[str, type[Task]] = _Registry()
 
 
 def make_task(name: str, **kwargs) -> Task:

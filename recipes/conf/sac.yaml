@@ -1,0 +1,18 @@
+# SAC on the PRO-RL training env (recipes/sac.py): PRO-RL's data, surrogate and reliability
+# reward, TorchRL's SACLoss in place of PPO. The settings and their defaults are
+# prorl_recipes.config.SACConfig.
+defaults:
+  - sac_schema
+  - task: pendulum
+  - optional tasks/reliability@reliability: ${task}  # the task's reliability reward, shared with PRO-RL
+  - _self_
+
+logger:
+  exp_name: sac_${task}
+
+hydra:
+  run:
+    dir: outputs/sac_${task}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/sac_${task}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}

@@ -1,5 +1,0 @@
-# UP-OSI (Yu et al. 2017): an estimator reads the observation and the last `window` steps and
-# estimates φ (trained by regression on the episode's true φ, known on the surrogate); the actor
-# acts on the observation and that estimate (torchrl_prorl.policy, policy="osi").
-kind: osi
-window: 8          # H, past steps the estimator reads (Pendulum, 3 seeds: H = 8 0.940, 16 0.938, README ablations)
