@@ -33,6 +33,7 @@ from pathlib import Path
 
 import torch
 from hydra import compose, initialize_config_dir
+from prorl_recipes.config import TASKS as TASK_NAMES
 from prorl_recipes.config import check_settings
 from prorl_recipes.ppo import make_ppo
 from prorl_recipes.run import hold_freed_memory, network_settings
@@ -50,13 +51,13 @@ ACTIVATIONS = ("aten::tanh", "aten::tanh_backward", "aten::elu", "aten::elu_back
 
 
 def settings(recipe: str, overrides: list[str]):
-    """The recipe's composed and checked config."""
-    folder, name = recipe.split("/", 1) if "/" in recipe else ("", recipe)
-    if not (RECIPES / folder / f"config_{name}.yaml").is_file():
-        raise SystemExit(f"no recipe {recipe!r}: {RECIPES / folder / f'config_{name}.yaml'} does not exist")
-    with initialize_config_dir(str(RECIPES), version_base="1.3"):
-        cfg = compose(f"{folder}/config_{name}", overrides=overrides)
-    check_settings(cfg, cfg.task)
+    """The composed and checked config of ``recipe``, ``<recipe>/<task>`` (``prorl/pendulum``)."""
+    name, _, task = recipe.partition("/")
+    if not (RECIPES / "conf" / f"{name}.yaml").is_file() or (task and task not in TASK_NAMES):
+        raise SystemExit(f"no recipe {recipe!r}: recipes/conf/{name}.yaml with a task of {list(TASK_NAMES)}")
+    with initialize_config_dir(str(RECIPES / "conf"), version_base="1.3"):
+        cfg = compose(name, overrides=[f"task={task}"] * bool(task) + overrides)
+    check_settings(cfg)
     if "ppo_epochs" not in cfg.get("loss", {}):
         raise SystemExit(f"{recipe!r} has no PPO update (no 'loss.ppo_epochs' setting)")
     return cfg

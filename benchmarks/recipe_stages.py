@@ -15,10 +15,10 @@ on alone, holding the CPU of the next timing.
 
 Usage::
 
-    python benchmarks/recipe_stages.py prorl/pendulum [key=value ...] [--out result.json]
+    python benchmarks/recipe_stages.py prorl task=pendulum [key=value ...] [--out result.json]
         [--run-dir DIR]
-    python benchmarks/recipe_stages.py prorl/cartpole seed=1
-    python benchmarks/recipe_stages.py baselines/pendulum method=dr
+    python benchmarks/recipe_stages.py prorl seed=1
+    python benchmarks/recipe_stages.py baseline task=pendulum method=dr
 """
 from __future__ import annotations
 
@@ -84,7 +84,7 @@ def run(recipe: str, overrides: list[str], keep: Path | None = None) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("recipe", help="a recipe under recipes/, e.g. prorl/pendulum")
+    parser.add_argument("recipe", help="a recipe under recipes/, e.g. prorl (its task: task=<name>)")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides, key=value")
     parser.add_argument("--out", type=Path, help="also write the JSON line to this file")
     parser.add_argument("--run-dir", type=Path, help="keep the run in this (new) directory")

@@ -93,13 +93,15 @@ def _settings(recipe: str, override: str | list[str]):
     """``start_run`` on a recipe's config with its override(s), in a fresh directory."""
     from hydra import compose, initialize_config_dir
 
+    from prorl_recipes.config import check_settings
     from prorl_recipes.run import start_run
 
-    with initialize_config_dir(str(RECIPES), version_base="1.3"):
+    name, task = recipe.split("/")
+    with initialize_config_dir(str(RECIPES / "conf"), version_base="1.3"):
         overrides = [override] if isinstance(override, str) else list(override)
-        cfg = compose(recipe, overrides=overrides)
-    recipe_task = recipe.rsplit("_", 1)[1]  # the task whose settings the recipe holds
-    return lambda tmp: start_run(cfg, tmp / "run", recipe_task)
+        cfg = compose(name, overrides=[f"task={task}", *overrides])
+    # what an entry point does: the settings checked, then the run started
+    return lambda tmp: (check_settings(cfg), start_run(cfg, tmp / "run"))
 
 
 # (id, call of tmp_path, error type, text the message must contain)
@@ -180,50 +182,49 @@ CASES = [
 
 # (id, recipe config, override, error type, text the message must contain)
 SETTINGS = [
-    ("num-realizations-zero", "prorl/config_cartpole", "env.num_realizations=0", ValueError, "got 0"),
-    ("next-state-unknown", "prorl/config_cartpole", "reliability.next_state=middle", ValueError, "'middle'"),
-    ("threshold-nan", "prorl/config_pendulum", "reliability.threshold=nan", ValueError, "nan"),
-    ("estimator-unknown", "prorl/config_pendulum", "reliability.estimator=bayes", ValueError, "'bayes'"),
-    ("device-unknown", "prorl/config_cartpole", "device=tpu9", ValueError, "'tpu9'"),
-    ("mini-batch-above-batch", "prorl/config_cartpole", "loss.mini_batch_size=4000", ValueError, "4000"),
-    ("max-steps-zero", "prorl/config_cartpole", "env.max_steps=0", ValueError, "got 0"),
-    ("evaluation-every-zero", "prorl/config_pendulum", "evaluation.every=0", ValueError, "got 0"),
-    ("checkpoint-every-zero", "prorl/config_pendulum", "checkpoint.every=0", ValueError, "got 0"),
-    ("final-episodes-zero", "prorl/config_cartpole", "evaluation.final_episodes=0", ValueError, "got 0"),
-    ("final-equals-periodic", "prorl/config_cartpole", "evaluation.final_episodes=100", ValueError, "got 100"),
-    ("map-size-one", "prorl/config_cartpole", "evaluation.map_size=1", ValueError, "got 1"),
-    ("gym-episodes-negative", "prorl/config_cartpole", "evaluation.gym_episodes=-1", ValueError, "got -1"),
-    ("total-frames-negative", "prorl/config_cartpole", "collector.total_frames=-1", ValueError, "got -1"),
-    ("total-frames-below-batch", "prorl/config_cartpole", "collector.total_frames=1600", ValueError, "got 1600"),
-    ("task-of-another-recipe", "prorl/config_cartpole", "task=pendulum", ValueError, "'pendulum'"),
-    ("data-source-unknown", "prorl/config_cartpole", "data.source=grid", ValueError, "'grid'"),
-    ("surrogate-schedule", "prorl/config_cartpole", "surrogate.schedule=step", ValueError, "'step'"),
-    ("surrogate-holdout-one", "prorl/config_pendulum", "surrogate.holdout=1.0", ValueError, "1.0"),
-    ("gamma-above-one", "prorl/config_cartpole", "loss.gamma=1.5", ValueError, "1.5"),
-    ("logger-unknown", "prorl/config_cartpole", "logger.backend=mlflow", ValueError, "'mlflow'"),
-    ("lr-zero", "prorl/config_cartpole", "optim.lr=0.0", ValueError, "0.0"),
-    ("network-activation", "prorl/config_pendulum", "network.activation=gelu", ValueError, "'gelu'"),
-    ("baseline-max-steps", "baselines/config_pendulum", "env.max_steps=-5", ValueError, "got -5"),
-    ("max-steps-not-the-horizon", "baselines/config_cartpole", "env.max_steps=150", ValueError, "episode length (cartpole: 200"),
-    ("baseline-frames", "baselines/config_cartpole", "collector.total_frames=100", ValueError, "got 100"),
-    ("sac-map-size", "beyond_ppo/config_sac_pendulum", "evaluation.map_size=0", ValueError, "got 0"),
-    ("sac-tau", "beyond_ppo/config_sac_pendulum", "target_update.tau=2.0", ValueError, "2.0"),
-    ("policy-kind-unknown", "prorl/config_pendulum", "policy.kind=lstm", ValueError, "'lstm'"),
-    ("window-zero", "prorl/config_pendulum", "policy.window=0", ValueError, "'policy.window' must be >= 1, got 0"),
-    ("recurrent-minibatch-cuts-rows", "prorl/config_pendulum", ["policy=recurrent", "loss.mini_batch_size=1610"], ValueError, "multiple of the steps of a batch"),
-    ("baseline-window-negative", "baselines/config_pendulum", "policy.window=-2", ValueError, "got -2"),
-    ("shared-trunk-with-critic-params", "prorl/config_pendulum", "network.shared=true", ValueError,
+    ("num-realizations-zero", "prorl/cartpole", "env.num_realizations=0", ValueError, "got 0"),
+    ("next-state-unknown", "prorl/cartpole", "reliability.next_state=middle", ValueError, "'middle'"),
+    ("threshold-nan", "prorl/pendulum", "reliability.threshold=nan", ValueError, "nan"),
+    ("estimator-unknown", "prorl/pendulum", "reliability.estimator=bayes", ValueError, "'bayes'"),
+    ("device-unknown", "prorl/cartpole", "device=tpu9", ValueError, "'tpu9'"),
+    ("mini-batch-above-batch", "prorl/cartpole", "loss.mini_batch_size=4000", ValueError, "4000"),
+    ("max-steps-zero", "prorl/cartpole", "env.max_steps=0", ValueError, "got 0"),
+    ("evaluation-every-zero", "prorl/pendulum", "evaluation.every=0", ValueError, "got 0"),
+    ("checkpoint-every-zero", "prorl/pendulum", "checkpoint.every=0", ValueError, "got 0"),
+    ("final-episodes-zero", "prorl/cartpole", "evaluation.final_episodes=0", ValueError, "got 0"),
+    ("final-equals-periodic", "prorl/cartpole", "evaluation.final_episodes=100", ValueError, "got 100"),
+    ("map-size-one", "prorl/cartpole", "evaluation.map_size=1", ValueError, "got 1"),
+    ("gym-episodes-negative", "prorl/cartpole", "evaluation.gym_episodes=-1", ValueError, "got -1"),
+    ("total-frames-negative", "prorl/cartpole", "collector.total_frames=-1", ValueError, "got -1"),
+    ("total-frames-below-batch", "prorl/cartpole", "collector.total_frames=1600", ValueError, "got 1600"),
+    ("data-source-unknown", "prorl/cartpole", "data.source=grid", ValueError, "'grid'"),
+    ("surrogate-schedule", "prorl/cartpole", "surrogate.schedule=step", ValueError, "'step'"),
+    ("surrogate-holdout-one", "prorl/pendulum", "surrogate.holdout=1.0", ValueError, "1.0"),
+    ("gamma-above-one", "prorl/cartpole", "loss.gamma=1.5", ValueError, "1.5"),
+    ("logger-unknown", "prorl/cartpole", "logger.backend=mlflow", ValueError, "'mlflow'"),
+    ("lr-zero", "prorl/cartpole", "optim.lr=0.0", ValueError, "0.0"),
+    ("network-activation", "prorl/pendulum", "network.activation=gelu", ValueError, "'gelu'"),
+    ("baseline-max-steps", "baseline/pendulum", "env.max_steps=-5", ValueError, "got -5"),
+    ("max-steps-not-the-horizon", "baseline/cartpole", "env.max_steps=150", ValueError, "episode length (cartpole: 200"),
+    ("baseline-frames", "baseline/cartpole", "collector.total_frames=100", ValueError, "got 100"),
+    ("sac-map-size", "sac/pendulum", "evaluation.map_size=0", ValueError, "got 0"),
+    ("sac-tau", "sac/pendulum", "target_update.tau=2.0", ValueError, "2.0"),
+    ("policy-kind-unknown", "prorl/pendulum", "policy.kind=lstm", ValueError, "'lstm'"),
+    ("window-zero", "prorl/pendulum", "policy.window=0", ValueError, "'policy.window' must be >= 1, got 0"),
+    ("recurrent-minibatch-cuts-rows", "prorl/pendulum", ["policy=recurrent", "loss.mini_batch_size=1610"], ValueError, "multiple of the steps of a batch"),
+    ("baseline-window-negative", "baseline/pendulum", "policy.window=-2", ValueError, "got -2"),
+    ("shared-trunk-with-critic-params", "prorl/pendulum", "network.shared=true", ValueError,
      "'network.critic_params' true needs separate networks"),
-    ("shared-trunk-with-osi", "baselines/config_pendulum", ["network.shared=true", "network.critic_params=false"],
+    ("shared-trunk-with-osi", "baseline/pendulum", ["network.shared=true", "network.critic_params=false"],
      ValueError, "policy.kind osi needs separate networks"),
-    ("spread-negative", "prorl/config_pendulum", "env.realization_spread=-0.5", ValueError, "got -0.5"),
-    ("spread-held", "prorl/config_pendulum", "env.hold_realizations=true", ValueError,
+    ("spread-negative", "prorl/pendulum", "env.realization_spread=-0.5", ValueError, "got -0.5"),
+    ("spread-held", "prorl/pendulum", "env.hold_realizations=true", ValueError,
      "env.realization_spread=null holds K realizations"),
-    ("batch-not-whole-steps", "prorl/config_cartpole", "collector.frames_per_batch=3300", ValueError,
+    ("batch-not-whole-steps", "prorl/cartpole", "collector.frames_per_batch=3300", ValueError,
      "multiple of 'env.num_envs' (128)"),
-    ("batch-not-whole-episodes", "baselines/config_cartpole", "collector.reset_each_batch=true", ValueError,
+    ("batch-not-whole-episodes", "baseline/cartpole", "collector.reset_each_batch=true", ValueError,
      "'env.max_steps' (51200) with 'collector.reset_each_batch' true"),
-    ("stagger-whole-episodes", "baselines/config_pendulum", ["method=epopt", "collector.stagger=true"], ValueError,
+    ("stagger-whole-episodes", "baseline/pendulum", ["method=epopt", "collector.stagger=true"], ValueError,
      "'collector.stagger' spreads episodes that run on across batches"),
 ]
 
@@ -266,7 +267,7 @@ def test_compile_on_a_machine_where_torch_compile_fails_is_refused_at_start(tmp_
     monkeypatch.setattr(torch, "compile", broken)
     config._compile_problem.cache_clear()
     try:
-        start = _settings("prorl/config_pendulum", "compile=true")
+        start = _settings("prorl/pendulum", "compile=true")
         with pytest.raises(ValueError, match="compile=false") as info:
             start(tmp_path)
         assert "No working C++ compiler" in str(info.value)

@@ -48,7 +48,7 @@ def run(script: str, run_dir: Path, *overrides: str) -> subprocess.CompletedProc
 @pytest.mark.parametrize("task", ["cartpole", "pendulum"])
 @pytest.mark.parametrize("method", ["nominal", "dr", "epopt"])
 def test_baseline_smoke_run(tmp_path, task, method):
-    proc = run(f"baselines/{task}.py", tmp_path, f"method={method}", *TINY)
+    proc = run("baseline.py", tmp_path, f"task={task}", f"method={method}", *TINY)
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["transitions/training"] == 1200  # its budget of real-simulator frames
@@ -64,9 +64,9 @@ def test_baseline_smoke_run(tmp_path, task, method):
 
 
 def test_epopt_runs_in_its_own_regime_of_whole_trajectories():
-    with initialize_config_dir(str(RECIPES), version_base="1.3"):
-        dr = compose("baselines/config_cartpole", overrides=["method=dr"])
-        epopt = compose("baselines/config_cartpole", overrides=["method=epopt"])
+    with initialize_config_dir(str(RECIPES / "conf"), version_base="1.3"):
+        dr = compose("baseline", overrides=["method=dr"])
+        epopt = compose("baseline", overrides=["method=epopt"])
     assert epopt.method == "epopt" and epopt.env.num_envs >= 100  # Rajeswaran et al.: 100+ a batch
     assert epopt.collector.frames_per_batch == epopt.env.num_envs * epopt.env.max_steps
     assert epopt.collector.reset_each_batch and not dr.collector.reset_each_batch
@@ -75,12 +75,12 @@ def test_epopt_runs_in_its_own_regime_of_whole_trajectories():
 
 @pytest.mark.parametrize("task", ["cartpole", "pendulum"])
 def test_epopt_keeps_its_own_update_only_where_its_task_says_so(task):
-    with initialize_config_dir(str(RECIPES), version_base="1.3"):
-        dr = compose(f"baselines/config_{task}", overrides=["method=dr"])
-        epopt = compose(f"baselines/config_{task}", overrides=["method=epopt"])
-        given = compose(f"baselines/config_{task}", overrides=["method=epopt", "loss.ppo_epochs=3"])
+    with initialize_config_dir(str(RECIPES / "conf"), version_base="1.3"):
+        dr = compose("baseline", overrides=[f"task={task}", "method=dr"])
+        epopt = compose("baseline", overrides=[f"task={task}", "method=epopt"])
+        given = compose("baseline", overrides=[f"task={task}", "method=epopt", "loss.ppo_epochs=3"])
     differs = {k for k in dr.loss if dr.loss[k] != epopt.loss[k]}
-    # CartPole's EPOpt (../method/cartpole/epopt.yaml) keeps 10 epochs of minibatches of 400 for
+    # CartPole's EPOpt (recipes/conf/tasks/method/epopt_cartpole.yaml) keeps 10 epochs of minibatches of 400 for
     # its updates on a tenth of each batch; on Pendulum it shares the update but for its clip
     own = {"clip_epsilon", "ppo_epochs", "mini_batch_size"} if task == "cartpole" else {"clip_epsilon"}
     assert differs == own
@@ -89,9 +89,9 @@ def test_epopt_keeps_its_own_update_only_where_its_task_says_so(task):
 
 @pytest.mark.parametrize("task", ["cartpole", "pendulum"])
 def test_baselines_share_every_ppo_setting_with_prorl(task):
-    with initialize_config_dir(str(RECIPES), version_base="1.3"):
-        prorl = compose(f"prorl/config_{task}")
-        baseline = compose(f"baselines/config_{task}")
+    with initialize_config_dir(str(RECIPES / "conf"), version_base="1.3"):
+        prorl = compose("prorl", overrides=[f"task={task}"])
+        baseline = compose("baseline", overrides=[f"task={task}"])
     for group in ("network", "loss", "optim", "evaluation"):
         assert prorl[group] == baseline[group], group
     # the collector's too, but for the budget: a baseline's frames are real-simulator steps,
@@ -103,9 +103,9 @@ def test_baselines_share_every_ppo_setting_with_prorl(task):
 
 
 def test_baseline_rejects_an_unknown_method_and_key(tmp_path):
-    proc = run("baselines/cartpole.py", tmp_path / "a", "method=ppo", *TINY)
+    proc = run("baseline.py", tmp_path / "a", "method=ppo", *TINY)
     assert proc.returncode != 0 and "Could not find 'method/ppo'" in proc.stderr
-    proc = run("baselines/cartpole.py", tmp_path / "b", "+data.n=3", *TINY)
+    proc = run("baseline.py", tmp_path / "b", "+data.n=3", *TINY)
     assert proc.returncode != 0 and "data" in proc.stderr
     assert not (tmp_path / "b" / "checkpoint.pt").exists()
 
@@ -128,11 +128,11 @@ def test_nominal_env_holds_the_mean_physics_and_dr_draws_them():
     [("cartpole", ["controller=lqr"]), ("pendulum", ["controller=swing_up"]), ("pendulum", ["controller=swing_up", "oracle=true"])],
 )
 def test_reference_controller_runs_the_validation(tmp_path, task, overrides):
-    proc = run("baselines/reference.py", tmp_path, f"task={task}", *overrides, *EVAL_TINY)
+    proc = run("reference.py", tmp_path, f"task={task}", *overrides, *EVAL_TINY)
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["transitions/training"] == 0
     assert ("gym_2/success_rate" in metrics) == ("oracle=true" not in overrides)
     assert "reference" in proc.stdout
-    proc = run("baselines/reference.py", tmp_path, f"task={task}", *overrides, *EVAL_TINY)
+    proc = run("reference.py", tmp_path, f"task={task}", *overrides, *EVAL_TINY)
     assert proc.returncode != 0 and "already holds a run" in proc.stderr

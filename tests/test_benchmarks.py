@@ -69,7 +69,7 @@ def test_ppo_update_times_the_recipes_own_update():
     "recipe, overrides, match",
     [("prorl/nope", [], "no recipe 'prorl/nope'"),
      ("prorl/cartpole", [*TINY_CARTPOLE, "loss.ppo_epochs=0"], "ppo_epochs"),
-     ("beyond_ppo/sac_pendulum", [], "has no PPO update")],
+     ("sac/pendulum", [], "has no PPO update")],
     ids=["missing", "bad-setting", "not-ppo"],
 )
 def test_ppo_update_refuses_what_it_cannot_time(recipe, overrides, match):

@@ -12,7 +12,7 @@ from torchrl.envs import GymEnv
 
 from torchrl_prorl import load_policy
 
-RECIPES = Path(__file__).resolve().parents[1] / "recipes" / "beyond_ppo"
+RECIPES = Path(__file__).resolve().parents[1] / "recipes"
 
 TINY = [
     "data.n=400",
@@ -40,7 +40,7 @@ TINY = [
 def run_sac(run_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
     env["OMP_NUM_THREADS"] = "1"
-    script = str(RECIPES / "sac_pendulum.py")
+    script = str(RECIPES / "sac.py")
     return subprocess.run(
         [sys.executable, script, f"hydra.run.dir={run_dir}", *TINY, *overrides],
         capture_output=True,

@@ -19,8 +19,8 @@ def _example() -> str:
 
 def test_the_composition_example_runs_with_the_cartpole_recipes_settings():
     code = _example()
-    with initialize_config_dir(str(ROOT / "recipes"), version_base="1.3"):
-        cfg = compose("prorl/config_cartpole")
+    with initialize_config_dir(str(ROOT / "recipes" / "conf"), version_base="1.3"):
+        cfg = compose("prorl", overrides=["task=cartpole"])
     fit = dict(re.findall(r"(\w+)=([\w.\"-]+)", code.split("model.fit(", 1)[1].split(")")[0]))
     assert {k: fit[k] for k in ("epochs", "batch_size", "weight_decay")} == {
         k: str(cfg.surrogate[k]) for k in ("epochs", "batch_size", "weight_decay")

@@ -15,10 +15,11 @@ import torch
 from omegaconf import OmegaConf
 from torchrl.envs import GymEnv
 
-import prorl_recipes  # noqa: F401  (registers the recipes' config schemas with Hydra)
+from prorl_recipes.config import check_settings  # (registers the recipes' config schemas with Hydra)
 from torchrl_prorl import load_policy
 
-RECIPES = Path(__file__).resolve().parents[1] / "recipes" / "prorl"
+RECIPES = Path(__file__).resolve().parents[1] / "recipes"
+CONF = RECIPES / "conf"
 
 TINY = [
     "data.n=400",
@@ -48,7 +49,7 @@ def run_recipe(task: str, run_dir: Path, *overrides: str, compile_default: bool 
     env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
     eager = [] if compile_default else ["compile=false"]
     return subprocess.run(
-        [sys.executable, str(RECIPES / f"{task}.py"), f"hydra.run.dir={run_dir}", *TINY, *eager, *overrides],
+        [sys.executable, str(RECIPES / "prorl.py"), f"task={task}", f"hydra.run.dir={run_dir}", *TINY, *eager, *overrides],
         capture_output=True,
         text=True,
         env=env,
@@ -176,7 +177,7 @@ def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy
 def test_a_run_killed_between_checkpoints_logs_each_iteration_once(tmp_path):
     """Iterations after the last checkpoint run again on resume; the log holds each once."""
     run_dir, budget = tmp_path / "run", ["collector.total_frames=8000"]  # 20 iterations
-    command = [sys.executable, str(RECIPES / "cartpole.py"), f"hydra.run.dir={run_dir}", *TINY, *budget]
+    command = [sys.executable, str(RECIPES / "prorl.py"), f"hydra.run.dir={run_dir}", *TINY, *budget]
     proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env={**os.environ, "PYTHONWARNINGS": "ignore"})
     deadline = time.monotonic() + 300
@@ -203,7 +204,7 @@ def test_default_recipe_learns_a_controller(tmp_path, task, floor):
     broken pipeline fails it."""
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
     proc = subprocess.run(
-        [sys.executable, str(RECIPES / f"{task}.py"), f"hydra.run.dir={tmp_path}"],
+        [sys.executable, str(RECIPES / "prorl.py"), f"task={task}", f"hydra.run.dir={tmp_path}"],
         capture_output=True, text=True, env=env, timeout=1800,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -227,7 +228,7 @@ def common():
 def _config(name: str, *overrides: str):
     from hydra import compose, initialize_config_dir
 
-    with initialize_config_dir(str(RECIPES.parent), version_base="1.3"):
+    with initialize_config_dir(str(CONF), version_base="1.3"):
         return compose(name, overrides=list(overrides)), compose(name)
 
 
@@ -248,11 +249,11 @@ def test_a_setting_that_makes_no_run_fails_before_any_data(tmp_path, override, m
     assert not (tmp_path / "run" / "data").exists() and not (tmp_path / "run" / "config.yaml").exists()
 
 
-def test_start_run_checks_every_setting_before_touching_the_directory(common, tmp_path):
-    cfg, defaults = _config("prorl/config_pendulum", "collector.total_frames=3000")
+def test_the_settings_are_checked_against_the_task_s_own_values():
+    cfg, defaults = _config("prorl", "task=pendulum", "collector.total_frames=3000")
     with pytest.raises(ValueError, match=r"'collector.total_frames' must be a multiple of 'collector.frames_per_batch' \(12800\).* got 3000"):
-        common.start_run(cfg, tmp_path / "run", "pendulum")
-    assert not (tmp_path / "run").exists()
+        check_settings(cfg)
+    check_settings(defaults)
 
 
 _HELD_MEMORY = """
@@ -292,8 +293,8 @@ def test_training_episodes_run_past_the_horizon_that_validation_scores(common, t
 
     from torchrl_prorl.controllers import lqr_policy
 
-    cfg, _ = _config("prorl/config_cartpole", "env.max_steps=260", "env.num_envs=4", "env.num_realizations=2")
-    task, _ = common.start_run(cfg, tmp_path / "run", "cartpole")  # accepted: above the horizon
+    cfg, _ = _config("prorl", "env.max_steps=260", "env.num_envs=4", "env.num_realizations=2")
+    task, _ = common.start_run(cfg, tmp_path / "run")  # accepted: above the horizon
     env = make_train_env(cfg, task, None, "cpu")  # the exact physics: no surrogate to fit
     with torch.no_grad():
         td = env.rollout(300, lqr_policy(task), break_when_any_done=False)
@@ -306,9 +307,9 @@ def test_training_episodes_run_past_the_horizon_that_validation_scores(common, t
 
 def test_cuda_on_a_machine_without_it_fails_at_start(common, monkeypatch):
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
-    cfg, _ = _config("prorl/config_cartpole", "device=cuda")
+    cfg, _ = _config("prorl", "device=cuda")
     with pytest.raises(ValueError, match=r"'device' is 'cuda' but this machine has no CUDA device"):
-        common.check_settings(cfg, "cartpole")
+        check_settings(cfg)
 
 
 def test_a_second_run_in_the_same_directory_is_refused_while_the_first_holds_it(common, tmp_path):
@@ -326,7 +327,7 @@ def test_two_runs_started_in_one_directory_do_not_mix(tmp_path):
     run_dir = tmp_path / "run"
     env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
     first = subprocess.Popen(
-        [sys.executable, str(RECIPES / "cartpole.py"), f"hydra.run.dir={run_dir}", *TINY, "surrogate.epochs=40"],
+        [sys.executable, str(RECIPES / "prorl.py"), f"hydra.run.dir={run_dir}", *TINY, "surrogate.epochs=40"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )
     try:
