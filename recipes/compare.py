@@ -7,7 +7,8 @@
     python recipes/compare.py --collect            # tables and plots of the runs already there
     python recipes/compare.py --policies mlp history   # every method with both policy classes
 
-Each row of a study is one Hydra multirun of its recipe (``prorl/``, ``baselines/``) over the
+The studies are configs, ``recipes/conf/studies/<study>.yaml``: their rows and tasks. Each row
+of a study is one Hydra multirun of its recipe (``prorl.py``, ``baseline.py``) over the
 seeds, ``-m seed=0,1,2``, through the launcher ``--launcher`` names (Hydra's basic one runs the
 seeds one after the other; ``joblib`` runs them in parallel, ``submitit_slurm`` on a cluster);
 ``--override hydra.launcher.<key>=<value>`` sets the launcher. Every run writes its own
@@ -35,8 +36,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from prorl_recipes import config  # noqa: E402
+
+import yaml  # noqa: E402
 
 RECIPES = Path(__file__).resolve().parent
+STUDIES = {p.stem: yaml.safe_load(p.read_text()) for p in (RECIPES / "conf" / "studies").glob("*.yaml")}
 
 
 @dataclass(frozen=True)
@@ -61,25 +66,22 @@ class Row:
     runs: list[dict] = field(default_factory=list)
 
 
-METHODS = ("PRO-RL", "PPO nominal", "PPO DR", "EPOpt-PPO")
-#: the tasks with a PRO-RL recipe (recipes/prorl/config_<task>.yaml)
-TASKS = tuple(sorted(p.stem.removeprefix("config_") for p in (RECIPES / "prorl").glob("config_*.yaml")))
-POLICIES = ("mlp", "history", "recurrent", "osi")  # torchrl_prorl.policy.POLICIES
+METHODS = tuple(r["name"] for r in STUDIES["methods"]["rows"])
+POLICIES = config.POLICIES
 
 
 def _methods(task: str) -> list[tuple[str, str, tuple[str, ...], bool]]:
-    rows = [("PRO-RL", f"prorl/{task}.py", (), False)]
-    rows += [(name, f"baselines/{task}.py", (f"method={m}",), True) for name, m in
-             (("PPO nominal", "nominal"), ("PPO DR", "dr"), ("EPOpt-PPO", "epopt"))]
-    return rows
+    """The methods study's rows on ``task``: (name, script, overrides, counts real frames)."""
+    return [(r["name"], f"{r['recipe']}.py", (f"task={task}", *r.get("overrides", [])), r.get("real_frames", False))
+            for r in STUDIES["methods"]["rows"]]
 
 
 def default_policy(task: str) -> str:
-    """The policy class the task's recipes train by default (``recipes/ppo/<task>.yaml``)."""
-    import yaml
-
-    defaults = yaml.safe_load((RECIPES / "ppo" / f"{task}.yaml").read_text())["defaults"]
-    return next(d["/policy@policy"] for d in defaults if isinstance(d, dict) and "/policy@policy" in d)
+    """The policy class the task's PPO recipes train by default (``conf/tasks/ppo/<task>.yaml``,
+    else the schema's)."""
+    path = RECIPES / "conf" / "tasks" / "ppo" / f"{task}.yaml"
+    own = yaml.safe_load(path.read_text()) if path.is_file() else {}
+    return own.get("policy", {}).get("kind", config.PolicyConfig.kind)
 
 
 def _with_policy(name: str, policy: str) -> str:
@@ -115,53 +117,14 @@ def methods_study(tasks, seeds, methods, policies=("mlp",)) -> list[Run]:
                 runs += [Run(row, task, script, overrides + kind, s, real_frames=real) for s in seeds]
         if "references" in methods:
             for name, overrides in _references(task):
-                runs.append(Run(name, task, "baselines/reference.py", (f"task={task}", *overrides), 0))
+                runs.append(Run(name, task, "reference.py", (f"task={task}", *overrides), 0))
     return runs
 
 
 # (group, row, task, overrides of the PRO-RL recipe, run with the task's default policy class);
 # every group includes its default row
-ABLATIONS = [
-    ("threshold", "r_th = -0.1", "pendulum", ("reliability.threshold=-0.1",)),
-    ("threshold", "r_th = -0.01 (paper)", "pendulum", ()),
-    ("threshold", "r_th = -0.001", "pendulum", ("reliability.threshold=-0.001",)),
-    ("K", "K = 16", "cartpole", ("env.num_realizations=16",)),
-    ("K", "K = 64 (default)", "cartpole", ()),
-    ("K", "K = 256", "cartpole", ("env.num_realizations=256",)),
-    ("K", "K = 16 (default)", "pendulum", ()),
-    ("K", "K = 64", "pendulum", ("env.num_realizations=64",)),
-    ("data", "LHS, N = 5000 (default)", "cartpole", ()),
-    ("data", "random rollouts, N = 5000", "cartpole", ("data.n=5000", "data.source=random")),
-    ("reward", "reliability (default)", "cartpole", ()),
-    ("reward", "task reward on the surrogate", "cartpole", ("reliability.weight=0.0", "reliability.shaping=1.0")),
-    ("next state", "env (default)", "cartpole", ()),
-    ("next state", "mode (paper)", "cartpole", ("reliability.next_state=mode",)),
-    ("next state", "mean", "cartpole", ("reliability.next_state=mean",)),
-    ("next state", "sample", "cartpole", ("reliability.next_state=sample",)),
-    ("next state", "env (default)", "pendulum", ()),
-    ("next state", "mode (paper)", "pendulum", ("reliability.next_state=mode",)),
-    ("estimator", "empirical (default)", "cartpole", ()),
-    ("estimator", "kde", "cartpole", ("reliability.estimator=kde",)),
-    ("window", "mlp (no history)", "pendulum", ("policy=mlp",)),
-    ("window", "osi, H = 4", "pendulum", ("policy.window=4",)),
-    ("window", "osi, H = 8 (default)", "pendulum", ()),
-    ("window", "osi, H = 16", "pendulum", ("policy.window=16",)),
-    ("window", "osi, H = 32", "pendulum", ("policy.window=32",)),
-    ("realizations", "all of Φ (Eq. 6)", "pendulum", ("env.realization_spread=null",)),
-    ("realizations", "around φ, s = 0.1 (default)", "pendulum", ()),
-    ("realizations", "the episode's φ, s = 0", "pendulum", ("env.realization_spread=0.0",)),
-    ("reward", "reliability (default)", "pendulum", ()),
-    ("reward", "reliability weight 0.5", "pendulum", ("reliability.weight=0.5",)),
-    ("reward", "task reward on the surrogate", "pendulum", ("reliability.weight=0.0", "reliability.shaping=1.0")),
-    ("data", "N = 2000 (default)", "pendulum", ()),
-    ("data", "N = 5000", "pendulum", ("data.n=5000",)),
-    ("data", "N = 10000", "pendulum", ("data.n=10000",)),
-    ("data", "N = 20000", "pendulum", ("data.n=20000",)),
-    ("data", "N = 50000", "pendulum", ("data.n=50000",)),
-    ("simulator", "learned surrogate (default)", "pendulum", ()),
-    ("simulator", "exact simulator (no surrogate)", "pendulum", ("env.simulator=exact",)),
-]
-
+#: (group, row, task, overrides of the PRO-RL recipe; none: the task's default run)
+ABLATIONS = [(r["group"], r["row"], r["task"], tuple(r["overrides"])) for r in STUDIES["ablations"]["rows"]]
 
 def ablations_study(tasks, seeds, groups=None) -> list[Run]:
     runs = []
@@ -174,7 +137,7 @@ def ablations_study(tasks, seeds, groups=None) -> list[Run]:
                 name, overrides = _with_policy("PRO-RL", policy), (f"policy={policy}",)
             else:
                 name = f"{group}: {row}"
-            runs += [Run(name, task, f"prorl/{task}.py", overrides, s, group=group, label=row) for s in seeds]
+            runs += [Run(name, task, "prorl.py", (f"task={task}", *overrides), s, group=group, label=row) for s in seeds]
     return runs
 
 
@@ -190,7 +153,7 @@ PRORL_ONLY = (
 
 
 def _applies(run: Run, override: str) -> bool:
-    if override.startswith("hydra") or run.script.startswith("prorl/"):
+    if override.startswith("hydra") or run.script == "prorl.py":
         return True
     if run.script.endswith("reference.py"):
         return override.startswith("evaluation.")
@@ -434,7 +397,7 @@ def plot_ablations(rows: list[Row], root: Path) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--study", choices=("methods", "ablations"), default="methods")
-    parser.add_argument("--tasks", nargs="+", default=["cartpole", "pendulum"], choices=TASKS)
+    parser.add_argument("--tasks", nargs="+", choices=config.TASKS, help="default: the study's own")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--methods", nargs="+", default=[*METHODS, "references"])
     parser.add_argument("--groups", nargs="+", help="only these ablation groups (ablations study)")
@@ -449,10 +412,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.threads < 1:
         parser.error("--threads must be >= 1")
-    known = {name for task in TASKS for name, *_ in _methods(task)} | {"references"}
+    known = {*METHODS, "references"}
     if unknown := set(args.methods) - known:
         parser.error(f"unknown methods {sorted(unknown)}; choose from {sorted(known)}")
     root = args.root
+    args.tasks = args.tasks or STUDIES[args.study]["tasks"]
     if args.study == "methods":
         runs = methods_study(args.tasks, args.seeds, args.methods, args.policies)
     else:
