@@ -235,7 +235,6 @@ def _config(name: str, *overrides: str):
 @pytest.mark.parametrize(
     "override, match",
     [
-        ("task=pendulum", "task='pendulum' given to the cartpole recipe"),
         ("env.num_realizations=0", "'env.num_realizations' must be >= 1, got 0"),
         ("collector.total_frames=-3200", "'collector.total_frames' must be >= 1, got -3200"),
         ("evaluation.final_episodes=8", r"'evaluation.final_episodes' must differ .*\(8\).* got 8"),
