@@ -355,7 +355,7 @@ def _fake_run(run_dir: Path, cfg) -> None:
 def test_overwrite_removes_what_resume_would_read_back(common, tmp_path):
     # today: overwrite=true, killed before its first checkpoint, then resume=true continues
     # the old run's checkpoint (and data) under the new settings
-    cfg, _ = _config("prorl/config_cartpole", "overwrite=true")
+    cfg, _ = _config("prorl", "overwrite=true")
     run_dir = tmp_path / "run"
     _fake_run(run_dir, cfg)
     (run_dir / "notes.txt").write_text("mine")
@@ -367,7 +367,7 @@ def test_overwrite_removes_what_resume_would_read_back(common, tmp_path):
 
 
 def test_a_read_only_run_directory_fails_at_start(common, tmp_path, monkeypatch):
-    cfg, _ = _config("prorl/config_cartpole", "resume=true")
+    cfg, _ = _config("prorl", "resume=true")
     _fake_run(tmp_path / "run", cfg)
     monkeypatch.setattr(os, "access", lambda path, mode: False)
     with pytest.raises(PermissionError, match=rf"the run directory '{tmp_path}/run' is not writable"):
