@@ -15,7 +15,7 @@ PRO-RL in four steps on CartPole, each one a library part:
    (:func:`~torchrl_prorl.evaluation.validate.validate`).
 
 The budget here is tiny so that the documentation build runs it in seconds; the recipe
-``python recipes/prorl/cartpole.py`` runs the same pipeline with the recipe's budget (5,000
+``python recipes/prorl.py task=cartpole`` runs the same pipeline with the recipe's budget (5,000
 transitions, 160,000 PPO frames) and reaches a success rate of 1.0.
 """
 
