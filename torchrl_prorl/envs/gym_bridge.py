@@ -33,7 +33,7 @@ def _check_bridge(env: gym.Env, task: Task) -> None:
     if task.gym_env_class is None:
         raise ValueError(
             f"task {task.name!r} has no gymnasium bridge (its gym_env_class is None); bridged "
-            f"tasks: {sorted(n for n, cls in TASKS.items() if cls.gym_env_class is not None)}"
+            f"tasks: {sorted(set(GYM_IDS.values()))}"
         )
     if not isinstance(env.unwrapped, task.gym_env_class):
         raise ValueError(
@@ -376,12 +376,12 @@ def make_gym_env(task: Task, uncertainty: Uncertainty | None = None, **kwargs) -
 #: ``"torchrl_prorl/CartPole-v1"``, ``"torchrl_prorl/InvertedPendulum-v5"``, ... (an extra's id
 #: imports its task only when made).
 GYM_IDS: dict[str, str] = {
-    **{f"torchrl_prorl/{cls.gym_id}": name
-       for name, cls in TASKS.items() if cls.gym_env_class is not None},
+    **{f"torchrl_prorl/{TASKS[name].gym_id}": name
+       for name in TASKS if name not in EXTRA_TASKS and TASKS[name].gym_env_class is not None},
     **{f"torchrl_prorl/{extra.gym_id}": name for name, extra in EXTRA_TASKS.items()},
 }
-_HORIZONS = {**{n: cls.horizon for n, cls in TASKS.items()},
-             **{n: extra.horizon for n, extra in EXTRA_TASKS.items()}}
+_HORIZONS = {name: EXTRA_TASKS[name].horizon if name in EXTRA_TASKS else TASKS[name].horizon
+             for name in GYM_IDS.values()}
 
 
 def _make_registered(task: str, render_mode: str | None = None, **kwargs) -> UncertainPhysics:

@@ -1,56 +1,40 @@
 """Tasks: the analytic side of each problem and its exact batched physics."""
 from __future__ import annotations
 
-from importlib import import_module
-from typing import NamedTuple
+import importlib
+from typing import Iterator, Mapping
 
 from torchrl_prorl.tasks.acrobot import Acrobot
 from torchrl_prorl.tasks.base import Task, angle_normalize, stack_columns
 from torchrl_prorl.tasks.cartpole import CartPole
 from torchrl_prorl.tasks.pendulum import Pendulum
-
-#: The registered tasks by name, as :func:`make_task` and the recipes' ``task=`` look them up.
-TASKS = {"cartpole": CartPole, "pendulum": Pendulum, "acrobot": Acrobot}
+from torchrl_prorl.tasks.registry import EXTRA_TASKS, TASK_PATHS, ExtraTask
 
 
-class ExtraTask(NamedTuple):
-    """A registered task whose module needs an optional extra, imported only when named.
+class _Registry(Mapping[str, type[Task]]):
+    """The task classes of :data:`~torchrl_prorl.tasks.registry.TASK_PATHS` by name, each
+    imported when it is first looked up."""
 
-    Attributes:
-        target: ``"module:Class"``.
-        gym_id: the gymnasium id its physics reproduce (registered as ``torchrl_prorl/<id>``).
-        horizon: its episode length.
-        extra: the extra that brings its dependencies.
+    def __getitem__(self, name: str) -> type[Task]:
+        module, cls = TASK_PATHS[name].split(":")
+        return getattr(importlib.import_module(module), cls)
 
-    Examples:
-        >>> from torchrl_prorl.tasks import EXTRA_TASKS
-        >>> EXTRA_TASKS["inverted_pendulum"].gym_id, EXTRA_TASKS["inverted_pendulum"].extra
-        ('InvertedPendulum-v5', 'mujoco')
-    """
+    def __iter__(self) -> Iterator[str]:
+        return iter(TASK_PATHS)
 
-    target: str
-    gym_id: str
-    horizon: int
-    extra: str
+    def __len__(self) -> int:
+        return len(TASK_PATHS)
 
 
-#: The tasks behind optional extras (the MuJoCo ones, extra ``[mujoco]``), by name.
-EXTRA_TASKS = {
-    "inverted_pendulum": ExtraTask(
-        "torchrl_prorl.tasks.mujoco_pendulums:InvertedPendulum", "InvertedPendulum-v5", 1000,
-        "mujoco",
-    ),
-    "inverted_double_pendulum": ExtraTask(
-        "torchrl_prorl.tasks.mujoco_pendulums:InvertedDoublePendulum",
-        "InvertedDoublePendulum-v5", 1000, "mujoco",
-    ),
-}
+#: The registered tasks by name, as :func:`make_task` and the recipes' ``task=`` look them up
+#: (:mod:`torchrl_prorl.tasks.registry` lists them).
+TASKS: Mapping[str, type[Task]] = _Registry()
 
 
 def task_class(name: str) -> type[Task]:
-    """The class of the task registered under ``name``, in :data:`TASKS` or
-    :data:`EXTRA_TASKS` (whose module is imported here: without its extra, the ``ImportError``
-    names the extra).
+    """The class of the task registered under ``name`` in :data:`TASKS` (a task behind an
+    optional extra, :data:`EXTRA_TASKS`, imports its module here: without the extra, the
+    ``ImportError`` names it).
 
     Args:
         name: the task's name.
@@ -60,17 +44,13 @@ def task_class(name: str) -> type[Task]:
         >>> task_class("pendulum").__name__
         'Pendulum'
     """
-    if name in TASKS:
-        return TASKS[name]
-    if name in EXTRA_TASKS:
-        module, _, cls = EXTRA_TASKS[name].target.partition(":")
-        return getattr(import_module(module), cls)
-    raise ValueError(f"unknown task {name!r}; known tasks: {sorted([*TASKS, *EXTRA_TASKS])}")
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; known tasks: {sorted(TASKS)}")
+    return TASKS[name]
 
 
 def make_task(name: str, **kwargs) -> Task:
-    """The task registered under ``name`` (e.g. "cartpole") in :data:`TASKS` or
-    :data:`EXTRA_TASKS`.
+    """The task registered under ``name`` (e.g. "cartpole") in :data:`TASKS`.
 
     Args:
         name: the task's name.
