@@ -215,7 +215,7 @@ def test_load_policy_drives_torchrls_gymenv_with_no_adapter(tmp_path):
         actor, _ = make_actor_critic(task, hidden=(16,))
         path = save_policy(tmp_path / f"{name}.pt", actor, task, hidden=(16,))
         env = GymEnv(task.gym_id)
-        td = env.rollout(5, load_policy(path))
+        td = env.rollout(5, load_policy(path), break_when_any_done=False)  # an untrained pole falls
         assert td["action"].shape == (5, task.control_dim)
         assert env.action_spec.is_in(td["action"])
 
