@@ -1,6 +1,8 @@
 """Fixtures shared by the recipe tests."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 
@@ -14,3 +16,21 @@ def tiny_prorl() -> list[str]:
         "evaluation.episodes=8", "evaluation.final_episodes=16", "evaluation.gym_episodes=2",
         "evaluation.map_size=2", "evaluation.map_episodes_per_cell=1", "threads=1",
     ]
+
+
+class _WritesMarker:
+    """Writes its path when unpickled, as a hostile file would run its code: ``Path.write_text``
+    pickles by name, so any process that unpickles it calls it (no shell involved)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):
+        return (Path.write_text, (self.path, "ran"))
+
+
+@pytest.fixture
+def hostile_pickle(tmp_path) -> tuple[object, Path]:
+    """An object whose unpickling writes a marker file, and the marker's path."""
+    marker = tmp_path / "marker"
+    return _WritesMarker(marker), marker

@@ -72,10 +72,44 @@ def test_a_truncated_file_names_its_path(tmp_path, kind):
         load(path)
 
 
-def test_a_file_written_without_a_checksum_still_loads(tmp_path):
-    path = tmp_path / "old.pt"
-    torch.save({"iteration": 1}, path)
-    assert checked_torch_load(path, "checkpoint") == {"iteration": 1}
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_file_without_its_checksum_does_not_load(tmp_path, kind):
+    save, load = KINDS[kind]
+    path = tmp_path / f"{kind}.pt"
+    save(path)
+    payload = torch.load(path, weights_only=True)
+    del payload["sha256"]
+    torch.save(payload, path)  # today: loads unverified, as a file from before checksums
+    with pytest.raises(ValueError, match=rf"{path.name}' holds no checksum"):
+        load(path)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_pickle_that_runs_code_does_not_run(tmp_path, kind, hostile_pickle):
+    """F11: today load_checkpoint unpickles with weights_only=False and writes the marker."""
+    _, load = KINDS[kind]
+    path = tmp_path / f"{kind}.pt"
+    obj, marker = hostile_pickle
+    torch.save({"iteration": 1, "x": obj}, path)
+    with pytest.raises(ValueError, match=rf"{path.name}' is truncated, corrupt or unreadable"):
+        load(path)
+    assert not marker.exists()
+
+
+def test_a_checkpoint_given_as_a_policy_is_named_a_checkpoint(tmp_path):
+    _save_checkpoint(tmp_path / "checkpoint.pt")
+    with pytest.raises(ValueError, match="not a torchrl_prorl policy file .*: it holds a training checkpoint"):
+        load_policy(tmp_path / "checkpoint.pt")
+    _save_policy(tmp_path / "policy.pt")
+    with pytest.raises(ValueError, match="is not a checkpoint .*: it holds a policy file"):
+        load_checkpoint(tmp_path / "policy.pt")
+
+
+def test_a_checkpoint_of_another_run_names_the_setting(tmp_path):
+    path = save_checkpoint(tmp_path / "c.pt", {"task": "cartpole", "network": {"policy": "mlp"}})
+    assert load_checkpoint(path, expect={"task": "cartpole"})["network"] == {"policy": "mlp"}
+    with pytest.raises(ValueError, match=r"network=\{'policy': 'mlp'\}, this run has network=\{'policy': 'gru'\}"):
+        load_checkpoint(path, expect={"task": "cartpole", "network": {"policy": "gru"}})
 
 
 def test_an_unwritable_directory_names_the_target_not_the_temporary_file(tmp_path, monkeypatch):

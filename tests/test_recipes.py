@@ -134,7 +134,7 @@ def test_resume_without_checkpoint_says_so_and_starts_nothing(tmp_path):
     assert not (tmp_path / "none" / "data").exists()
 
 
-def test_corrupt_checkpoint_on_resume_says_so(tmp_path):
+def test_corrupt_checkpoint_on_resume_says_so(tmp_path, hostile_pickle):
     run_dir = tmp_path / "run"
     proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -142,6 +142,12 @@ def test_corrupt_checkpoint_on_resume_says_so(tmp_path):
     proc = run_recipe("cartpole", run_dir, "resume=true")
     assert proc.returncode != 0
     assert "corrupt" in proc.stderr
+    # F11: a pickle that would run code does not run on resume (today it writes the marker)
+    obj, marker = hostile_pickle
+    torch.save({"iteration": 1, "x": obj}, run_dir / "checkpoint.pt")
+    proc = run_recipe("cartpole", run_dir, "resume=true")
+    assert proc.returncode != 0 and "checkpoint.pt' is truncated, corrupt or unreadable" in proc.stderr
+    assert not marker.exists()
 
 
 @pytest.mark.parametrize("task, policy", [("cartpole", "mlp"), ("pendulum", "history")])

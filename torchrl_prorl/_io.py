@@ -46,13 +46,14 @@ def checksum(payload: Any) -> str:
 def atomic_torch_save(payload: Any, path: str | os.PathLike) -> Path:
     """``torch.save`` to a temporary file beside ``path``, then an atomic rename onto it.
 
-    A dict payload gets its :func:`checksum` under ``"sha256"``, which :func:`checked_torch_load`
+    The payload must be a dict; it gets its :func:`checksum` under ``"sha256"``, which :func:`checked_torch_load`
     verifies. The payload is serialised in memory first, so a failed write (a full disk, a
     directory without write permission) raises an ``OSError`` that names ``path``.
     """
     path = Path(path)
-    if isinstance(payload, dict):
-        payload = {**payload, CHECKSUM_KEY: checksum(payload)}
+    if not isinstance(payload, dict):
+        raise TypeError(f"payload must be a dict, got {type(payload).__name__}")
+    payload = {**payload, CHECKSUM_KEY: checksum(payload)}
     data = io.BytesIO()
     torch.save(payload, data)
     tmp = None
@@ -70,29 +71,62 @@ def atomic_torch_save(payload: Any, path: str | os.PathLike) -> Path:
     return path
 
 
-def checked_torch_load(
-    path: str | os.PathLike, what: str, *, weights_only: bool = True, map_location=None
-) -> Any:
+POLICY_FORMAT = "torchrl_prorl.policy/1"
+CHECKPOINT_FORMAT = "torchrl_prorl.checkpoint/1"
+#: The formats of the package's torch files (their ``"format"`` entry), named for messages.
+FORMATS = {
+    POLICY_FORMAT: "a policy file (save_policy)",
+    CHECKPOINT_FORMAT: "a training checkpoint (save_checkpoint)",
+}
+
+
+def describe(payload: Any) -> str:
+    """What a loaded torch file holds, for messages: ``"a policy file"``, ``"a training
+    checkpoint"``, ``"a DynamicsModel file"``, or the payload's type."""
+    if not isinstance(payload, dict):
+        return f"a {type(payload).__name__}"
+    if payload.get("format") in FORMATS:
+        return FORMATS[payload["format"]]
+    if isinstance(payload.get("class"), str):
+        return f"a {payload['class']} file"
+    return "a dict of no torchrl_prorl format"
+
+
+def checked_torch_load(path: str | os.PathLike, what: str, *, map_location=None) -> dict[str, Any]:
     """Loads a file :func:`atomic_torch_save` wrote, with errors that name ``what`` and ``path``.
 
-    Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for a truncated or
-    foreign file or one whose content no longer matches its checksum. A file written before
-    checksums were kept loads unverified.
+    The file is read with ``weights_only=True``: its pickle may build tensors, containers of
+    plain values and tensordicts (which tensordict allow-lists itself), never run code. Raises
+    ``FileNotFoundError`` for a missing file and ``ValueError`` for a truncated or foreign file,
+    one that holds no checksum, or one whose content no longer matches its checksum.
+
+    Examples:
+        >>> import os, tempfile, torch
+        >>> path = os.path.join(tempfile.mkdtemp(), "plain.pt")
+        >>> torch.save({"weights": torch.ones(2)}, path)  # not written by atomic_torch_save
+        >>> checked_torch_load(path, "policy file")
+        Traceback (most recent call last):
+        ...
+        ValueError: policy file '...plain.pt' holds no checksum: ...
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no {what} at {str(path)!r}")
     try:
-        payload = torch.load(path, map_location=map_location, weights_only=weights_only)
+        payload = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as err:  # truncated (EOFError, RuntimeError), foreign (UnpicklingError)
         raise ValueError(
             f"{what} {str(path)!r} is truncated, corrupt or unreadable: {err}"
         ) from err
-    if isinstance(payload, dict) and CHECKSUM_KEY in payload:
-        expected = payload.pop(CHECKSUM_KEY)
-        if checksum(payload) != expected:
-            raise ValueError(
-                f"{what} {str(path)!r} is corrupt: its content no longer matches the checksum "
-                "written with it"
-            )
+    if not isinstance(payload, dict) or CHECKSUM_KEY not in payload:
+        raise ValueError(
+            f"{what} {str(path)!r} holds no checksum: it holds {describe(payload)} that "
+            "torchrl_prorl did not write (or wrote before it kept checksums); write it again"
+        )
+    expected = payload.pop(CHECKSUM_KEY)
+    if checksum(payload) != expected:
+        raise ValueError(
+            f"{what} {str(path)!r} is corrupt: its content no longer matches the checksum "
+            "written with it"
+        )
     return payload

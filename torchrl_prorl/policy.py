@@ -31,7 +31,7 @@ from torchrl.modules import (
 from torchrl.modules.utils import get_env_transforms_from_module, get_primers_from_module
 
 from torchrl_prorl import keys
-from torchrl_prorl._io import atomic_torch_save, checked_torch_load
+from torchrl_prorl._io import POLICY_FORMAT, atomic_torch_save, checked_torch_load, describe
 from torchrl_prorl.history import HISTORY_KEY, HistoryPush, HistoryStart, check_window
 from torchrl_prorl.tasks import Task, make_task
 
@@ -55,7 +55,7 @@ RECURRENT_KEY = keys.RECURRENT_STATE
 #: ``[*batch, len(task.physics_parameters)]``.
 ESTIMATE_KEY = keys.PHI_ESTIMATE
 
-_FORMAT = "torchrl_prorl.policy/1"
+_FORMAT = POLICY_FORMAT
 #: The activations of the actor and critic networks, by name.
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 #: The policy kinds whose actor and critic read different inputs, so cannot share a trunk.
@@ -480,7 +480,10 @@ def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDi
         raise ValueError(f"kind must be one of {POLICIES} or None, got {kind!r}")
     payload = checked_torch_load(path, "policy file", map_location="cpu")
     if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
-        raise ValueError(f"{str(path)!r} is not a torchrl_prorl policy file (format {_FORMAT})")
+        raise ValueError(
+            f"{str(path)!r} is not a torchrl_prorl policy file (format {_FORMAT}): it holds "
+            f"{describe(payload)}"
+        )
     network = dict(payload["network"])
     saved = network.get("policy", "mlp")
     if kind is not None and saved != kind:

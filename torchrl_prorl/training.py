@@ -24,7 +24,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from torchrl_prorl import keys
-from torchrl_prorl._io import atomic_torch_save, checked_torch_load
+from torchrl_prorl._io import CHECKPOINT_FORMAT, atomic_torch_save, checked_torch_load, describe
 from torchrl_prorl.policy import log_params, phi_estimator, probabilistic_actor
 
 __all__ = [
@@ -597,9 +597,11 @@ def rng_state(*generators: torch.Generator) -> dict[str, Any]:
         >>> sorted(state), len(state["generators"])
         (['generators', 'numpy', 'python', 'torch'], 1)
     """
+    name, keys, pos, has_gauss, cached = np.random.get_state()
     return {
         "torch": torch.get_rng_state(),
-        "numpy": np.random.get_state(),
+        # plain values: a checkpoint loads with weights_only=True, which rebuilds no ndarray
+        "numpy": (name, torch.from_numpy(keys.astype(np.int64)), pos, has_gauss, cached),
         "python": random.getstate(),
         "generators": [g.get_state() for g in generators],
     }
@@ -619,7 +621,8 @@ def set_rng_state(state: dict[str, Any], *generators: torch.Generator) -> None:
         True
     """
     torch.set_rng_state(state["torch"])
-    np.random.set_state(state["numpy"])
+    name, keys, pos, has_gauss, cached = state["numpy"]
+    np.random.set_state((name, keys.numpy().astype(np.uint32), pos, has_gauss, cached))
     random.setstate(state["python"])
     if len(generators) != len(state["generators"]):
         raise ValueError(
@@ -633,7 +636,9 @@ def set_rng_state(state: dict[str, Any], *generators: torch.Generator) -> None:
 def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
     """Writes ``payload`` with ``torch.save`` atomically: a crash leaves the previous file intact.
 
-    The file keeps a checksum of its content, which :func:`load_checkpoint` verifies.
+    The file records its format and keeps a checksum of its content, which
+    :func:`load_checkpoint` verifies. A payload holds tensors, tensordicts and plain values
+    (the file loads with ``weights_only=True``).
 
     Examples:
         >>> import os, tempfile, torch
@@ -643,12 +648,19 @@ def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
         >>> load_checkpoint(path)["iteration"]
         3
     """
-    return atomic_torch_save(payload, path)
+    return atomic_torch_save({"format": CHECKPOINT_FORMAT, **payload}, path)
 
 
-def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+def load_checkpoint(path: str | os.PathLike, expect: dict[str, Any] | None = None) -> dict[str, Any]:
     """Reads a checkpoint written by :func:`save_checkpoint`, with a clear error if it is bad
-    (missing, truncated, or changed since it was written).
+    (missing, truncated, changed since it was written, not a checkpoint, or of another run).
+
+    The file is read with ``weights_only=True``: a pickle that would run code does not load.
+
+    Args:
+        path: the checkpoint file.
+        expect: entries the checkpoint must hold with these values (e.g. the run's task and
+            network settings); one that differs raises a ``ValueError`` naming both values.
 
     Examples:
         >>> import os, tempfile
@@ -656,8 +668,25 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         Traceback (most recent call last):
         ...
         FileNotFoundError: no checkpoint at '...missing.pt'; nothing to resume
+        >>> path = save_checkpoint(os.path.join(tempfile.mkdtemp(), "c.pt"), {"task": "cartpole"})
+        >>> load_checkpoint(path, expect={"task": "pendulum"})
+        Traceback (most recent call last):
+        ...
+        ValueError: checkpoint '...c.pt' was written by a run with task='cartpole', this run has task='pendulum'
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {str(path)!r}; nothing to resume")
-    return checked_torch_load(path, "checkpoint", weights_only=False, map_location="cpu")
+    payload = checked_torch_load(path, "checkpoint", map_location="cpu")
+    if payload.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(
+            f"{str(path)!r} is not a checkpoint (format {CHECKPOINT_FORMAT}): it holds "
+            f"{describe(payload)}"
+        )
+    for key, value in (expect or {}).items():
+        if payload.get(key) != value:
+            raise ValueError(
+                f"checkpoint {str(path)!r} was written by a run with {key}={payload.get(key)!r}, "
+                f"this run has {key}={value!r}"
+            )
+    return payload

@@ -95,7 +95,8 @@ def train_ppo(
     goes to ``clock`` under ``collect``, ``update`` and ``evaluation``. Returns the trained
     actor, or ``None`` when ``checkpoint.stop_after`` stopped the run early.
     """
-    actor, critic = make_actor_critic(task, **network_settings(cfg))
+    network = network_settings(cfg)
+    actor, critic = make_actor_critic(task, **network)
     actor, critic = actor.to(device), critic.to(device)
     generators = env_generators(train_env)  # the env's draws, kept in every checkpoint
     needs = policy_transforms(actor)
@@ -108,7 +109,7 @@ def train_ppo(
     exp_name = generate_exp_name(name, cfg.logger.exp_name)
     checkpoint_path = run_dir / "checkpoint.pt"
     if cfg.resume:
-        ckpt = load_checkpoint(checkpoint_path)
+        ckpt = load_checkpoint(checkpoint_path, expect={"task": task.name, "network": network})
         actor.load_state_dict(ckpt["actor"])
         critic.load_state_dict(ckpt["critic"])
         ppo.load_state_dict(ckpt["ppo"])
@@ -164,6 +165,8 @@ def train_ppo(
                 checkpoint_path,
                 {
                     "iteration": it + 1,
+                    "task": task.name,
+                    "network": network,
                     "actor": actor.state_dict(),
                     "critic": critic.state_dict(),
                     "ppo": ppo.state_dict(),

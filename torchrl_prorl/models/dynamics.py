@@ -12,7 +12,7 @@ from torchrl.data import ReplayBuffer
 from torchrl.modules import MLP
 
 from torchrl_prorl import keys
-from torchrl_prorl._io import atomic_torch_save, checked_torch_load
+from torchrl_prorl._io import atomic_torch_save, checked_torch_load, describe
 from torchrl_prorl.models import fit as _fit
 from torchrl_prorl.models.fit import SCHEDULES, FitReport  # noqa: F401 (SCHEDULES: see below)
 from torchrl_prorl.tasks import Task, angle_normalize, make_task
@@ -353,9 +353,8 @@ class DynamicsModel(nn.Module):
             map_location: as in :func:`torch.load`.
         """
         blob = checked_torch_load(path, f"{cls.__name__} file", map_location=map_location)
-        if not isinstance(blob, dict) or blob.get("class") != cls.__name__:
-            found = blob.get("class") if isinstance(blob, dict) else type(blob).__name__
-            raise ValueError(f"{path} holds a {found}, not a {cls.__name__}")
+        if blob.get("class") != cls.__name__:
+            raise ValueError(f"{path} holds {describe(blob)}, not a {cls.__name__}")
         task = task if task is not None else make_task(blob["task"])
         model = cls(task, **blob["config"])
         if blob["task"] != task.name or blob["inputs"] != model.input_names:
