@@ -57,6 +57,37 @@ def _state(value):
     return TensorDict(state=state, batch_size=(2,))
 
 
+def _gym_reset(**options):
+    """``reset(options=...)`` of the gymnasium id ``torchrl_prorl/Pendulum-v1``."""
+    return _gym_make().reset(options=options)
+
+
+def _gym_make(**kwargs):
+    import gymnasium as gym
+
+    return gym.make("torchrl_prorl/Pendulum-v1", **kwargs)
+
+
+def _gym_params(**values):
+    return {"m": 1.0, "l": 1.0, "g": 10.0, **values}
+
+
+def _never_called(observation):
+    raise AssertionError("the policy ran before the settings were checked")
+
+
+def _score(policy=_never_called, **kwargs):
+    from torchrl_prorl.evaluation import score_policy
+
+    return score_policy(policy, "torchrl_prorl/Pendulum-v1", **{"episodes": 4, **kwargs})
+
+
+def _run_episodes(**kwargs):
+    from torchrl_prorl.evaluation import run_episodes
+
+    return run_episodes(_never_called, PENDULUM, **{"episodes": 4, **kwargs})
+
+
 def _buffer(td):
     buffer = ReplayBuffer(storage=LazyTensorStorage(td.shape[0]))
     buffer.extend(td)
@@ -149,6 +180,24 @@ CASES = [
     ("set-state-inf", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(2,)).reset(_state(INF), set_state=True), ValueError, "inf"),
     ("step-before-reset", lambda t: ProbabilisticEnv(PENDULUM, batch_size=(2,)).step(TensorDict(action=torch.zeros(2, 1), batch_size=(2,))), KeyError, "'params'"),
     ("surrogate-no-model", lambda t: SurrogateEnv("model.pt"), TypeError, "str"),
+    ("drift-nan", lambda t: ProbabilisticEnv(PENDULUM, drift_std=NAN), ValueError, "drift_std must be a finite number >= 0.0, got nan"),
+    ("drift-inf", lambda t: ProbabilisticEnv(PENDULUM, drift_std=INF), ValueError, "got inf"),
+    # -- the gymnasium ids (issue 45: G08, G14, G15, G19) -------------------------------------
+    ("gym-reset-mass-negative", lambda t: _gym_reset(params=_gym_params(m=-1.0)), ValueError, "options['params'] 'm' of pendulum must be finite and > 0, got [-1.0]"),
+    ("gym-reset-mass-nan", lambda t: _gym_reset(params=_gym_params(m=NAN)), ValueError, "'m' of pendulum must be finite and > 0, got [nan]"),
+    ("gym-reset-mass-str", lambda t: _gym_reset(params=_gym_params(m="heavy")), TypeError, "options['params']['m'] must be a number, got 'heavy'"),
+    ("gym-reset-state-nan", lambda t: _gym_reset(state=[NAN, 0.0]), ValueError, "options['state'] must be finite, got [nan]"),
+    ("gym-drift-nan", lambda t: _gym_make(drift_std=NAN), ValueError, "got nan"),
+    # -- evaluation (G08, N12 and the late errors of score_policy) ---------------------------
+    ("episodes-drift-nan", lambda t: _run_episodes(variation="drift", drift_std=NAN), ValueError, "drift_std must be a finite number >= 0.0, got nan"),
+    ("episodes-true", lambda t: _run_episodes(episodes=True), ValueError, "episodes must be an int >= 1, got True"),
+    ("episodes-change-after-end", lambda t: _run_episodes(variation="abrupt", change_step=200), ValueError, "change_step must be < horizon (200)"),
+    ("score-drift-nan", lambda t: _score(variation="drift", drift_std=NAN), ValueError, "drift_std must be a finite number >= 0.0, got nan"),
+    ("score-drift-inf", lambda t: _score(variation="drift", drift_std=INF), ValueError, "got inf"),
+    ("score-confidence-before-episodes", lambda t: _score(confidence=1.5), ValueError, "confidence must be a finite number in (0.0, 1.0), got 1.5"),
+    ("score-episodes-true", lambda t: _score(episodes=True), ValueError, "episodes must be an int >= 1, got True"),
+    ("score-change-after-end", lambda t: _score(variation="abrupt", change_step=250), ValueError, "change_step must be < horizon (200)"),
+    ("score-batched-too-few", lambda t: _score(lambda obs: [[0.0]], batched=True), ValueError, "returned 1 actions for 4 observations"),
     # -- transforms -------------------------------------------------------------------------
     ("threshold-inf", lambda t: ReliabilityTransform(INF), ValueError, "inf"),
     ("threshold-nan", lambda t: ReliabilityTransform(NAN), ValueError, "nan"),

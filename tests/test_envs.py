@@ -509,8 +509,11 @@ def test_collector_with_step_counter_and_reward_sum(task, K, random_policy):
             {"dtype": torch.float16},
             "dtype must be torch.float32 or torch.float64, got torch.float16",
         ),
-        ({"drift_std": -0.1}, "drift_std must be >= 0, got -0.1"),
-        ({"change_step": -1}, "change_step must be >= 0, got -1"),
+        ({"drift_std": -0.1}, "drift_std must be a finite number >= 0.0, got -0.1"),
+        ({"drift_std": float("nan")}, "drift_std must be a finite number >= 0.0, got nan"),
+        ({"drift_std": float("inf")}, "drift_std must be a finite number >= 0.0, got inf"),
+        ({"change_step": -1}, "change_step must be an int >= 0, got -1"),
+        ({"change_step": 2.5}, "change_step must be an int >= 0, got 2.5"),
     ],
 )
 def test_bad_construction_raises(kwargs, match):
@@ -580,7 +583,7 @@ def test_a_state_of_the_wrong_size_or_dtype_is_rejected(task):
     match = rf"state of {task} must have shape \[\*batch, {d}\] \({names}\), got \(4, {d + 1}\)"
     with pytest.raises(ValueError, match=match):
         env.step(td.clone().set("state", torch.zeros(4, d + 1)))
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=rf"state given to reset\(set_state=True\) of {task} must have shape"):
         env.reset(TensorDict(state=torch.zeros(4, d + 1), batch_size=(4,)), set_state=True)
     with pytest.raises(
         TypeError,

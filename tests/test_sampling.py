@@ -58,8 +58,8 @@ def test_variations():
     "kwargs, match",
     [
         ({"variation": "sudden"}, "variation must be one of"),
-        ({"drift_std": -1.0}, "drift_std must be >= 0"),
-        ({"change_step": -1}, "change_step must be >= 0"),
+        ({"drift_std": -1.0}, "drift_std must be a finite number >= 0.0, got -1.0"),
+        ({"change_step": -1}, "change_step must be an int >= 0, got -1"),
         ({"dtype": torch.int64}, "dtype must be"),
     ],
 )

@@ -1,9 +1,13 @@
-"""Atomic, checksummed torch files: a crash mid-write never leaves a file that loads as if
-complete, and a byte changed afterwards never loads silently."""
+"""Atomic files: a crash mid-write never leaves a file that loads as if complete. Torch files
+are checksummed, so a byte changed afterwards never loads silently, and load with
+``weights_only=True``, so a hostile pickle never runs. Every file a run writes goes through
+:func:`atomic_write_bytes` (JSON through :func:`write_json`)."""
 from __future__ import annotations
 
 import hashlib
 import io
+import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -43,25 +47,20 @@ def checksum(payload: Any) -> str:
     return digest.hexdigest()
 
 
-def atomic_torch_save(payload: Any, path: str | os.PathLike) -> Path:
-    """``torch.save`` to a temporary file beside ``path``, then an atomic rename onto it.
+def atomic_write_bytes(data: bytes | memoryview, path: str | os.PathLike) -> Path:
+    """Writes ``data`` to a temporary file beside ``path``, then renames it onto ``path``.
 
-    The payload must be a dict; it gets its :func:`checksum` under ``"sha256"``, which :func:`checked_torch_load`
-    verifies. The payload is serialised in memory first, so a failed write (a full disk, a
-    directory without write permission) raises an ``OSError`` that names ``path``.
+    A crash or a full disk never leaves a partial ``path``: it holds the previous content or
+    the new. A failed write raises an ``OSError`` that names ``path``, not the temporary file,
+    and leaves no temporary file behind.
     """
     path = Path(path)
-    if not isinstance(payload, dict):
-        raise TypeError(f"payload must be a dict, got {type(payload).__name__}")
-    payload = {**payload, CHECKSUM_KEY: checksum(payload)}
-    data = io.BytesIO()
-    torch.save(payload, data)
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
         with os.fdopen(fd, "wb") as file:
-            file.write(data.getbuffer())
+            file.write(data)
         os.replace(tmp, path)
     except OSError as err:
         raise type(err)(err.errno, f"cannot write {str(path)!r}: {err.strerror}") from err
@@ -69,6 +68,63 @@ def atomic_torch_save(payload: Any, path: str | os.PathLike) -> Path:
         if tmp is not None and os.path.exists(tmp):
             os.remove(tmp)
     return path
+
+
+def _finite_or_none(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_or_none(v) for v in obj]
+    return obj
+
+
+def write_json(obj: Any, path: str | os.PathLike, **dumps_kwargs: Any) -> Path:
+    """Writes ``obj`` as JSON to ``path`` atomically (:func:`atomic_write_bytes`).
+
+    A non-finite float is written as ``null``: JSON has no NaN or Infinity, and a reader that
+    accepts Python's ``NaN`` would take it for a number.
+
+    Examples:
+        >>> import json, os, tempfile
+        >>> path = write_json({"steps_per_s": float("nan"), "n": 3}, os.path.join(tempfile.mkdtemp(), "r.json"))
+        >>> json.loads(path.read_text())
+        {'steps_per_s': None, 'n': 3}
+    """
+    text = json.dumps(_finite_or_none(obj), allow_nan=False, **dumps_kwargs)
+    return atomic_write_bytes(text.encode(), path)
+
+
+def read_json(path: str | os.PathLike, what: str) -> Any:
+    """Reads the JSON file ``path``, with an error that names ``what`` and ``path``.
+
+    Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for one that is
+    unreadable, truncated or not JSON.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no {what} at {str(path)!r}")
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{what} {str(path)!r} is truncated, corrupt or unreadable: {err}") from err
+
+
+def atomic_torch_save(payload: dict[str, Any], path: str | os.PathLike) -> Path:
+    """``torch.save`` to a temporary file beside ``path``, then an atomic rename onto it.
+
+    The payload must be a dict; it gets its :func:`checksum` under ``"sha256"``, which
+    :func:`checked_torch_load` verifies. The payload is serialised in memory first, so a failed
+    write (a full disk, a directory without write permission) raises an ``OSError`` that names
+    ``path``.
+    """
+    if not isinstance(payload, dict):
+        raise TypeError(f"payload must be a dict, got {type(payload).__name__}")
+    payload = {**payload, CHECKSUM_KEY: checksum(payload)}
+    data = io.BytesIO()
+    torch.save(payload, data)
+    return atomic_write_bytes(data.getbuffer(), path)
 
 
 POLICY_FORMAT = "torchrl_prorl.policy/1"

@@ -11,6 +11,7 @@ from typing import Sequence
 import torch
 from tensordict import TensorDict, TensorDictBase
 
+from torchrl_prorl._checks import check_count, check_real
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Kind, Uncertainty
 
@@ -77,10 +78,8 @@ class PhiSampler:
         task.check_uncertainty(uncertainty)
         if variation not in VARIATIONS:
             raise ValueError(f"variation must be one of {VARIATIONS}, got {variation!r}")
-        if drift_std < 0:
-            raise ValueError(f"drift_std must be >= 0, got {drift_std}")
-        if change_step < 0:
-            raise ValueError(f"change_step must be >= 0, got {change_step}")
+        drift_std = check_real(drift_std, "drift_std", low=0.0)
+        change_step = check_count(change_step, "change_step", 0)
         if dtype not in (torch.float32, torch.float64):
             raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
         self.task = task

@@ -15,7 +15,24 @@ from torchrl_prorl.tasks import Task
 from torchrl_prorl.tasks.base import check_finite
 from torchrl_prorl.uncertainty import Uncertainty
 
-__all__ = ["TaskEnv", "Transition"]
+__all__ = ["TaskEnv", "Transition", "check_given_state"]
+
+
+def check_given_state(task: Task, state: torch.Tensor, what: str) -> None:
+    """The one check of a state a caller gives an env (the torch envs' ``reset`` and the
+    gymnasium ids' ``reset(options={"state": ...})``): a float tensor of the task's state
+    shape, every entry finite.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> check_given_state(Pendulum(), torch.tensor([float("nan"), 0.0]), "the state")
+        Traceback (most recent call last):
+        ...
+        ValueError: the state must be finite, got [nan]
+    """
+    task.check_state(state, what)
+    check_finite(state, what)
 
 
 class Transition(NamedTuple):
@@ -373,8 +390,7 @@ class TaskEnv(EnvBase):
             params = self.phi_sampler.draw_params(B)
         if set_state and keys.STATE in given.keys():
             state = given[keys.STATE].to(self.dtype).clone()
-            self.task.check_state(state)
-            check_finite(state, "the state given to reset(set_state=True)")
+            check_given_state(self.task, state, "the state given to reset(set_state=True)")
         else:
             state = self.phi_sampler.initial_state(B)
         out = TensorDict(

@@ -20,6 +20,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs import GymWrapper
 
+from torchrl_prorl.envs.base import check_given_state
 from torchrl_prorl.sampling import PhiSampler
 from torchrl_prorl.tasks import TASKS, Task, make_task
 from torchrl_prorl.uncertainty import Uncertainty
@@ -264,13 +265,24 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 f"options['params'] must give exactly the physics parameters {list(names)} of "
                 f"{self.task.name}, got {sorted(params)}"
             )
-        return TensorDict(
-            {n: torch.tensor(float(params[n]), dtype=torch.float64) for n in names}, batch_size=()
-        )
+        values = {}
+        for n in names:
+            try:
+                values[n] = torch.tensor(float(params[n]), dtype=torch.float64)
+            except (TypeError, ValueError) as err:
+                raise TypeError(
+                    f"options['params'][{n!r}] must be a number, got {params[n]!r}"
+                ) from err
+        params = TensorDict(values, batch_size=())
+        self.task.check_params(params, "options['params']")  # the check of ProbabilisticEnv.reset
+        return params
 
     def _given_state(self, state: Any) -> np.ndarray:
-        state = torch.as_tensor(np.asarray(state, dtype=np.float64))
-        self.task.check_state(state, "options['state']")
+        try:
+            state = torch.as_tensor(np.asarray(state, dtype=np.float64))
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"options['state'] must be numbers, got {state!r}") from err
+        check_given_state(self.task, state, "options['state']")
         if state.dim() != 1:
             raise ValueError(
                 f"options['state'] must be one state of shape ({self.task.state_dim},), "

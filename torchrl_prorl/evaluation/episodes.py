@@ -18,8 +18,10 @@ from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from torchrl_prorl import keys
+from torchrl_prorl._checks import check_count
 from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
 from torchrl_prorl.policy import policy_transforms
+from torchrl_prorl.sampling import PhiSampler
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
 
@@ -112,15 +114,20 @@ def _check_record(record: Sequence[str]) -> tuple[str, ...]:
 
 
 def _check_episodes(episodes: int) -> None:
-    if not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    check_count(episodes, "episodes")
 
 
 def _check_horizon(task: Task, horizon: int | None) -> int:
-    horizon = task.horizon if horizon is None else horizon
-    if not isinstance(horizon, int) or horizon < 1:
-        raise ValueError(f"horizon must be an int >= 1, got {horizon!r}")
-    return horizon
+    return check_count(task.horizon if horizon is None else horizon, "horizon")
+
+
+def _check_change(sampler: PhiSampler, horizon: int) -> None:
+    """An abrupt change at or after the episode's last step would never happen."""
+    if sampler.variation == "abrupt" and sampler.change_step >= horizon:
+        raise ValueError(
+            f"change_step must be < horizon ({horizon}) with variation='abrupt' (the change "
+            f"would never happen), got {sampler.change_step}"
+        )
 
 
 def _check_params(task: Task, params: TensorDictBase, episodes: int) -> None:
@@ -135,6 +142,7 @@ def _check_params(task: Task, params: TensorDictBase, episodes: int) -> None:
             f"params must have batch_size [{episodes}] (one φ per episode), "
             f"got {list(params.batch_size)}"
         )
+    task.check_params(params)
 
 
 def _recorded(td: TensorDictBase, key: str) -> torch.Tensor:
@@ -245,6 +253,7 @@ def run_episodes(
     env = ProbabilisticEnv(
         task, uncertainty, batch_size=(episodes,), variation=variation, seed=seed, **env_kwargs
     )
+    _check_change(env.phi_sampler, horizon)
     needs = policy_transforms(policy) if isinstance(policy, nn.Module) else None
     if needs is not None:  # a policy with memory: InitTracker and its state's primer
         env = TransformedEnv(env, needs)

@@ -12,11 +12,13 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl_prorl import keys
 from torchrl_prorl.envs import UncertainPhysics
 from torchrl_prorl.envs.gym_bridge import GYM_IDS, _true_states, step_batch
+from torchrl_prorl._checks import check_real
 from torchrl_prorl.evaluation.episodes import (
     Episodes,
     Policy,
     _check_episodes,
     _check_horizon,
+    _check_change,
     _check_params,
     _check_record,
     _Recorder,
@@ -94,6 +96,7 @@ def _gym_episodes(
     # each env draws its noise from its own stream, all fixed by the seed
     noise_seeds = torch.randint(2**62, (episodes,), generator=sampler.rng).tolist()
     envs = [make_env(s) for s in noise_seeds]
+    _check_change(_bridge(envs[0]).phi_sampler, horizon)
     observation = []
     for i, env in enumerate(envs):
         # a reset without options first: each env's draws stay those of the SyncVectorEnv
@@ -282,6 +285,7 @@ def score_policy(
     if env_id not in GYM_IDS:
         raise ValueError(f"env_id must be one of {sorted(GYM_IDS)}, got {env_id!r}")
     _check_episodes(episodes)
+    check_real(confidence, "confidence", low=0.0, high=1.0, open_low=True, open_high=True)
     task = make_task(GYM_IDS[env_id])
     horizon = _check_horizon(task, horizon)
 
@@ -291,6 +295,11 @@ def score_policy(
     def act(observation: np.ndarray, first: bool) -> torch.Tensor:
         if batched:
             actions = list(policy(observation))
+            if len(actions) != len(observation):
+                raise ValueError(
+                    f"a batched policy must return one action per observation: it returned "
+                    f"{len(actions)} actions for {len(observation)} observations"
+                )
         else:
             actions = [policy(o) for o in observation]
         return torch.stack([task.action_from_gym(a) for a in actions])

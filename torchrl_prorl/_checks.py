@@ -1,0 +1,83 @@
+"""The one rule for every count and rate a caller passes: of its type, finite, in range.
+
+``NaN < 0`` is false, so a bare comparison lets NaN through; ``True`` is an ``int``, so a bare
+``isinstance`` lets a flag through as a count. These checks refuse both, naming the argument,
+the value and what is allowed.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+
+
+def check_count(value: object, name: str, minimum: int = 1) -> int:
+    """``value`` as an int, if it is an integer (not a bool) of at least ``minimum``.
+
+    Args:
+        value: the count given.
+        name: the argument's name, for the message.
+        minimum: the smallest count allowed.
+
+    Examples:
+        >>> check_count(3, "episodes")
+        3
+        >>> check_count(True, "episodes")
+        Traceback (most recent call last):
+        ...
+        ValueError: episodes must be an int >= 1, got True
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ValueError(f"{name} must be an int >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def check_real(
+    value: object,
+    name: str,
+    *,
+    low: float = -math.inf,
+    high: float = math.inf,
+    open_low: bool = False,
+    open_high: bool = False,
+) -> float:
+    """``value`` as a float, if it is a finite real number (not a bool) in the given range.
+
+    Args:
+        value: the number given.
+        name: the argument's name, for the message.
+
+    Keyword Args:
+        low, high: the range's ends.
+        open_low, open_high: whether the range excludes ``low`` / ``high``.
+
+    Examples:
+        >>> check_real(0.05, "drift_std", low=0.0)
+        0.05
+        >>> check_real(float("nan"), "drift_std", low=0.0)
+        Traceback (most recent call last):
+        ...
+        ValueError: drift_std must be a finite number >= 0.0, got nan
+        >>> check_real(1.0, "confidence", low=0.0, high=1.0, open_low=True, open_high=True)
+        Traceback (most recent call last):
+        ...
+        ValueError: confidence must be a finite number in (0.0, 1.0), got 1.0
+    """
+    if math.isinf(low) and math.isinf(high):
+        allowed = ""
+    elif math.isinf(high):
+        allowed = f" {'>' if open_low else '>='} {low}"
+    elif math.isinf(low):
+        allowed = f" {'<' if open_high else '<='} {high}"
+    else:
+        allowed = f" in {'(' if open_low else '['}{low}, {high}{')' if open_high else ']'}"
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a finite number{allowed}, got {value!r}")
+    number = float(value)
+    inside = (
+        math.isfinite(number)
+        and (number > low if open_low else number >= low)
+        and (number < high if open_high else number <= high)
+    )
+    if not inside:
+        raise ValueError(f"{name} must be a finite number{allowed}, got {value!r}")
+    return number
