@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from torchrl_prorl import DynamicsModel, load_policy
-from torchrl_prorl._io import atomic_torch_save, checked_torch_load
+from torchrl_prorl._io import atomic_torch_save, write_json
 from torchrl_prorl.policy import make_actor_critic, save_policy
 from torchrl_prorl.tasks import CartPole, Pendulum
 from torchrl_prorl.training import load_checkpoint, save_checkpoint
@@ -131,3 +131,22 @@ def test_a_full_disk_says_so_and_leaves_no_file(tmp_path, monkeypatch):
         atomic_torch_save({"a": torch.ones(3)}, tmp_path / "c.pt")
     assert info.value.errno == errno.ENOSPC
     assert not (tmp_path / "c.pt").exists()
+
+
+def test_json_on_a_full_disk_names_the_path_and_leaves_the_previous_file(tmp_path, monkeypatch):
+    """Today metrics.json is written in place: a full disk leaves a 0-byte file that marks the
+    directory as a finished run, and the error names no path."""
+    path = write_json({"before": 1}, tmp_path / "metrics.json")
+
+    def full(**kwargs):
+        return os.open("/dev/full", os.O_WRONLY), str(tmp_path / "x.tmp")
+
+    monkeypatch.setattr(tempfile, "mkstemp", full)
+    with pytest.raises(OSError, match=rf"cannot write '{path}': No space left on device"):
+        write_json({"after": 2}, path)
+    assert path.read_text() == '{"before": 1}'
+
+
+def test_json_writes_null_for_nan_and_infinity(tmp_path):
+    path = write_json({"a": float("nan"), "b": [float("inf"), 1.5]}, tmp_path / "r.json")
+    assert path.read_text() == '{"a": null, "b": [null, 1.5]}'

@@ -150,6 +150,23 @@ def test_corrupt_checkpoint_on_resume_says_so(tmp_path, hostile_pickle):
     assert not marker.exists()
 
 
+def test_resume_on_a_truncated_history_or_config_names_the_file(tmp_path):
+    run_dir = tmp_path / "run"
+    proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    history = run_dir / "eval_history.json"
+    intact = history.read_bytes()
+    history.write_bytes(intact[: len(intact) // 2])  # today: a raw JSONDecodeError
+    proc = run_recipe("cartpole", run_dir, "resume=true")
+    assert proc.returncode != 0
+    assert "evaluation history '" + str(history) + "' is truncated, corrupt or unreadable" in proc.stderr
+    history.write_bytes(intact)
+    (run_dir / "config.yaml").write_text("seed: [unclosed\n")  # today: yaml's raw ParserError
+    proc = run_recipe("cartpole", run_dir, "resume=true")
+    assert proc.returncode != 0
+    assert f"the run's config '{run_dir / 'config.yaml'}' is missing, truncated or unreadable" in proc.stderr
+
+
 @pytest.mark.parametrize("task, policy", [("cartpole", "mlp"), ("pendulum", "history")])
 def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy):
     """Episodes run on across batches: the checkpoint's carry (states, φ, windows) resumes them."""

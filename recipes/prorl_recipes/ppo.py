@@ -2,7 +2,6 @@
 evaluations, logging and atomic checkpoints (PRO-RL and the baselines differ only in the env)."""
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import Callable
@@ -14,6 +13,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import TransformedEnv
 from torchrl.record.loggers import generate_exp_name, get_logger
 
+from torchrl_prorl._io import read_json, write_json
 from torchrl_prorl.evaluation import run_episodes, summarize
 from torchrl_prorl.policy import make_actor_critic, policy_transforms
 from torchrl_prorl.tasks import Task
@@ -126,7 +126,7 @@ def train_ppo(
     history_path = run_dir / "eval_history.json"
     history: list[dict[str, float]] = []
     if cfg.resume and history_path.is_file():
-        history = [h for h in json.loads(history_path.read_text()) if h["iteration"] <= start_iter]
+        history = [h for h in read_json(history_path, "evaluation history") if h["iteration"] <= start_iter]
     pbar = tqdm.tqdm(total=total, initial=start_iter, desc="PPO iterations", disable=None)  # silent off a terminal
     stop = total
     if cfg.checkpoint.stop_after > 0:
@@ -156,7 +156,7 @@ def train_ppo(
                 evaluation = summarize(run_episodes(on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1), task)
             stats.update(scalars("eval/", evaluation))
             history.append({"iteration": it + 1, "frames": frames, **scalars("", evaluation)})
-            history_path.write_text(json.dumps(history, indent=1))
+            write_json(history, history_path, indent=1)
         pending.append((stats, frames))
         pbar.update(1)
         pbar.set_postfix({k: round(v, 3) for k, v in stats.items() if k.startswith(("train/episode", "eval/static"))})

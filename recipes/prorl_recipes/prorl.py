@@ -7,7 +7,6 @@ surrogate are shared with the SAC recipe.
 """
 from __future__ import annotations
 
-import json
 import logging
 import time
 from pathlib import Path
@@ -16,6 +15,7 @@ from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
 from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv
+from torchrl_prorl._io import read_json, write_json
 from torchrl_prorl.data import SOURCES, load_buffer
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.transforms import RewardShaping
@@ -43,7 +43,7 @@ def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tupl
     path = run_dir / "surrogate.pt"
     if cfg.resume and path.exists():
         model = DynamicsModel.load(path, task)
-        return model.to(device), json.loads((run_dir / "surrogate.json").read_text())
+        return model.to(device), read_json(run_dir / "surrogate.json", "surrogate report")
     model = DynamicsModel(task, hidden=tuple(cfg.surrogate.hidden), activation=cfg.surrogate.activation)
     report = model.fit(
         buffer,
@@ -58,7 +58,7 @@ def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tupl
     )
     model.save(path)
     stats = {f"surrogate/nrmse_{n}": float(v) for n, v in report.nrmse.items()}
-    (run_dir / "surrogate.json").write_text(json.dumps(stats, indent=1))
+    write_json(stats, run_dir / "surrogate.json", indent=1)
     return model.to(device), stats
 
 

@@ -6,18 +6,18 @@ episode's true φ, which gymnasium's env does not carry, so its run skips the gy
 """
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from torchrl_prorl import make_task
+from torchrl_prorl._io import write_json
 from torchrl_prorl.controllers import lqr_policy, swing_up_policy
 
 from .config import check_settings
-from .run import final_validation, scalars
+from .run import final_validation, save_config, scalars
 
 CONTROLLERS = {"lqr": lqr_policy, "swing_up": swing_up_policy}
 
@@ -27,7 +27,7 @@ def run_reference(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
     check_settings(cfg)
     if (run_dir / "metrics.json").exists() and not cfg.overwrite:
         raise FileExistsError(f"{str(run_dir)!r} already holds a run; pass overwrite=true to replace it")
-    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    save_config(cfg, run_dir)
     torch.set_num_threads(cfg.threads)
     task = make_task(cfg.task)
     t_start = time.perf_counter()
@@ -36,5 +36,5 @@ def run_reference(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
     metrics["transitions/training"] = 0.0
     metrics["time/total_s"] = time.perf_counter() - t_start
     metrics = scalars("", metrics)
-    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
+    write_json(metrics, run_dir / "metrics.json", indent=1, sort_keys=True)
     return metrics

@@ -10,7 +10,6 @@ import contextlib
 import copy
 import ctypes
 import fcntl
-import json
 import logging
 import math
 import os
@@ -24,6 +23,7 @@ import torch
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from torchrl_prorl import make_task
+from torchrl_prorl._io import atomic_write_bytes, write_json
 from torchrl_prorl.evaluation import (
     default_maps,
     plot_returns,
@@ -94,7 +94,7 @@ def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
             raise FileNotFoundError(
                 f"resume=true but {str(run_dir)!r} holds no checkpoint.pt; nothing to resume"
             )
-        saved, now = (_flat(OmegaConf.load(run_dir / "config.yaml")), _flat(cfg))
+        saved, now = (_flat(load_config(run_dir)), _flat(cfg))
         changed = sorted(k for k in saved.keys() | now.keys() if saved.get(k) != now.get(k) and k not in RESUMABLE)
         if changed:
             raise ValueError(f"resume=true with settings that differ from the run's config.yaml: {changed}")
@@ -111,6 +111,24 @@ def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
                 shutil.rmtree(path)
             elif path.is_file():
                 path.unlink()
+
+
+def save_config(cfg: DictConfig, run_dir: Path) -> Path:
+    """Writes the run's resolved config to ``run_dir / "config.yaml"`` atomically."""
+    return atomic_write_bytes(OmegaConf.to_yaml(cfg, resolve=True).encode(), run_dir / "config.yaml")
+
+
+def load_config(run_dir: Path) -> DictConfig:
+    """The config a run in ``run_dir`` saved, with an error naming the file if it is
+    missing, unreadable or not a mapping."""
+    path = run_dir / "config.yaml"
+    try:
+        cfg = OmegaConf.load(path)
+    except Exception as err:  # OSError, yaml's errors, OmegaConf's
+        raise ValueError(f"the run's config {str(path)!r} is missing, truncated or unreadable: {err}") from err
+    if not isinstance(cfg, DictConfig):
+        raise ValueError(f"the run's config {str(path)!r} holds no mapping of settings")
+    return cfg
 
 
 def hold_freed_memory() -> bool:
@@ -147,7 +165,7 @@ def start_run(cfg: DictConfig, run_dir: Path, recipe_task: str | None = None) ->
         )
     _RUN.update(lock=lock_run_dir(run_dir), t_start=time.perf_counter(), resumed_s=0.0)
     prepare_run_dir(run_dir, cfg)
-    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    save_config(cfg, run_dir)
     hold_freed_memory()
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
@@ -251,7 +269,7 @@ def finish_run(
     metrics["time/train_s"] = train_time
     metrics["time/total_s"] = resumed + time.perf_counter() - t_start
     metrics = scalars("", metrics)
-    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
+    write_json(metrics, run_dir / "metrics.json", indent=1, sort_keys=True)
     return metrics
 
 

@@ -14,7 +14,6 @@ refused unless ``overwrite=true``. Settings: ``recipes/beyond_ppo/config_sac_pen
 """
 from __future__ import annotations
 
-import json
 import logging
 import time
 from pathlib import Path
@@ -30,6 +29,7 @@ from torchrl.modules import MLP, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 from torchrl.record.loggers import generate_exp_name, get_logger
 
+from torchrl_prorl._io import write_json
 from torchrl_prorl.evaluation import run_episodes, summarize
 from torchrl_prorl.policy import make_actor_critic
 from torchrl_prorl.tasks import Task
@@ -159,7 +159,7 @@ def run_sac(cfg: DictConfig, run_dir: Path, task_name: str) -> dict[str, float]:
             evaluation = summarize(episodes, task)
             stats.update(scalars("eval/", evaluation))
             history.append({"iteration": it + 1, "frames": frames, **scalars("", evaluation)})
-            (run_dir / "eval_history.json").write_text(json.dumps(history, indent=1))
+            write_json(history, run_dir / "eval_history.json", indent=1)
         if logger is not None:
             for key, value in stats.items():
                 logger.log_scalar(key, value, step=frames)
