@@ -166,3 +166,64 @@ def test_bad_history_input_is_refused_clearly(saved):
         start(TensorDict(is_init=torch.zeros(2, 1, dtype=torch.bool), batch_size=[2]))
     with pytest.raises(ValueError, match=r"must have shape \[2, 4, 4\].*got \[2, 3, 4\]"):
         start(TensorDict(is_init=torch.zeros(2, 1, dtype=torch.bool), history=torch.zeros(2, 3, 4), batch_size=[2]))
+
+
+def _rollout(kind, steps=12):
+    torch.manual_seed(0)
+    task = Pendulum()
+    actor, _ = make_actor_critic(task, policy=kind, window=WINDOW, hidden=(16,), deterministic=True)
+    env = GymEnv(task.gym_id, policy=actor)
+    env.set_seed(0)
+    return actor, env.rollout(steps, actor)
+
+
+def test_a_recurrent_policy_driven_by_hand_with_only_its_window_raises():
+    """M05: carrying "history" alone, the GRU restarted from zeros at every step without a word
+    (actions off the rollout's by up to 0.1); the by-hand loop must carry every entry the
+    policy declares (CARRIED)."""
+    policy, rollout = _rollout("recurrent")
+    carried = {}
+    with pytest.raises(KeyError, match=r"\['recurrent_state'\] missing on a step that is not an episode's first"):
+        for t in range(len(rollout)):
+            td = TensorDict(observation=rollout["observation"][t], is_init=rollout["is_init"][t], **carried)
+            carried = {"history": policy(td)["next", "history"]}
+
+
+def test_the_by_hand_loop_carrying_what_the_policy_declares_gives_the_rollout():
+    """The loop for the README: each step a fresh TensorDict of the observation, is_init and
+    every entry the policy carries (each ("next", key) among its out_keys)."""
+    for kind in CARRIED:
+        policy, rollout = _rollout(kind)
+        carried_keys = [key[1] for key in policy.out_keys if isinstance(key, tuple) and key[0] == "next"]
+        assert sorted(carried_keys) == sorted(CARRIED[kind])
+        carried = {}
+        for t in range(len(rollout)):
+            td = TensorDict(observation=rollout["observation"][t], is_init=rollout["is_init"][t], **carried)
+            out = policy(td)
+            assert torch.equal(out["action"], rollout["action"][t]), (kind, t)
+            carried = {key: out["next", key] for key in carried_keys}
+
+
+@pytest.mark.parametrize(
+    "change, error, match",
+    [
+        ({"is_init": torch.zeros(2, dtype=torch.bool)}, ValueError, r"'is_init' must be a bool tensor of shape \[2, 1\].*shape \[2\]"),
+        ({"is_init": torch.zeros(2, 1)}, ValueError, r"'is_init' must be a bool tensor .*got a torch.float32 tensor"),
+        ({"observation": torch.zeros(2, 3, dtype=torch.float64)}, TypeError, r"'observation' must be torch.float32, .*got torch.float64"),
+        ({RECURRENT_KEY: torch.zeros(2, 1, 8)}, ValueError, r"'recurrent_state' must have shape \[2, 1, 16\], got \[2, 1, 8\]"),
+        ({RECURRENT_KEY: torch.full((2, 1, 16), float("nan"))}, ValueError, r"carried \['recurrent_state'\] must be finite"),
+        ({"history": torch.full((2, 1, 4), float("inf"))}, ValueError, r"carried \['history'\] must be finite"),
+    ],
+    ids=["is-init-shape", "is-init-float", "observation-float64", "state-shape", "state-nan", "window-inf"],
+)
+def test_bad_carried_input_of_a_recurrent_policy_names_it(change, error, match):
+    torch.manual_seed(0)
+    actor, _ = make_actor_critic(Pendulum(), policy="recurrent", hidden=(16,))
+    td = TensorDict(
+        observation=torch.zeros(2, 3), is_init=torch.zeros(2, 1, dtype=torch.bool),
+        history=torch.zeros(2, 1, 4), recurrent_state=torch.zeros(2, 1, 16), batch_size=[2],
+    )
+    actor(td.clone())  # the intact input acts
+    td.update(change) if "is_init" not in change else td.set("is_init", change["is_init"])
+    with pytest.raises(error, match=match):
+        actor(td)

@@ -16,6 +16,8 @@ actor on stored frames as it trains a memoryless one: no recurrence, no sequence
 """
 from __future__ import annotations
 
+from typing import Mapping
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -73,12 +75,17 @@ class HistoryStart(_Window):
     Reads ``"is_init"`` ``[*batch, 1]`` and, where present, ``"history"``; writes ``"history"``
     with the rows of new episodes zeroed. At an episode's first step the window may be absent
     (a fresh TensorDict holding only ``"observation"`` and ``"is_init"``); on any later step
-    it must be there.
+    it must be there, as must every entry of ``carried`` (a GRU's state, which its module would
+    otherwise restart from zeros without a word). What is carried must have its shape and be
+    finite; ``"is_init"`` must be a bool of shape ``[*batch, 1]`` and the observation of the
+    window's dtype.
 
     Args:
         length: H, the number of past steps kept.
         observation_dim: the width of an observation.
         action_dim: the width of an action.
+        carried: the other entries the policy carries between steps, each with its shape after
+            the batch dimensions (e.g. ``{"recurrent_state": (1, hidden)}``).
 
     Examples:
         >>> import torch
@@ -89,9 +96,16 @@ class HistoryStart(_Window):
         torch.Size([2, 4, 4])
     """
 
-    def __init__(self, length: int, observation_dim: int, action_dim: int) -> None:
+    def __init__(
+        self,
+        length: int,
+        observation_dim: int,
+        action_dim: int,
+        carried: Mapping[str, tuple[int, ...]] | None = None,
+    ) -> None:
         super().__init__(length, observation_dim, action_dim)
-        self.in_keys = [HISTORY_KEY, INIT_KEY]
+        self.carried = {HISTORY_KEY: (self.length, self.width), **dict(carried or {})}
+        self.in_keys = [*self.carried, INIT_KEY]
         self.out_keys = [HISTORY_KEY]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -101,22 +115,48 @@ class HistoryStart(_Window):
                 f"a history policy reads {INIT_KEY!r} (True at an episode's first step): add "
                 "torchrl's InitTracker() to the env, or build it as GymEnv(id, policy=policy)"
             )
-        history = tensordict.get(HISTORY_KEY, None)
-        batch = is_init.shape[:-1]
-        if history is None:
-            if not is_init.all():
-                raise KeyError(
-                    f"{HISTORY_KEY!r} is missing on a step that is not an episode's first: "
-                    f"carry ('next', {HISTORY_KEY!r}) of the previous step to the root "
-                    "(step_mdp does), or add the policy's primer to the env"
+        observation = tensordict.get(keys.OBSERVATION, None)
+        batch = observation.shape[:-1] if observation is not None else is_init.shape[:-1]
+        if is_init.dtype != torch.bool or is_init.shape != (*batch, 1):
+            raise ValueError(
+                f"{INIT_KEY!r} must be a bool tensor of shape {[*batch, 1]} (True at an "
+                f"episode's first step), got a {is_init.dtype} tensor of shape "
+                f"{list(is_init.shape)}"
+            )
+        given = {key: tensordict.get(key, None) for key in self.carried}
+        missing = [key for key, value in given.items() if value is None]
+        if missing and not is_init.all():
+            raise KeyError(
+                f"{missing} missing on a step that is not an episode's first: this policy "
+                f"carries {list(self.carried)}; carry ('next', key) of the previous step to the "
+                "root for each (step_mdp does), or add the policy's primer to the env"
+            )
+        present = {key: value for key, value in given.items() if value is not None}
+        for key, value in present.items():
+            expected = (*batch, *self.carried[key])
+            if tuple(value.shape) != expected:
+                raise ValueError(
+                    f"{key!r} must have shape {list(expected)}"
+                    f"{' (batch, H, observation + action)' if key == HISTORY_KEY else ''}, "
+                    f"got {list(value.shape)}"
                 )
+        # one reduction for all: a check on every step of a rollout must stay cheap
+        if present and not bool(torch.stack([v.isfinite().all() for v in present.values()]).all()):
+            bad = [key for key, value in present.items() if not bool(value.isfinite().all())]
+            raise ValueError(f"the carried {bad} must be finite: the previous step diverged or was corrupted")
+        history = present.get(HISTORY_KEY)
+        if history is None:
             history = torch.zeros(
                 (*batch, self.length, self.width), dtype=torch.get_default_dtype(),
                 device=is_init.device,
             )
         else:
-            self._check(history, batch)
             history = torch.where(is_init.unsqueeze(-1), torch.zeros_like(history), history)
+        if observation is not None and observation.dtype != history.dtype:
+            raise TypeError(
+                f"{keys.OBSERVATION!r} must be {history.dtype}, the dtype of the policy's window, "
+                f"got {observation.dtype}"
+            )
         tensordict.set(HISTORY_KEY, history)
         return tensordict
 

@@ -343,7 +343,7 @@ def make_actor_critic(
         critic = ValueOperator(critic_net.module, in_keys=critic_net.in_keys)
     if policy != "mlp":
         actor = TensorDictSequential(
-            HistoryStart(window, obs_dim, action_dim),
+            HistoryStart(window, obs_dim, action_dim, {RECURRENT_KEY: (1, hidden[0])} if recurrent else None),
             *([estimator] if estimator is not None else []),
             actor,
             HistoryPush(window, obs_dim, action_dim),
