@@ -339,3 +339,20 @@ def test_a_failed_write_names_the_dataset_not_its_temporary_file(tmp_path, monke
     with pytest.raises(OSError, match=rf"could not write the dataset '{tmp_path / 'data'}': .*No space left"):
         save_dataset(td, tmp_path / "data")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_checksum_covers_the_metadata(tmp_path):
+    """Today the checksum covers the data alone: a metadata.json whose seed or N was edited loads."""
+    LatinHypercubeSource(CartPole(), seed=0).make_buffer(20, tmp_path / "ds")
+    meta_file = tmp_path / "ds" / "metadata.json"
+    meta = json.loads(meta_file.read_text())
+    meta_file.write_text(json.dumps({**meta, "seed": 7}))
+    with pytest.raises(DatasetError, match="checksum of their data and metadata does not match"):
+        load_dataset(tmp_path / "ds")
+
+
+def test_a_dataset_of_other_settings_is_refused_naming_the_setting(tmp_path):
+    LatinHypercubeSource(CartPole(), seed=7).make_buffer(37, tmp_path / "ds")
+    assert len(load_dataset(tmp_path / "ds", expect={"n": 37, "seed": 7})) == 37
+    with pytest.raises(DatasetError, match="holds a dataset with n=37, expected n=200"):
+        load_dataset(tmp_path / "ds", expect={"n": 200, "seed": 0})

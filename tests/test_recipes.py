@@ -167,6 +167,21 @@ def test_resume_on_a_truncated_history_or_config_names_the_file(tmp_path):
     assert f"the run's config '{run_dir / 'config.yaml'}' is missing, truncated or unreadable" in proc.stderr
 
 
+def test_resume_on_a_foreign_dataset_is_refused_naming_the_setting(tmp_path):
+    """R28: today the run refits on the 37 foreign rows, exits 0, and reports 400 transitions."""
+    from torchrl_prorl import LatinHypercubeSource
+    from torchrl_prorl.tasks import CartPole
+
+    run_dir = tmp_path / "run"
+    proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    LatinHypercubeSource(CartPole(), seed=7).make_buffer(37, run_dir / "data", overwrite=True)
+    (run_dir / "surrogate.pt").unlink()  # as if the run had stopped before fitting
+    proc = run_recipe("cartpole", run_dir, "resume=true")
+    assert proc.returncode != 0
+    assert "holds a dataset with n=37, expected n=400" in proc.stderr
+
+
 @pytest.mark.parametrize("task, policy", [("cartpole", "mlp"), ("pendulum", "history")])
 def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy):
     """Episodes run on across batches: the checkpoint's carry (states, φ, windows) resumes them."""

@@ -32,9 +32,10 @@ log = logging.getLogger("prorl")
 def make_dataset(cfg: DictConfig, task, run_dir: Path):
     """Stage 1: the real-simulator transitions, saved in the run directory (reused on resume)."""
     path = run_dir / "data"
-    if cfg.resume and path.exists():
-        return load_buffer(path, task=task.name)
     source = SOURCES[cfg.data.source](task, seed=cfg.seed)
+    if cfg.resume and path.exists():  # the run's own data: another dataset put there refits nothing
+        expect = {"n": cfg.data.n, "source": source.kind, "seed": cfg.seed, "uncertainty": repr(source.uncertainty)}
+        return load_buffer(path, task=task.name, expect=expect)
     return source.make_buffer(cfg.data.n, path, overwrite=True, progress=True)
 
 

@@ -47,7 +47,7 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 #: The version of the on-disk dataset format :func:`save_dataset` writes.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: the checksum covers the metadata (N, source, seed, Φ, ...) too
 #: The keys every transition holds, as sources produce them and datasets store them.
 TRANSITION_KEYS = (
     keys.STATE,
@@ -97,11 +97,13 @@ def _entries(td: TensorDictBase) -> dict[str, dict[str, Any]]:
     }
 
 
-def _checksum(td: TensorDictBase) -> str:
+def _checksum(td: TensorDictBase, record: dict[str, Any]) -> str:
+    """The SHA-256 of the data and of every metadata entry but the checksum itself."""
     digest = hashlib.sha256()
     for k, v in sorted(td.items(True, True), key=lambda kv: _key_name(kv[0])):
         digest.update(_key_name(k).encode())
         digest.update(v.contiguous().view(-1).view(torch.uint8).numpy().data)
+    digest.update(json.dumps({k: v for k, v in record.items() if k != "sha256"}, sort_keys=True).encode())
     return digest.hexdigest()
 
 
@@ -191,8 +193,8 @@ def save_dataset(
         "n": int(td.shape[0]),
         **metadata,
         "entries": _entries(td),
-        "sha256": _checksum(td),
     }
+    record["sha256"] = _checksum(td, record)
     json.dumps(record)  # fail on unserialisable metadata before writing anything
     target.parent.mkdir(parents=True, exist_ok=True)
     # memory-mapped writes to a full disk die of SIGBUS, not an exception: check the room first
@@ -278,7 +280,11 @@ def read_metadata(path: str | os.PathLike) -> dict[str, Any]:
 
 
 def load_dataset(
-    path: str | os.PathLike, *, verify: bool = True, task: str | None = None
+    path: str | os.PathLike,
+    *,
+    verify: bool = True,
+    task: str | None = None,
+    expect: dict[str, Any] | None = None,
 ) -> TensorDict:
     """Loads the dataset saved at ``path`` as a memory-mapped TensorDict.
 
@@ -290,6 +296,8 @@ def load_dataset(
     Keyword Args:
         verify: recompute the checksum of the data (reads every byte once).
         task: the name of the task the data must have been recorded for; ``None`` accepts any.
+        expect: metadata entries the dataset must hold with these values (e.g. the ``n``,
+            ``source``, ``seed`` and ``uncertainty`` a resumed run was configured with).
 
     Raises:
         FileNotFoundError: if ``path`` does not exist.
@@ -322,13 +330,25 @@ def load_dataset(
             f"the data of {path} do not match its metadata: expected N={record['n']} and entries "
             f"{record['entries']}, found batch size {list(td.batch_size)} and {_entries(td)}"
         )
-    if verify and _checksum(td) != record["sha256"]:
-        raise DatasetError(f"the data of {path} are corrupt: their checksum does not match")
+    if verify and _checksum(td, record) != record["sha256"]:
+        raise DatasetError(
+            f"the data of {path} are corrupt: the checksum of their data and metadata does not match"
+        )
+    for key, value in (expect or {}).items():
+        if record.get(key) != value:
+            raise DatasetError(
+                f"{path} holds a dataset with {key}={record.get(key)!r}, expected {key}={value!r}"
+            )
     return td
 
 
 def load_buffer(
-    path: str | os.PathLike, *, verify: bool = True, task: str | None = None, **buffer_kwargs
+    path: str | os.PathLike,
+    *,
+    verify: bool = True,
+    task: str | None = None,
+    expect: dict[str, Any] | None = None,
+    **buffer_kwargs,
 ) -> ReplayBuffer:
     """A replay buffer over the memory-mapped dataset saved at ``path``.
 
@@ -338,6 +358,7 @@ def load_buffer(
     Keyword Args:
         verify: check the data's checksum (see :func:`load_dataset`).
         task: the task the data must be of (see :func:`load_dataset`).
+        expect: metadata the dataset must hold (see :func:`load_dataset`).
         **buffer_kwargs: passed to :class:`~torchrl.data.ReplayBuffer`.
 
     Examples:
@@ -350,6 +371,6 @@ def load_buffer(
         ...     len(buffer), buffer.sample()["action"].shape
         (40, torch.Size([8, 2]))
     """
-    td = load_dataset(path, verify=verify, task=task)
+    td = load_dataset(path, verify=verify, task=task, expect=expect)
     return ReplayBuffer(storage=TensorStorage(td), **buffer_kwargs)
 
