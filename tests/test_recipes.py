@@ -127,6 +127,55 @@ def test_output_directory_of_another_run_is_not_overwritten(tmp_path):
     assert (run_dir / "metrics.json").read_text() == "{}"
 
 
+def _snapshot(run_dir: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(run_dir)): p.read_bytes() for p in sorted(run_dir.rglob("*")) if p.is_file()}
+
+
+def test_a_refused_command_leaves_the_run_it_was_refused_from_as_it_was(tmp_path):
+    """R15: today Hydra has rewritten .hydra/*.yaml and appended to cartpole.log by the time
+    the recipe refuses the command."""
+    from prorl_recipes.rundir import lock_run_dir
+
+    run_dir = tmp_path / "run"
+    proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    before = _snapshot(run_dir)
+    assert ".hydra/config.yaml" in before and "cartpole.log" in before
+    refused = [
+        ((), "already holds a run"),
+        (("resume=true", "seed=1"), "settings that differ from the run's config.yaml: ['seed']"),
+        (("resume=true", "env.num_realizations=0"), "'env.num_realizations' must be >= 1, got 0"),
+        (("overwrite=true", "env.num_realizations=0"), "'env.num_realizations' must be >= 1, got 0"),
+    ]
+    for overrides, message in refused:
+        proc = run_recipe("cartpole", run_dir, *overrides)
+        assert proc.returncode != 0 and message in proc.stderr, (overrides, proc.stderr[-2000:])
+        assert _snapshot(run_dir) == before, overrides
+    lock = lock_run_dir(run_dir)  # as a run still going would hold it
+    try:
+        proc = run_recipe("cartpole", run_dir, "resume=true")
+        assert proc.returncode != 0 and "another run is using" in proc.stderr
+        assert _snapshot(run_dir) == before
+    finally:
+        lock.close()
+
+
+def test_overwrite_clears_every_output_of_the_run_it_replaces(tmp_path):
+    """R35: today another run's plots, <task>.log and logs/ stay beside the new outputs."""
+    run_dir = tmp_path / "run"
+    (run_dir / "logs" / "prorl_pendulum").mkdir(parents=True)
+    (run_dir / "logs" / "prorl_pendulum" / "scalars.csv").write_text("old")
+    for name in ("metrics.json", "pendulum.log", "stabilisation.png", "map_m_l.png"):
+        (run_dir / name).write_text("old")
+    proc = run_recipe("cartpole", run_dir, "overwrite=true")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    left = {p.name for p in run_dir.iterdir()}
+    assert not left & {"pendulum.log", "stabilisation.png", "map_m_l.png"}, left
+    assert [p.name for p in (run_dir / "logs").iterdir()] != ["prorl_pendulum"]
+    assert not (run_dir / "logs" / "prorl_pendulum").exists()
+    assert json.loads((run_dir / "metrics.json").read_text())["transitions/lhs"] == 400
+
+
 def test_resume_without_checkpoint_says_so_and_starts_nothing(tmp_path):
     proc = run_recipe("cartpole", tmp_path / "none", "resume=true")
     assert proc.returncode != 0
@@ -349,14 +398,16 @@ def test_cuda_on_a_machine_without_it_fails_at_start(common, monkeypatch):
         common.check_settings(cfg, "cartpole")
 
 
-def test_a_second_run_in_the_same_directory_is_refused_while_the_first_holds_it(common, tmp_path):
-    first = common.lock_run_dir(tmp_path)
+def test_a_second_run_in_the_same_directory_is_refused_while_the_first_holds_it(tmp_path):
+    from prorl_recipes.rundir import lock_run_dir
+
+    first = lock_run_dir(tmp_path)
     try:
         with pytest.raises(RuntimeError, match=rf"another run is using '{tmp_path}'"):
-            common.lock_run_dir(tmp_path)
+            lock_run_dir(tmp_path)
     finally:
         first.close()
-    common.lock_run_dir(tmp_path).close()  # released with its holder
+    lock_run_dir(tmp_path).close()  # released with its holder
 
 
 def test_two_runs_started_in_one_directory_do_not_mix(tmp_path):

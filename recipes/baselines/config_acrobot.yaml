@@ -6,6 +6,7 @@
 defaults:
   - /baseline_schema       # the settings and their types (prorl_recipes.config)
   - /ppo/acrobot@_here_
+  - /shared/run_dir       # the run directory taken before Hydra writes into it
   - _self_
   - /method: dr              # nominal | dr | epopt (../method/*.yaml: each method's settings)
 

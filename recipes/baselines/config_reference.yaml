@@ -4,6 +4,7 @@
 defaults:
   - /reference_schema      # the settings and their types (prorl_recipes.config)
   - /shared/evaluation@evaluation
+  - /shared/run_dir       # the run directory taken before Hydra writes into it
   - _self_
 
 task: cartpole

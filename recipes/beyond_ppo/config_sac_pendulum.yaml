@@ -9,6 +9,7 @@ defaults:
   - /shared/surrogate@surrogate
   - /shared/reliability_pendulum@reliability
   - /shared/evaluation@evaluation
+  - /shared/run_dir       # the run directory taken before Hydra writes into it
   - _self_
 
 task: pendulum

@@ -7,6 +7,7 @@ defaults:
   - /ppo/acrobot@_here_
   - /shared/data@data
   - /shared/surrogate@surrogate
+  - /shared/run_dir       # the run directory taken before Hydra writes into it
   - _self_
 
 data:

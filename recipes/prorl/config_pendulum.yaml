@@ -8,6 +8,7 @@ defaults:
   - /shared/data@data
   - /shared/surrogate@surrogate
   - /shared/reliability_pendulum@reliability
+  - /shared/run_dir       # the run directory taken before Hydra writes into it
   - _self_
 
 compile: true        # the PPO losses through torch.compile: an update 1.20 s instead of 1.74 s alone,

@@ -1,4 +1,4 @@
-"""A recipe run's life: its directory (lock, resume, overwrite), its start, its end.
+"""A recipe run's life: its start (its directory taken by :mod:`prorl_recipes.rundir`), its end.
 
 :func:`start_run` checks the config and takes the run directory before anything is drawn;
 :func:`finish_run` saves the policy, validates it and writes ``metrics.json``. Every recipe
@@ -9,18 +9,15 @@ from __future__ import annotations
 import contextlib
 import copy
 import ctypes
-import fcntl
 import logging
 import math
-import os
-import shutil
 import sys
 import time
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import torch
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 from torchrl_prorl import make_task
 from torchrl_prorl._io import atomic_write_bytes, write_json
@@ -37,17 +34,12 @@ from torchrl_prorl.policy import save_policy
 from torchrl_prorl.tasks import Task
 
 from .config import check_settings
+from .rundir import take_run_dir
 
 log = logging.getLogger("recipes")
 
-RUN_MARKERS = ("checkpoint.pt", "metrics.json", "policy.pt")
-# what overwrite=true removes: the markers and everything resume=true would read back
-RUN_OUTPUTS = (*RUN_MARKERS, "eval_history.json", "surrogate.pt", "surrogate.json", "data")
-# settings a resumed run may change: they do not alter the result
-RESUMABLE = {"resume", "overwrite", "checkpoint.stop_after", "logger.backend"}
-# This process's run: the lock on its directory (held until the process exits or starts its
-# next run, as the jobs of a multirun do under Hydra's basic launcher) and its clock, which
-# counts the time of the invocations a resumed run continues (time/train_s).
+# This process's run: its clock, which counts the time of the invocations a resumed run
+# continues (time/train_s). Its directory's lock is rundir's.
 _RUN: dict[str, Any] = {}
 # glibc's mallopt parameters (malloc.h); 32 MiB is mallopt(3)'s ceiling on the mmap threshold
 # (64-bit); a trim threshold of 1 GiB means the heap is in effect never trimmed
@@ -55,80 +47,9 @@ _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
 _MMAP_THRESHOLD_MAX, _TRIM_THRESHOLD = 32 * 2**20, 2**30
 
 
-def _flat(cfg: DictConfig, prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in cfg.items():
-        if key == "hydra":
-            continue
-        if isinstance(value, DictConfig):
-            out.update(_flat(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = OmegaConf.to_container(value) if isinstance(value, ListConfig) else value
-    return out
-
-
-def lock_run_dir(run_dir: Path) -> IO:
-    """Takes the exclusive lock of ``run_dir`` (``.lock``), held until the file is closed or
-    the process ends (a killed process releases it); raises if another run holds it."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    lock = open(run_dir / ".lock", "a")
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError as err:
-        lock.close()
-        raise RuntimeError(
-            f"another run is using {str(run_dir)!r} (it holds {str(run_dir / '.lock')!r}); wait "
-            "for it to end or choose another hydra.run.dir"
-        ) from err
-    return lock
-
-
-def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
-    """Refuses to reuse a directory that holds another run, unless resuming or overwriting;
-    overwriting removes the other run's outputs first, so that nothing of it is resumed."""
-    if not os.access(run_dir, os.W_OK):
-        raise PermissionError(f"the run directory {str(run_dir)!r} is not writable")
-    existing = [m for m in RUN_MARKERS if (run_dir / m).exists()]
-    if cfg.resume:
-        if not (run_dir / "checkpoint.pt").is_file():
-            raise FileNotFoundError(
-                f"resume=true but {str(run_dir)!r} holds no checkpoint.pt; nothing to resume"
-            )
-        saved, now = (_flat(load_config(run_dir)), _flat(cfg))
-        changed = sorted(k for k in saved.keys() | now.keys() if saved.get(k) != now.get(k) and k not in RESUMABLE)
-        if changed:
-            raise ValueError(f"resume=true with settings that differ from the run's config.yaml: {changed}")
-        return
-    if existing and not cfg.overwrite:
-        raise FileExistsError(
-            f"{str(run_dir)!r} already holds a run ({', '.join(existing)}); pass resume=true to "
-            "continue it, overwrite=true to replace it, or choose another hydra.run.dir"
-        )
-    if existing:
-        for name in RUN_OUTPUTS:
-            path = run_dir / name
-            if (path / "metadata.json").is_file():  # a dataset directory
-                shutil.rmtree(path)
-            elif path.is_file():
-                path.unlink()
-
-
 def save_config(cfg: DictConfig, run_dir: Path) -> Path:
     """Writes the run's resolved config to ``run_dir / "config.yaml"`` atomically."""
     return atomic_write_bytes(OmegaConf.to_yaml(cfg, resolve=True).encode(), run_dir / "config.yaml")
-
-
-def load_config(run_dir: Path) -> DictConfig:
-    """The config a run in ``run_dir`` saved, with an error naming the file if it is
-    missing, unreadable or not a mapping."""
-    path = run_dir / "config.yaml"
-    try:
-        cfg = OmegaConf.load(path)
-    except Exception as err:  # OSError, yaml's errors, OmegaConf's
-        raise ValueError(f"the run's config {str(path)!r} is missing, truncated or unreadable: {err}") from err
-    if not isinstance(cfg, DictConfig):
-        raise ValueError(f"the run's config {str(path)!r} holds no mapping of settings")
-    return cfg
 
 
 def hold_freed_memory() -> bool:
@@ -163,8 +84,8 @@ def start_run(cfg: DictConfig, run_dir: Path, recipe_task: str | None = None) ->
             f"task's episode length ({task.name}: {task.horizon} steps, Task.horizon), which "
             f"validation and success use, got {max_steps}"
         )
-    _RUN.update(lock=lock_run_dir(run_dir), t_start=time.perf_counter(), resumed_s=0.0)
-    prepare_run_dir(run_dir, cfg)
+    take_run_dir(run_dir, cfg)  # done already where Hydra's RunDirGuard took it
+    _RUN.update(t_start=time.perf_counter(), resumed_s=0.0)
     save_config(cfg, run_dir)
     hold_freed_memory()
     torch.set_num_threads(cfg.threads)
