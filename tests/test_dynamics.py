@@ -203,3 +203,14 @@ def test_a_model_with_nonfinite_weights_does_not_load(tmp_path):
     model.save(tmp_path / "surrogate.pt")
     with pytest.raises(ValueError, match=r"surrogate.pt holds a DynamicsModel with non-finite weights \['net.0.weight'\]"):
         DynamicsModel.load(tmp_path / "surrogate.pt")
+
+
+def test_a_tiny_dataset_holds_out_two_rows_and_reports_a_finite_error():
+    """Today 10 rows at holdout=0.1 hold out one, whose std is NaN: nrmse NaN, and its keys
+    then vanish from metrics.json."""
+    td = LatinHypercubeSource(Pendulum(), seed=0).sample(10)
+    buffer = ReplayBuffer(storage=LazyTensorStorage(10))
+    buffer.extend(td)
+    report = DynamicsModel(Pendulum(), hidden=(8,)).fit(buffer, epochs=1, progress=False)
+    assert report.num_holdout == 2
+    assert all(math.isfinite(v) for v in report.nrmse.values()), report.nrmse

@@ -176,6 +176,13 @@ def test_overwrite_clears_every_output_of_the_run_it_replaces(tmp_path):
     assert json.loads((run_dir / "metrics.json").read_text())["transitions/lhs"] == 400
 
 
+def test_a_constant_reward_is_warned_of(tmp_path):
+    # a threshold no step reaches: a reliability of 0 everywhere, which today trains on silently
+    proc = run_recipe("cartpole", tmp_path / "run", "reliability.threshold=1000.0", "collector.total_frames=800")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "every reward of batch 1 is 0: PPO learns nothing from it" in proc.stdout + proc.stderr
+
+
 def test_resume_without_checkpoint_says_so_and_starts_nothing(tmp_path):
     proc = run_recipe("cartpole", tmp_path / "none", "resume=true")
     assert proc.returncode != 0

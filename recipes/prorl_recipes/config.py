@@ -78,7 +78,7 @@ def block(schema: type) -> Any:
 
 @dataclass
 class DataConfig:
-    n: int = setting(_at_least(3))  # real-simulator transitions
+    n: int = setting(_at_least(4))  # real-simulator transitions (2 held out, 2 to train at least)
     source: str = setting(_one_of(SOURCES))
 
 
@@ -430,6 +430,15 @@ def check_settings(cfg: DictConfig, recipe_task: str | None = None) -> None:
             raise ValueError(
                 f"config 'device' is {cfg.device!r} but this machine has no CUDA device"
             )
+        try:  # every kind of device (mps, meta, cuda:7): a tensor made there and read back
+            (torch.ones(2, device=device) + 1).cpu()
+        except Exception as err:  # whatever the backend raises
+            first = (str(err).strip().splitlines() or [""])[0]
+            raise ValueError(
+                f"config 'device' is {cfg.device!r} but a tensor cannot be computed there and "
+                f"read back on this machine ({type(err).__name__}: {first}); use cpu or a device "
+                "this machine has"
+            ) from err
     if cfg.get("compile"):  # last: it loads torch and compiles, a bad setting above fails first
         problem = _compile_problem(cfg.get("device", "cpu"))
         if problem is not None:

@@ -100,9 +100,12 @@ def _split(
     model: DynamicsModel, buffer: ReplayBuffer, holdout: float, generator: torch.Generator
 ) -> _Split:
     n = len(buffer)
-    n_holdout = max(1, round(holdout * n))
+    # two held-out rows at least: the std of one (nrmse's scale) is NaN
+    n_holdout = max(2, round(holdout * n))
     if n - n_holdout < 2:
-        raise ValueError(f"buffer must hold at least 3 transitions to split, got {n}")
+        raise ValueError(
+            f"buffer must hold at least 4 transitions to split (2 held out, 2 to train), got {n}"
+        )
     x, y, offset = (v.to(model.in_loc) for v in model._examples(buffer[:]))
     model._check_examples(x, y)
     order = torch.randperm(n, generator=generator)
