@@ -19,7 +19,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -31,6 +30,8 @@ import torch
 import torchrl
 from tqdm import tqdm
 
+from torchrl_prorl._checks import count_arg, out_path_arg, real_arg
+from torchrl_prorl._io import atomic_write_bytes, json_text
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.tasks import TASKS
 
@@ -117,11 +118,11 @@ def make_stepper(task: str, kind: str, n: int, seed: int) -> Stepper:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=1.0, help="seconds timed per rate")
-    parser.add_argument("--warmup", type=float, default=0.2, help="seconds run before timing")
-    parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads")
+    parser.add_argument("--duration", type=real_arg(open_low=True), default=1.0, help="seconds timed per rate")
+    parser.add_argument("--warmup", type=real_arg(), default=0.2, help="seconds run before timing")
+    parser.add_argument("--threads", type=count_arg(), default=None, help="torch intra-op threads")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=None, help="also write the JSON to this path")
+    parser.add_argument("--out", type=out_path_arg, default=None, help="also write the JSON to this path")
     args = parser.parse_args(argv)
     if args.threads is not None:
         torch.set_num_threads(args.threads)
@@ -164,11 +165,10 @@ def main(argv: list[str] | None = None) -> dict:
             for t, r in ratios.items()
         },
     }
-    line = json.dumps(result)
+    line = json_text(result)  # null, never NaN or Infinity, for what was not measured
     print(line)
     if args.out:
-        with open(args.out, "w") as f:
-            f.write(line + "\n")
+        atomic_write_bytes(f"{line}\n".encode(), args.out)
     return result
 
 

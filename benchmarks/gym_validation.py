@@ -26,7 +26,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -38,6 +37,8 @@ import torchrl
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import torchrl_prorl
+from torchrl_prorl._checks import count_arg, out_path_arg
+from torchrl_prorl._io import atomic_write_bytes, json_text
 from torchrl_prorl.controllers import lqr_policy, swing_up_policy
 from torchrl_prorl.envs import ProbabilisticEnv, make_gym_env
 from torchrl_prorl.evaluation import run_gym_episodes, success
@@ -76,12 +77,12 @@ def timed(run: Callable[[], int], repeats: int) -> tuple[float, int]:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="pendulum", choices=sorted(TASKS))
-    parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument("--episodes", type=count_arg(), default=100)
+    parser.add_argument("--repeats", type=count_arg(), default=3)
+    parser.add_argument("--threads", type=count_arg(), default=1, help="torch intra-op threads")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--skip-sequential", action="store_true", help="time only the package")
-    parser.add_argument("--out", default=None, help="also write the JSON to this path")
+    parser.add_argument("--out", type=out_path_arg, default=None, help="also write the JSON to this path")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     task = TASKS[args.task]()
@@ -128,11 +129,10 @@ def main(argv: list[str] | None = None) -> dict:
         result["speedup"] = round(
             results["sequential"]["seconds"] / results["run_gym_episodes"]["seconds"], 2
         )
-    line = json.dumps(result)
+    line = json_text(result)  # null, never NaN or Infinity, for what was not measured
     print(line)
     if args.out:
-        with open(args.out, "w") as f:
-            f.write(line + "\n")
+        atomic_write_bytes(f"{line}\n".encode(), args.out)
     return result
 
 

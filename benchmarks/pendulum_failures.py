@@ -19,13 +19,14 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 
 import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
 
 from torchrl_prorl import keys, load_policy
+from torchrl_prorl._checks import count_arg
+from torchrl_prorl._io import json_text
 from torchrl_prorl.controllers import swing_up_policy
 from torchrl_prorl.evaluation import run_episodes, success, time_to_stabilise
 from torchrl_prorl.policy import ESTIMATE_KEY, log_params, phi_estimator
@@ -72,19 +73,20 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("policies", nargs="*", help="policy.pt files of Pendulum runs")
     parser.add_argument("--true-phi", action="store_true", help="also run each osi policy on the true φ")
     parser.add_argument("--references", action="store_true", help="also the swing-up + LQR, nominal and oracle")
-    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--episodes", type=count_arg(), default=1000)
     parser.add_argument("--seed", type=int, default=7, help="the seed of the realizations and noises")
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--threads", type=count_arg(), default=1)
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error("--episodes must be >= 1")
     if not args.policies and not args.references:
         parser.error("give policy files, --references, or both")
     torch.set_num_threads(args.threads)
     task = Pendulum()
     runs = []
-    for path in args.policies:
-        policy = load_policy(path)  # another task's policy is refused at its first observation
+    for path in args.policies:  # every file checked before any runs
+        policy = load_policy(path)
+        saved_task = torch.load(path, weights_only=True)["task"]
+        if saved_task != task.name:
+            parser.error(f"{path} holds a {saved_task} policy; this benchmark runs Pendulum policies")
         runs.append((path, policy))
         if args.true_phi:
             runs.append((f"{path} (true φ)", with_true_phi(policy)))
@@ -96,7 +98,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         line = {"policy": name, "episodes": args.episodes, "seed": args.seed,
                 **{k: round(v, 4) if isinstance(v, float) else v for k, v in breakdown(policy, task, args.episodes, args.seed).items()},
                 "machine": {"cpu": platform.machine(), "threads": args.threads}}
-        print(json.dumps(line), flush=True)
+        print(json_text(line), flush=True)
         lines.append(line)
     return lines
 

@@ -25,7 +25,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import time
@@ -39,6 +38,8 @@ from prorl_recipes.run import hold_freed_memory, network_settings
 from torch.profiler import profile
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
+from torchrl_prorl._checks import count_arg, out_path_arg
+from torchrl_prorl._io import atomic_write_bytes, json_text
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.policy import make_actor_critic, policy_transforms
 from torchrl_prorl.tasks import TASKS
@@ -128,16 +129,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("recipe", nargs="?", default="prorl/pendulum", help="e.g. prorl/pendulum")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides, key=value")
-    parser.add_argument("--repeats", type=int, default=5, help="timed updates (default 5)")
+    parser.add_argument("--repeats", type=count_arg(), default=5, help="timed updates (default 5)")
     parser.add_argument("--profile", action="store_true", help="also profile one update")
-    parser.add_argument("--out", type=Path, help="also write the JSON line to this file")
+    parser.add_argument("--out", type=out_path_arg, help="also write the JSON line to this file")
     args = parser.parse_args()
-    if args.repeats < 1:
-        parser.error(f"--repeats must be >= 1, got {args.repeats}")
-    line = json.dumps(run(args.recipe, args.overrides, args.repeats, args.profile))
+    line = json_text(run(args.recipe, args.overrides, args.repeats, args.profile))
     print(line)
     if args.out:
-        args.out.write_text(line + "\n")
+        atomic_write_bytes(f"{line}\n".encode(), args.out)
 
 
 if __name__ == "__main__":

@@ -35,6 +35,9 @@ from pathlib import Path
 
 import yaml
 
+from torchrl_prorl._checks import out_path_arg
+from torchrl_prorl._io import atomic_write_bytes, json_text
+
 RECIPES = Path(__file__).resolve().parents[1] / "recipes"
 STAGES = ("data", "fit", "collect", "update", "evaluation", "validation")
 FIGURES = (
@@ -86,15 +89,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("recipe", help="a recipe under recipes/, e.g. prorl/pendulum")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides, key=value")
-    parser.add_argument("--out", type=Path, help="also write the JSON line to this file")
+    parser.add_argument("--out", type=out_path_arg, help="also write the JSON line to this file")
     parser.add_argument("--run-dir", type=Path, help="keep the run in this (new) directory")
     args = parser.parse_args()
     for stop in (signal.SIGTERM, signal.SIGHUP):  # an exception, as Ctrl-C: the run stops too
         signal.signal(stop, lambda signum, _: sys.exit(128 + signum))
-    line = json.dumps(run(args.recipe, args.overrides, args.run_dir))
+    line = json_text(run(args.recipe, args.overrides, args.run_dir))
     print(line)
     if args.out:
-        args.out.write_text(line + "\n")
+        atomic_write_bytes(f"{line}\n".encode(), args.out)
 
 
 if __name__ == "__main__":

@@ -17,12 +17,12 @@ Prints one JSON line; ``--out`` also saves it.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
-from pathlib import Path
 
 import torch
 
+from torchrl_prorl._checks import count_arg, out_path_arg
+from torchrl_prorl._io import atomic_write_bytes, json_text
 from torchrl_prorl.data import LatinHypercubeSource
 from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.tasks import Task, make_task
@@ -119,16 +119,16 @@ def run_task(name: str, args: argparse.Namespace) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="+", default=["cartpole", "pendulum"])
-    parser.add_argument("--n", type=int, default=20_000, help="LHS transitions")
-    parser.add_argument("--trajectories", type=int, default=100)
-    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--n", type=count_arg(4), default=20_000, help="LHS transitions")
+    parser.add_argument("--trajectories", type=count_arg(), default=100)
+    parser.add_argument("--steps", type=count_arg(), default=200)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--threads", type=count_arg(), default=1)
     parser.add_argument(
         "--ablation", action="store_true", help="also fit with raw inputs and no clamp"
     )
     parser.add_argument("--progress", action="store_true")
-    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--out", type=out_path_arg, default=None)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     logging.getLogger("torchrl").setLevel(logging.WARNING)  # it logs to stdout: keep one line
@@ -140,10 +140,10 @@ def main() -> None:
         "target_nrmse": TARGET,
         "tasks": {name: run_task(name, args) for name in args.tasks},
     }
-    line = json.dumps(record)
+    line = json_text(record)  # null, never NaN or Infinity
     print(line)
     if args.out is not None:
-        args.out.write_text(line + "\n")
+        atomic_write_bytes(f"{line}\n".encode(), args.out)
 
 
 if __name__ == "__main__":

@@ -44,7 +44,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -57,6 +56,8 @@ from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import step_mdp
 
 from env_throughput import steps_per_second
+from torchrl_prorl._checks import count_arg, out_path_arg, real_arg
+from torchrl_prorl._io import atomic_write_bytes, json_text
 from torchrl_prorl import DynamicsModel, LatinHypercubeSource, ReliabilityTransform, SurrogateEnv
 from torchrl_prorl.models.dynamics import _CHUNK
 from torchrl_prorl.tasks import TASKS, Task
@@ -193,10 +194,10 @@ def benchmark_task(task: Task, matmul: float, args: argparse.Namespace) -> dict:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", choices=[*TASKS, "all"], default="cartpole")
-    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
-    parser.add_argument("--duration", type=float, default=1.0, help="seconds per rate and round")
-    parser.add_argument("--warmup", type=float, default=0.2, help="seconds run before each timing")
-    parser.add_argument("--rounds", type=int, default=2, help="interleaved timings, best kept")
+    parser.add_argument("--threads", type=count_arg(), default=1, help="torch intra-op threads")
+    parser.add_argument("--duration", type=real_arg(open_low=True), default=1.0, help="seconds per rate and round")
+    parser.add_argument("--warmup", type=real_arg(), default=0.2, help="seconds run before each timing")
+    parser.add_argument("--rounds", type=count_arg(), default=2, help="interleaved timings, best kept")
     parser.add_argument(
         "--configs", type=config, nargs="+", default=list(CONFIGS), metavar="BxK",
         help="envs B and realizations K of each measured step (default: %(default)s)",
@@ -206,7 +207,7 @@ def main(argv: list[str] | None = None) -> dict:
         help="the transform's next-state rule (mode: the paper's and the default; the recipes: env)",
     )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=None, help="also write the JSON to this path")
+    parser.add_argument("--out", type=out_path_arg, default=None, help="also write the JSON to this path")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -238,11 +239,10 @@ def main(argv: list[str] | None = None) -> dict:
         },
         "seconds": round(time.perf_counter() - start, 1),
     }
-    line = json.dumps(result)
+    line = json_text(result)  # null, never NaN or Infinity, for what was not measured
     print(line)
     if args.out:
-        with open(args.out, "w") as f:
-            f.write(line + "\n")
+        atomic_write_bytes(f"{line}\n".encode(), args.out)
     return result
 
 

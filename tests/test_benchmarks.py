@@ -138,3 +138,45 @@ def test_recipe_stages_stopped_stops_the_recipe_run_it_started(tmp_path):
         if pid_file.is_file() and pid_file.read_text():
             with contextlib.suppress(ProcessLookupError):
                 os.kill(int(pid_file.read_text()), signal.SIGKILL)
+
+
+@pytest.mark.parametrize(
+    "script, argv, needle",
+    [
+        # B13: today --rounds 0 exits 0 having timed nothing, with Infinity and NaN in its JSON
+        ("surrogate_throughput.py", ["--rounds", "0"], "argument --rounds: must be an int >= 1, got '0'"),
+        ("surrogate_throughput.py", ["--duration", "-1"], "argument --duration: must be a finite number > 0.0, got '-1'"),
+        ("env_throughput.py", ["--duration", "nan"], "argument --duration: must be a finite number > 0.0, got 'nan'"),
+        ("gym_validation.py", ["--repeats", "0"], "argument --repeats: must be an int >= 1, got '0'"),
+        ("gym_validation.py", ["--out", "/no/such/dir/r.json"], "the directory '/no/such/dir' of '/no/such/dir/r.json' does not exist"),
+        ("pendulum_failures.py", ["--episodes", "0", "--references"], "argument --episodes: must be an int >= 1, got '0'"),
+    ],
+)
+def test_a_bad_benchmark_argument_is_refused_before_anything_is_timed(capsys, monkeypatch, script, argv, needle):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # surrogate_throughput imports env_throughput's timer
+    main = runpy.run_path(str(BENCHMARKS / script))["main"]
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_every_policy_of_pendulum_failures_is_checked_before_any_runs(tmp_path, capsys):
+    from torchrl_prorl.policy import save_policy
+    from torchrl_prorl.tasks import CartPole
+
+    pendulum = save_policy(tmp_path / "p.pt", make_actor_critic(Pendulum())[0], Pendulum())
+    cartpole = save_policy(tmp_path / "c.pt", make_actor_critic(CartPole())[0], CartPole())
+    with pytest.raises(SystemExit):
+        FAILURES["main"]([str(pendulum), str(cartpole), "--episodes", "2"])
+    captured = capsys.readouterr()
+    assert "c.pt holds a cartpole policy" in captured.err
+    assert captured.out == ""  # the Pendulum policy did not run first
+
+
+def test_a_benchmark_writes_null_for_what_it_could_not_measure(tmp_path):
+    from torchrl_prorl._io import json_text
+
+    assert json_text({"steps_per_s": 0.0, "ratio": float("inf"), "x": [float("nan")]}) == (
+        '{"steps_per_s": 0.0, "ratio": null, "x": [null]}'
+    )

@@ -2,12 +2,16 @@
 
 ``NaN < 0`` is false, so a bare comparison lets NaN through; ``True`` is an ``int``, so a bare
 ``isinstance`` lets a flag through as a count. These checks refuse both, naming the argument,
-the value and what is allowed.
+the value and what is allowed. The ``*_arg`` functions are the same rules as ``argparse`` types,
+for the benchmarks' command lines.
 """
 from __future__ import annotations
 
+import argparse
 import math
 import numbers
+from pathlib import Path
+from typing import Callable
 
 
 def check_count(value: object, name: str, minimum: int = 1) -> int:
@@ -81,3 +85,62 @@ def check_real(
     if not inside:
         raise ValueError(f"{name} must be a finite number{allowed}, got {value!r}")
     return number
+
+
+def count_arg(minimum: int = 1) -> Callable[[str], int]:
+    """An ``argparse`` type: an int of at least ``minimum`` (the benchmarks' counts).
+
+    Examples:
+        >>> import argparse
+        >>> parser = argparse.ArgumentParser()
+        >>> _ = parser.add_argument("--rounds", type=count_arg(1))
+        >>> parser.parse_args(["--rounds", "2"]).rounds
+        2
+    """
+
+    def parse(text: str) -> int:
+        try:
+            return check_count(int(text), "the value", minimum)
+        except ValueError as err:
+            raise argparse.ArgumentTypeError(f"must be an int >= {minimum}, got {text!r}") from err
+
+    return parse
+
+
+def real_arg(*, low: float = 0.0, open_low: bool = False) -> Callable[[str], float]:
+    """An ``argparse`` type: a finite float above ``low`` (or at least it), e.g. a duration.
+
+    Examples:
+        >>> import argparse
+        >>> parser = argparse.ArgumentParser()
+        >>> _ = parser.add_argument("--duration", type=real_arg(open_low=True))
+        >>> parser.parse_args(["--duration", "0.5"]).duration
+        0.5
+    """
+
+    def parse(text: str) -> float:
+        try:
+            return check_real(float(text), "the value", low=low, open_low=open_low)
+        except ValueError as err:
+            allowed = f"{'>' if open_low else '>='} {low}"
+            raise argparse.ArgumentTypeError(f"must be a finite number {allowed}, got {text!r}") from err
+
+    return parse
+
+
+def out_path_arg(text: str) -> Path:
+    """An ``argparse`` type: a file path whose directory exists (checked before anything runs).
+
+    Examples:
+        >>> out_path_arg("/no/such/dir/result.json")
+        Traceback (most recent call last):
+        ...
+        argparse.ArgumentTypeError: the directory '/no/such/dir' of '/no/such/dir/result.json' does not exist
+    """
+    path = Path(text)
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"the directory {str(parent)!r} of {text!r} does not exist")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a directory; give a file path")
+    return path

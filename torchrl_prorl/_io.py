@@ -92,8 +92,17 @@ def write_json(obj: Any, path: str | os.PathLike, **dumps_kwargs: Any) -> Path:
         >>> json.loads(path.read_text())
         {'steps_per_s': None, 'n': 3}
     """
-    text = json.dumps(_finite_or_none(obj), allow_nan=False, **dumps_kwargs)
-    return atomic_write_bytes(text.encode(), path)
+    return atomic_write_bytes(json_text(obj, **dumps_kwargs).encode(), path)
+
+
+def json_text(obj: Any, **dumps_kwargs: Any) -> str:
+    """``json.dumps(obj)`` with every non-finite float as ``null`` (see :func:`write_json`).
+
+    Examples:
+        >>> json_text({"rate": float("inf")})
+        '{"rate": null}'
+    """
+    return json.dumps(_finite_or_none(obj), allow_nan=False, **dumps_kwargs)
 
 
 def read_json(path: str | os.PathLike, what: str) -> Any:
