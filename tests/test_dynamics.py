@@ -4,8 +4,10 @@ import pytest
 import torch
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 
+from torchrl_prorl._io import atomic_torch_save
 from torchrl_prorl.data import LatinHypercubeSource
 from torchrl_prorl.models import DynamicsModel, FitReport
+from torchrl_prorl.policy import make_actor_critic, save_policy
 from torchrl_prorl.tasks import CartPole, Pendulum, angle_normalize
 
 # Acrobot is left out of the fitted tests: one 0.2 s Runge-Kutta step of two coupled links is far
@@ -133,9 +135,13 @@ def test_mismatched_task_raises(tmp_path):
     cartpole.save(tmp_path / "cartpole.pt")
     with pytest.raises(ValueError, match="'cartpole' with 9 inputs.*'pendulum' needs 7 inputs"):
         DynamicsModel.load(tmp_path / "cartpole.pt", task=Pendulum())
-    torch.save({"class": "PolicyModule"}, tmp_path / "other.pt")
-    with pytest.raises(ValueError, match="holds a PolicyModule, not a DynamicsModel"):
+    atomic_torch_save({"class": "PolicyModule"}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="holds a PolicyModule file, not a DynamicsModel"):
         DynamicsModel.load(tmp_path / "other.pt")
+    actor, _ = make_actor_critic(CartPole())
+    save_policy(tmp_path / "policy.pt", actor, CartPole())
+    with pytest.raises(ValueError, match=r"holds a policy file \(save_policy\), not a DynamicsModel"):
+        DynamicsModel.load(tmp_path / "policy.pt")
     params = CartPole().default_uncertainty().nominal((2,)).exclude("gravity")
     with pytest.raises(ValueError, match=r"missing \['gravity'\]"):
         cartpole(torch.zeros(2, 4), torch.zeros(2, 1), params)

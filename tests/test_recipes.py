@@ -223,6 +223,18 @@ def test_resume_on_a_truncated_history_or_config_names_the_file(tmp_path):
     assert f"the run's config '{run_dir / 'config.yaml'}' is missing, truncated or unreadable" in proc.stderr
 
 
+def test_resume_on_a_checkpoint_of_another_policy_kind_names_it(tmp_path):
+    """Today: torch's raw state_dict error (missing and unexpected keys)."""
+    mlp, history = tmp_path / "mlp", tmp_path / "history"
+    for run_dir, kind in ((mlp, "mlp"), (history, "history")):
+        proc = run_recipe("cartpole", run_dir, f"policy={kind}", "checkpoint.stop_after=2")
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    (mlp / "checkpoint.pt").write_bytes((history / "checkpoint.pt").read_bytes())
+    proc = run_recipe("cartpole", mlp, "policy=mlp", "resume=true")
+    assert proc.returncode != 0
+    assert "was written by a run with network={" in proc.stderr and "'policy': 'history'" in proc.stderr
+
+
 def test_resume_on_a_foreign_dataset_is_refused_naming_the_setting(tmp_path):
     """R28: today the run refits on the 37 foreign rows, exits 0, and reports 400 transitions."""
     from torchrl_prorl import LatinHypercubeSource
@@ -247,7 +259,7 @@ def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy
     proc = run_recipe(task, split, kind, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert not (split / "policy.pt").exists()
-    first_s = torch.load(split / "checkpoint.pt", weights_only=False)["elapsed_s"]
+    first_s = torch.load(split / "checkpoint.pt", weights_only=True)["elapsed_s"]  # plain data
     assert first_s > 0
     proc = run_recipe(task, split, kind, "resume=true", "seed=1")
     assert proc.returncode != 0 and "seed" in proc.stderr  # a resumed run keeps its settings
@@ -448,23 +460,28 @@ def _fake_run(run_dir: Path, cfg) -> None:
     OmegaConf.save(cfg, run_dir / "config.yaml")
 
 
-def test_overwrite_removes_what_resume_would_read_back(common, tmp_path):
+def test_overwrite_removes_what_resume_would_read_back(tmp_path):
+    from prorl_recipes import rundir
+
     # today: overwrite=true, killed before its first checkpoint, then resume=true continues
     # the old run's checkpoint (and data) under the new settings
     cfg, _ = _config("prorl/config_cartpole", "overwrite=true")
     run_dir = tmp_path / "run"
     _fake_run(run_dir, cfg)
     (run_dir / "notes.txt").write_text("mine")
-    common.prepare_run_dir(run_dir, cfg)
-    assert sorted(p.name for p in run_dir.iterdir()) == ["config.yaml", "notes.txt"]
+    rundir.check_run_dir(run_dir, cfg)
+    rundir.clear_run_dir(run_dir, hydra_outputs=False)  # what take_run_dir does with overwrite=true
+    assert sorted(p.name for p in run_dir.iterdir()) == ["notes.txt"]
     cfg.resume = True
     with pytest.raises(FileNotFoundError, match="holds no checkpoint.pt; nothing to resume"):
-        common.prepare_run_dir(run_dir, cfg)
+        rundir.check_run_dir(run_dir, cfg)
 
 
-def test_a_read_only_run_directory_fails_at_start(common, tmp_path, monkeypatch):
+def test_a_read_only_run_directory_fails_at_start(tmp_path, monkeypatch):
+    from prorl_recipes.rundir import take_run_dir
+
     cfg, _ = _config("prorl/config_cartpole", "resume=true")
     _fake_run(tmp_path / "run", cfg)
     monkeypatch.setattr(os, "access", lambda path, mode: False)
     with pytest.raises(PermissionError, match=rf"the run directory '{tmp_path}/run' is not writable"):
-        common.prepare_run_dir(tmp_path / "run", cfg)
+        take_run_dir(tmp_path / "run", cfg)

@@ -108,10 +108,10 @@ def clear_run_dir(run_dir: Path, *, hydra_outputs: bool) -> None:
     patterns = (*RUN_OUTPUTS, *RUN_OUTPUT_PATTERNS, *(HYDRA_OUTPUTS if hydra_outputs else ()))
     for pattern in patterns:
         for path in run_dir.glob(pattern):
-            if path.is_dir() and not path.is_symlink():
-                shutil.rmtree(path)
-            else:
+            if not path.is_dir() or path.is_symlink():
                 path.unlink()
+            elif path.name != "data" or (path / "metadata.json").is_file():  # data: a dataset only
+                shutil.rmtree(path)
 
 
 def take_run_dir(run_dir: Path, cfg: DictConfig, *, before_hydra: bool = False) -> None:
