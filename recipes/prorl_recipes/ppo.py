@@ -70,19 +70,17 @@ def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
 Selection = Callable[[TensorDictBase, int], "torch.Tensor | None"]
 
 
-def _warn_constant_reward(reward: torch.Tensor, iteration: int) -> bool:
-    """Logs a warning, and returns True, when every reward of a batch is the same value (a
-    reliability of 0 or 1 at every step, say, for a threshold never or always reached): its
-    advantages then carry nothing to learn from."""
-    low, high = torch.aminmax(reward)
-    if low != high:
-        return False
-    log.warning(
-        "every reward of batch %d is %.4g: PPO learns nothing from it; a reliability that is 0 "
-        "or 1 at every step means a reliability.threshold never or always reached",
-        iteration + 1, low.item(),
-    )
-    return True
+def _warn_constant_reward(data: TensorDictBase, iteration: int) -> None:
+    """Logs a warning when a batch's rewards carry nothing to learn from: all one value, and
+    either 0 or never cut short by a termination (a reliability of 0, or of 1 at every step of
+    Pendulum, for a threshold never or always reached)."""
+    low, high = torch.aminmax(data["next", "reward"])
+    if low == high and (low == 0 or not data["next", "terminated"].any()):
+        log.warning(
+            "every reward of batch %d is %.4g: PPO learns nothing from it; a reliability of 0 "
+            "or 1 at every step means a reliability.threshold never or always reached",
+            iteration + 1, low.item(),
+        )
 
 
 def train_ppo(
@@ -150,14 +148,14 @@ def train_ppo(
     # logged when the checkpoint that holds them is written: after a crash the iterations since
     # the last checkpoint run again on resume, and each is logged once
     pending: list[tuple[dict[str, float], int]] = []
-    warned = False
     for it in range(start_iter, stop):
         with clock("collect"):
             data, carry = collect(train_env, actor, steps, None if cfg.collector.reset_each_batch else carry)
         with clock("update"):
             mask = select(data, it) if select is not None else None
             stats = ppo.update(data, mask=mask)
-        warned = warned or _warn_constant_reward(data["next", "reward"], it)
+        if it == start_iter:  # a threshold out of reach shows at once (later, success may)
+            _warn_constant_reward(data, it)
         done = data["next", "done"]
         episode_reward = data["next", "episode_reward"][done]
         stats["train/episode_reward"] = episode_reward.mean().item() if episode_reward.numel() else float("nan")
