@@ -134,8 +134,8 @@ def take_run_dir(run_dir: Path, cfg: DictConfig, *, before_hydra: bool = False) 
         lock.close()
         raise
     _HELD.update(lock=lock, dir=key)
-    holds_run = any((run_dir / m).exists() for m in RUN_MARKERS)
-    if holds_run and not OmegaConf.select(cfg, "resume", default=False):
+    # overwrite=true: whatever an earlier run left, finished or killed before its first marker
+    if cfg.overwrite and not OmegaConf.select(cfg, "resume", default=False):
         clear_run_dir(run_dir, hydra_outputs=before_hydra)
 
 
