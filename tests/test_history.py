@@ -192,10 +192,10 @@ def test_a_recurrent_policy_driven_by_hand_with_only_its_window_raises():
 def test_the_by_hand_loop_carrying_what_the_policy_declares_gives_the_rollout():
     """The loop for the README: each step a fresh TensorDict of the observation, is_init and
     every entry the policy carries (each ("next", key) among its out_keys)."""
-    for kind in CARRIED:
+    for kind, declared in CARRIED.items():
         policy, rollout = _rollout(kind)
         carried_keys = [key[1] for key in policy.out_keys if isinstance(key, tuple) and key[0] == "next"]
-        assert sorted(carried_keys) == sorted(CARRIED[kind])
+        assert sorted(carried_keys) == sorted(declared)
         carried = {}
         for t in range(len(rollout)):
             td = TensorDict(observation=rollout["observation"][t], is_init=rollout["is_init"][t], **carried)

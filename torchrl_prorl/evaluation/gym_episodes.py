@@ -10,15 +10,15 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_prorl import keys
+from torchrl_prorl._checks import check_real
 from torchrl_prorl.envs import UncertainPhysics
 from torchrl_prorl.envs.gym_bridge import GYM_IDS, _true_states, step_batch
-from torchrl_prorl._checks import check_real
 from torchrl_prorl.evaluation.episodes import (
     Episodes,
     Policy,
+    _check_change,
     _check_episodes,
     _check_horizon,
-    _check_change,
     _check_params,
     _check_record,
     _Recorder,
