@@ -9,13 +9,12 @@ the gymnasium check.
 """
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from prorl_recipes.config import check_settings
 
@@ -26,13 +25,14 @@ def main(cfg: DictConfig) -> None:
     import torch
 
     from prorl_recipes.reference import CONTROLLERS
-    from prorl_recipes.run import final_validation, print_report, scalars
+    from prorl_recipes.run import final_validation, print_report, save_config, scalars
     from torchrl_prorl import make_task
+    from torchrl_prorl._io import write_json
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     if (run_dir / "metrics.json").exists() and not cfg.overwrite:
         raise FileExistsError(f"{str(run_dir)!r} already holds a run; pass overwrite=true to replace it")
-    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    save_config(cfg, run_dir)
     torch.set_num_threads(cfg.threads)
     task = make_task(cfg.task)
     t_start = time.perf_counter()
@@ -43,7 +43,7 @@ def main(cfg: DictConfig) -> None:
     metrics["transitions/training"] = 0.0
     metrics["time/total_s"] = time.perf_counter() - t_start
     metrics = scalars("", metrics)
-    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
+    write_json(metrics, run_dir / "metrics.json", indent=1, sort_keys=True)
     print_report(metrics, f"reference {cfg.controller}{' (oracle)' if cfg.oracle else ''} {cfg.task}", run_dir)
 
 

@@ -4,8 +4,10 @@ import pytest
 import torch
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 
+from torchrl_prorl._io import atomic_torch_save
 from torchrl_prorl.data import LatinHypercubeSource
 from torchrl_prorl.models import DynamicsModel, FitReport
+from torchrl_prorl.policy import make_actor_critic, save_policy
 from torchrl_prorl.tasks import CartPole, Pendulum, angle_normalize
 
 # Acrobot is left out of the fitted tests: one 0.2 s Runge-Kutta step of two coupled links is far
@@ -133,9 +135,13 @@ def test_mismatched_task_raises(tmp_path):
     cartpole.save(tmp_path / "cartpole.pt")
     with pytest.raises(ValueError, match="'cartpole' with 9 inputs.*'pendulum' needs 7 inputs"):
         DynamicsModel.load(tmp_path / "cartpole.pt", task=Pendulum())
-    torch.save({"class": "PolicyModule"}, tmp_path / "other.pt")
-    with pytest.raises(ValueError, match="holds a PolicyModule, not a DynamicsModel"):
+    atomic_torch_save({"class": "PolicyModule"}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="holds a PolicyModule file, not a DynamicsModel"):
         DynamicsModel.load(tmp_path / "other.pt")
+    actor, _ = make_actor_critic(CartPole())
+    save_policy(tmp_path / "policy.pt", actor, CartPole())
+    with pytest.raises(ValueError, match=r"holds a policy file \(save_policy\), not a DynamicsModel"):
+        DynamicsModel.load(tmp_path / "policy.pt")
     params = CartPole().default_uncertainty().nominal((2,)).exclude("gravity")
     with pytest.raises(ValueError, match=r"missing \['gravity'\]"):
         cartpole(torch.zeros(2, 4), torch.zeros(2, 1), params)
@@ -203,3 +209,14 @@ def test_a_model_with_nonfinite_weights_does_not_load(tmp_path):
     model.save(tmp_path / "surrogate.pt")
     with pytest.raises(ValueError, match=r"surrogate.pt holds a DynamicsModel with non-finite weights \['net.0.weight'\]"):
         DynamicsModel.load(tmp_path / "surrogate.pt")
+
+
+def test_a_tiny_dataset_holds_out_two_rows_and_reports_a_finite_error():
+    """Today 10 rows at holdout=0.1 hold out one, whose std is NaN: nrmse NaN, and its keys
+    then vanish from metrics.json."""
+    td = LatinHypercubeSource(Pendulum(), seed=0).sample(10)
+    buffer = ReplayBuffer(storage=LazyTensorStorage(10))
+    buffer.extend(td)
+    report = DynamicsModel(Pendulum(), hidden=(8,)).fit(buffer, epochs=1, progress=False)
+    assert report.num_holdout == 2
+    assert all(math.isfinite(v) for v in report.nrmse.values()), report.nrmse

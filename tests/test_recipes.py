@@ -128,6 +128,62 @@ def test_output_directory_of_another_run_is_not_overwritten(tmp_path):
     assert (run_dir / "metrics.json").read_text() == "{}"
 
 
+def _snapshot(run_dir: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(run_dir)): p.read_bytes() for p in sorted(run_dir.rglob("*")) if p.is_file()}
+
+
+def test_a_refused_command_leaves_the_run_it_was_refused_from_as_it_was(tmp_path):
+    """R15: today Hydra has rewritten .hydra/*.yaml and appended to cartpole.log by the time
+    the recipe refuses the command."""
+    from prorl_recipes.rundir import lock_run_dir
+
+    run_dir = tmp_path / "run"
+    proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    before = _snapshot(run_dir)
+    assert ".hydra/config.yaml" in before and "cartpole.log" in before
+    refused = [
+        ((), "already holds a run"),
+        (("resume=true", "seed=1"), "settings that differ from the run's config.yaml: ['seed']"),
+        (("resume=true", "env.num_realizations=0"), "'env.num_realizations' must be >= 1, got 0"),
+        (("overwrite=true", "env.num_realizations=0"), "'env.num_realizations' must be >= 1, got 0"),
+    ]
+    for overrides, message in refused:
+        proc = run_recipe("cartpole", run_dir, *overrides)
+        assert proc.returncode != 0 and message in proc.stderr, (overrides, proc.stderr[-2000:])
+        assert _snapshot(run_dir) == before, overrides
+    lock = lock_run_dir(run_dir)  # as a run still going would hold it
+    try:
+        proc = run_recipe("cartpole", run_dir, "resume=true")
+        assert proc.returncode != 0 and "another run is using" in proc.stderr
+        assert _snapshot(run_dir) == before
+    finally:
+        lock.close()
+
+
+def test_overwrite_clears_every_output_of_the_run_it_replaces(tmp_path):
+    """R35: today another run's plots, <task>.log and logs/ stay beside the new outputs."""
+    run_dir = tmp_path / "run"
+    (run_dir / "logs" / "prorl_pendulum").mkdir(parents=True)
+    (run_dir / "logs" / "prorl_pendulum" / "scalars.csv").write_text("old")
+    for name in ("metrics.json", "pendulum.log", "stabilisation.png", "map_m_l.png"):
+        (run_dir / name).write_text("old")
+    proc = run_recipe("cartpole", run_dir, "overwrite=true")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    left = {p.name for p in run_dir.iterdir()}
+    assert not left & {"pendulum.log", "stabilisation.png", "map_m_l.png"}, left
+    assert [p.name for p in (run_dir / "logs").iterdir()] != ["prorl_pendulum"]
+    assert not (run_dir / "logs" / "prorl_pendulum").exists()
+    assert json.loads((run_dir / "metrics.json").read_text())["transitions/lhs"] == 400
+
+
+def test_a_constant_reward_is_warned_of(tmp_path):
+    # a threshold no step reaches: a reliability of 0 everywhere, which today trains on silently
+    proc = run_recipe("cartpole", tmp_path / "run", "reliability.threshold=1000.0", "collector.total_frames=800")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "every reward of batch 1 is 0: PPO learns nothing from it" in proc.stdout + proc.stderr
+
+
 def test_resume_without_checkpoint_says_so_and_starts_nothing(tmp_path):
     proc = run_recipe("cartpole", tmp_path / "none", "resume=true")
     assert proc.returncode != 0
@@ -135,7 +191,7 @@ def test_resume_without_checkpoint_says_so_and_starts_nothing(tmp_path):
     assert not (tmp_path / "none" / "data").exists()
 
 
-def test_corrupt_checkpoint_on_resume_says_so(tmp_path):
+def test_corrupt_checkpoint_on_resume_says_so(tmp_path, hostile_pickle):
     run_dir = tmp_path / "run"
     proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -143,6 +199,56 @@ def test_corrupt_checkpoint_on_resume_says_so(tmp_path):
     proc = run_recipe("cartpole", run_dir, "resume=true")
     assert proc.returncode != 0
     assert "corrupt" in proc.stderr
+    # F11: a pickle that would run code does not run on resume (today it writes the marker)
+    obj, marker = hostile_pickle
+    torch.save({"iteration": 1, "x": obj}, run_dir / "checkpoint.pt")
+    proc = run_recipe("cartpole", run_dir, "resume=true")
+    assert proc.returncode != 0 and "checkpoint.pt' is truncated, corrupt or unreadable" in proc.stderr
+    assert not marker.exists()
+
+
+def test_resume_on_a_truncated_history_or_config_names_the_file(tmp_path):
+    run_dir = tmp_path / "run"
+    proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    history = run_dir / "eval_history.json"
+    intact = history.read_bytes()
+    history.write_bytes(intact[: len(intact) // 2])  # today: a raw JSONDecodeError
+    proc = run_recipe("cartpole", run_dir, "resume=true")
+    assert proc.returncode != 0
+    assert "evaluation history '" + str(history) + "' is truncated, corrupt or unreadable" in proc.stderr
+    history.write_bytes(intact)
+    (run_dir / "config.yaml").write_text("seed: [unclosed\n")  # today: yaml's raw ParserError
+    proc = run_recipe("cartpole", run_dir, "resume=true")
+    assert proc.returncode != 0
+    assert f"the run's config '{run_dir / 'config.yaml'}' is missing, truncated or unreadable" in proc.stderr
+
+
+def test_resume_on_a_checkpoint_of_another_policy_kind_names_it(tmp_path):
+    """Today: torch's raw state_dict error (missing and unexpected keys)."""
+    mlp, history = tmp_path / "mlp", tmp_path / "history"
+    for run_dir, kind in ((mlp, "mlp"), (history, "history")):
+        proc = run_recipe("cartpole", run_dir, f"policy={kind}", "checkpoint.stop_after=2")
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    (mlp / "checkpoint.pt").write_bytes((history / "checkpoint.pt").read_bytes())
+    proc = run_recipe("cartpole", mlp, "policy=mlp", "resume=true")
+    assert proc.returncode != 0
+    assert "was written by a run with network={" in proc.stderr and "'policy': 'history'" in proc.stderr
+
+
+def test_resume_on_a_foreign_dataset_is_refused_naming_the_setting(tmp_path):
+    """R28: today the run refits on the 37 foreign rows, exits 0, and reports 400 transitions."""
+    from torchrl_prorl import LatinHypercubeSource
+    from torchrl_prorl.tasks import CartPole
+
+    run_dir = tmp_path / "run"
+    proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    LatinHypercubeSource(CartPole(), seed=7).make_buffer(37, run_dir / "data", overwrite=True)
+    (run_dir / "surrogate.pt").unlink()  # as if the run had stopped before fitting
+    proc = run_recipe("cartpole", run_dir, "resume=true")
+    assert proc.returncode != 0
+    assert "holds a dataset with n=37, expected n=400" in proc.stderr
 
 
 @pytest.mark.parametrize("task, policy", [("cartpole", "mlp"), ("pendulum", "history")])
@@ -154,7 +260,7 @@ def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy
     proc = run_recipe(task, split, kind, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert not (split / "policy.pt").exists()
-    first_s = torch.load(split / "checkpoint.pt", weights_only=False)["elapsed_s"]
+    first_s = torch.load(split / "checkpoint.pt", weights_only=True)["elapsed_s"]  # plain data
     assert first_s > 0
     proc = run_recipe(task, split, kind, "resume=true", "seed=1")
     assert proc.returncode != 0 and "seed" in proc.stderr  # a resumed run keeps its settings
@@ -311,14 +417,16 @@ def test_cuda_on_a_machine_without_it_fails_at_start(common, monkeypatch):
         check_settings(cfg)
 
 
-def test_a_second_run_in_the_same_directory_is_refused_while_the_first_holds_it(common, tmp_path):
-    first = common.lock_run_dir(tmp_path)
+def test_a_second_run_in_the_same_directory_is_refused_while_the_first_holds_it(tmp_path):
+    from prorl_recipes.rundir import lock_run_dir
+
+    first = lock_run_dir(tmp_path)
     try:
         with pytest.raises(RuntimeError, match=rf"another run is using '{tmp_path}'"):
-            common.lock_run_dir(tmp_path)
+            lock_run_dir(tmp_path)
     finally:
         first.close()
-    common.lock_run_dir(tmp_path).close()  # released with its holder
+    lock_run_dir(tmp_path).close()  # released with its holder
 
 
 def test_two_runs_started_in_one_directory_do_not_mix(tmp_path):
@@ -352,23 +460,28 @@ def _fake_run(run_dir: Path, cfg) -> None:
     OmegaConf.save(cfg, run_dir / "config.yaml")
 
 
-def test_overwrite_removes_what_resume_would_read_back(common, tmp_path):
+def test_overwrite_removes_what_resume_would_read_back(tmp_path):
+    from prorl_recipes import rundir
+
     # today: overwrite=true, killed before its first checkpoint, then resume=true continues
     # the old run's checkpoint (and data) under the new settings
     cfg, _ = _config("prorl", "overwrite=true")
     run_dir = tmp_path / "run"
     _fake_run(run_dir, cfg)
     (run_dir / "notes.txt").write_text("mine")
-    common.prepare_run_dir(run_dir, cfg)
-    assert sorted(p.name for p in run_dir.iterdir()) == ["config.yaml", "notes.txt"]
+    rundir.check_run_dir(run_dir, cfg)
+    rundir.clear_run_dir(run_dir, hydra_outputs=False)  # what take_run_dir does with overwrite=true
+    assert sorted(p.name for p in run_dir.iterdir()) == ["notes.txt"]
     cfg.resume = True
     with pytest.raises(FileNotFoundError, match="holds no checkpoint.pt; nothing to resume"):
-        common.prepare_run_dir(run_dir, cfg)
+        rundir.check_run_dir(run_dir, cfg)
 
 
-def test_a_read_only_run_directory_fails_at_start(common, tmp_path, monkeypatch):
+def test_a_read_only_run_directory_fails_at_start(tmp_path, monkeypatch):
+    from prorl_recipes.rundir import take_run_dir
+
     cfg, _ = _config("prorl", "resume=true")
     _fake_run(tmp_path / "run", cfg)
     monkeypatch.setattr(os, "access", lambda path, mode: False)
     with pytest.raises(PermissionError, match=rf"the run directory '{tmp_path}/run' is not writable"):
-        common.prepare_run_dir(tmp_path / "run", cfg)
+        take_run_dir(tmp_path / "run", cfg)

@@ -1,9 +1,13 @@
-"""Atomic, checksummed torch files: a crash mid-write never leaves a file that loads as if
-complete, and a byte changed afterwards never loads silently."""
+"""Atomic files: a crash mid-write never leaves a file that loads as if complete. Torch files
+are checksummed, so a byte changed afterwards never loads silently, and load with
+``weights_only=True``, so a hostile pickle never runs. Every file a run writes goes through
+:func:`atomic_write_bytes` (JSON through :func:`write_json`)."""
 from __future__ import annotations
 
 import hashlib
 import io
+import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -43,24 +47,20 @@ def checksum(payload: Any) -> str:
     return digest.hexdigest()
 
 
-def atomic_torch_save(payload: Any, path: str | os.PathLike) -> Path:
-    """``torch.save`` to a temporary file beside ``path``, then an atomic rename onto it.
+def atomic_write_bytes(data: bytes | memoryview, path: str | os.PathLike) -> Path:
+    """Writes ``data`` to a temporary file beside ``path``, then renames it onto ``path``.
 
-    A dict payload gets its :func:`checksum` under ``"sha256"``, which :func:`checked_torch_load`
-    verifies. The payload is serialised in memory first, so a failed write (a full disk, a
-    directory without write permission) raises an ``OSError`` that names ``path``.
+    A crash or a full disk never leaves a partial ``path``: it holds the previous content or
+    the new. A failed write raises an ``OSError`` that names ``path``, not the temporary file,
+    and leaves no temporary file behind.
     """
     path = Path(path)
-    if isinstance(payload, dict):
-        payload = {**payload, CHECKSUM_KEY: checksum(payload)}
-    data = io.BytesIO()
-    torch.save(payload, data)
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
         with os.fdopen(fd, "wb") as file:
-            file.write(data.getbuffer())
+            file.write(data)
         os.replace(tmp, path)
     except OSError as err:
         raise type(err)(err.errno, f"cannot write {str(path)!r}: {err.strerror}") from err
@@ -70,29 +70,128 @@ def atomic_torch_save(payload: Any, path: str | os.PathLike) -> Path:
     return path
 
 
-def checked_torch_load(
-    path: str | os.PathLike, what: str, *, weights_only: bool = True, map_location=None
-) -> Any:
-    """Loads a file :func:`atomic_torch_save` wrote, with errors that name ``what`` and ``path``.
+def _finite_or_none(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_or_none(v) for v in obj]
+    return obj
 
-    Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for a truncated or
-    foreign file or one whose content no longer matches its checksum. A file written before
-    checksums were kept loads unverified.
+
+def write_json(obj: Any, path: str | os.PathLike, **dumps_kwargs: Any) -> Path:
+    """Writes ``obj`` as JSON to ``path`` atomically (:func:`atomic_write_bytes`).
+
+    A non-finite float is written as ``null``: JSON has no NaN or Infinity, and a reader that
+    accepts Python's ``NaN`` would take it for a number.
+
+    Examples:
+        >>> import json, os, tempfile
+        >>> path = write_json({"steps_per_s": float("nan"), "n": 3}, os.path.join(tempfile.mkdtemp(), "r.json"))
+        >>> json.loads(path.read_text())
+        {'steps_per_s': None, 'n': 3}
+    """
+    return atomic_write_bytes(json_text(obj, **dumps_kwargs).encode(), path)
+
+
+def json_text(obj: Any, **dumps_kwargs: Any) -> str:
+    """``json.dumps(obj)`` with every non-finite float as ``null`` (see :func:`write_json`).
+
+    Examples:
+        >>> json_text({"rate": float("inf")})
+        '{"rate": null}'
+    """
+    return json.dumps(_finite_or_none(obj), allow_nan=False, **dumps_kwargs)
+
+
+def read_json(path: str | os.PathLike, what: str) -> Any:
+    """Reads the JSON file ``path``, with an error that names ``what`` and ``path``.
+
+    Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for one that is
+    unreadable, truncated or not JSON.
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no {what} at {str(path)!r}")
     try:
-        payload = torch.load(path, map_location=map_location, weights_only=weights_only)
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{what} {str(path)!r} is truncated, corrupt or unreadable: {err}") from err
+
+
+def atomic_torch_save(payload: dict[str, Any], path: str | os.PathLike) -> Path:
+    """``torch.save`` to a temporary file beside ``path``, then an atomic rename onto it.
+
+    The payload must be a dict; it gets its :func:`checksum` under ``"sha256"``, which
+    :func:`checked_torch_load` verifies. The payload is serialised in memory first, so a failed
+    write (a full disk, a directory without write permission) raises an ``OSError`` that names
+    ``path``.
+    """
+    if not isinstance(payload, dict):
+        raise TypeError(f"payload must be a dict, got {type(payload).__name__}")
+    payload = {**payload, CHECKSUM_KEY: checksum(payload)}
+    data = io.BytesIO()
+    torch.save(payload, data)
+    return atomic_write_bytes(data.getbuffer(), path)
+
+
+POLICY_FORMAT = "torchrl_prorl.policy/1"
+CHECKPOINT_FORMAT = "torchrl_prorl.checkpoint/1"
+#: The formats of the package's torch files (their ``"format"`` entry), named for messages.
+FORMATS = {
+    POLICY_FORMAT: "a policy file (save_policy)",
+    CHECKPOINT_FORMAT: "a training checkpoint (save_checkpoint)",
+}
+
+
+def describe(payload: Any) -> str:
+    """What a loaded torch file holds, for messages: ``"a policy file"``, ``"a training
+    checkpoint"``, ``"a DynamicsModel file"``, or the payload's type."""
+    if not isinstance(payload, dict):
+        return f"a {type(payload).__name__}"
+    if payload.get("format") in FORMATS:
+        return FORMATS[payload["format"]]
+    if isinstance(payload.get("class"), str):
+        return f"a {payload['class']} file"
+    return "a dict of no torchrl_prorl format"
+
+
+def checked_torch_load(path: str | os.PathLike, what: str, *, map_location=None) -> dict[str, Any]:
+    """Loads a file :func:`atomic_torch_save` wrote, with errors that name ``what`` and ``path``.
+
+    The file is read with ``weights_only=True``: its pickle may build tensors, containers of
+    plain values and tensordicts (which tensordict allow-lists itself), never run code. Raises
+    ``FileNotFoundError`` for a missing file and ``ValueError`` for a truncated or foreign file,
+    one that holds no checksum, or one whose content no longer matches its checksum.
+
+    Examples:
+        >>> import os, tempfile, torch
+        >>> path = os.path.join(tempfile.mkdtemp(), "plain.pt")
+        >>> torch.save({"weights": torch.ones(2)}, path)  # not written by atomic_torch_save
+        >>> checked_torch_load(path, "policy file")
+        Traceback (most recent call last):
+        ...
+        ValueError: policy file '...plain.pt' holds no checksum: ...
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no {what} at {str(path)!r}")
+    try:
+        payload = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as err:  # truncated (EOFError, RuntimeError), foreign (UnpicklingError)
         raise ValueError(
             f"{what} {str(path)!r} is truncated, corrupt or unreadable: {err}"
         ) from err
-    if isinstance(payload, dict) and CHECKSUM_KEY in payload:
-        expected = payload.pop(CHECKSUM_KEY)
-        if checksum(payload) != expected:
-            raise ValueError(
-                f"{what} {str(path)!r} is corrupt: its content no longer matches the checksum "
-                "written with it"
-            )
+    if not isinstance(payload, dict) or CHECKSUM_KEY not in payload:
+        raise ValueError(
+            f"{what} {str(path)!r} holds no checksum: it holds {describe(payload)} that "
+            "torchrl_prorl did not write (or wrote before it kept checksums); write it again"
+        )
+    expected = payload.pop(CHECKSUM_KEY)
+    if checksum(payload) != expected:
+        raise ValueError(
+            f"{what} {str(path)!r} is corrupt: its content no longer matches the checksum "
+            "written with it"
+        )
     return payload

@@ -4,6 +4,7 @@ defaults:
   - reference_schema
   - task: cartpole
   - optional tasks/reference@_global_: ${task}  # the task's controller
+  - shared/run_dir                                # the run directory checked and locked before Hydra writes
   - _self_
 
 hydra:

@@ -5,6 +5,7 @@ defaults:
   - sac_schema
   - task: pendulum
   - optional tasks/reliability@reliability: ${task}  # the task's reliability reward, shared with PRO-RL
+  - shared/run_dir                                # the run directory checked and locked before Hydra writes
   - _self_
 
 logger:

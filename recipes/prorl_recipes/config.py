@@ -96,7 +96,7 @@ def block(schema: type) -> Any:
 
 @dataclass
 class DataConfig:
-    n: int = setting(20000, _at_least(3))  # real-simulator transitions of the Latin hypercube
+    n: int = setting(20000, _at_least(4))  # real-simulator transitions (2 held out, 2 to train at least)
     source: str = setting("lhs", _one_of(SOURCES))  # random: random-policy rollouts, the paper's contrast
 
 
@@ -515,6 +515,15 @@ def device_available(cfg: DictConfig) -> Optional[str]:
         return f"config 'device' must be a torch device, got {cfg.device!r}"
     if device.type == "cuda" and not torch.cuda.is_available():
         return f"config 'device' is {cfg.device!r} but this machine has no CUDA device"
+    try:  # every kind of device (mps, meta, cuda:7): a tensor made there and read back
+        (torch.ones(2, device=device) + 1).cpu()
+    except Exception as err:  # whatever the backend raises
+        first = (str(err).strip().splitlines() or [""])[0]
+        return (
+            f"config 'device' is {cfg.device!r} but a tensor cannot be computed there and "
+            f"read back on this machine ({type(err).__name__}: {first}); use cpu or a device "
+            "this machine has"
+        )
     return None
 
 

@@ -2,7 +2,6 @@
 evaluations, logging and atomic checkpoints (PRO-RL and the baselines differ only in the env)."""
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import Callable
@@ -14,6 +13,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import TransformedEnv
 from torchrl.record.loggers import generate_exp_name, get_logger
 
+from torchrl_prorl._io import read_json, write_json
 from torchrl_prorl.evaluation import run_episodes, summarize
 from torchrl_prorl.policy import make_actor_critic, policy_transforms
 from torchrl_prorl.tasks import Task
@@ -76,6 +76,19 @@ def make_models(cfg: DictConfig, task: Task, device) -> tuple[torch.nn.Module, t
 Selection = Callable[[TensorDictBase, int], "torch.Tensor | None"]
 
 
+def _warn_constant_reward(data: TensorDictBase, iteration: int) -> None:
+    """Logs a warning when a batch's rewards carry nothing to learn from: all one value, and
+    either 0 or never cut short by a termination (a reliability of 0, or of 1 at every step of
+    Pendulum, for a threshold never or always reached)."""
+    low, high = torch.aminmax(data["next", "reward"])
+    if low == high and (low == 0 or not data["next", "terminated"].any()):
+        log.warning(
+            "every reward of batch %d is %.4g: PPO learns nothing from it; a reliability of 0 "
+            "or 1 at every step means a reliability.threshold never or always reached",
+            iteration + 1, low.item(),
+        )
+
+
 def train_ppo(
     cfg: DictConfig,
     task: Task,
@@ -103,6 +116,7 @@ def train_ppo(
     actor, or ``None`` when ``checkpoint.stop_after`` stopped the run early.
     """
     actor, critic = models
+    network = network_settings(cfg)
     generators = env_generators(train_env)  # the env's draws, kept in every checkpoint
     needs = policy_transforms(actor)
     if needs is not None:
@@ -114,7 +128,7 @@ def train_ppo(
     exp_name = generate_exp_name(name, cfg.logger.exp_name)
     checkpoint_path = run_dir / "checkpoint.pt"
     if cfg.resume:
-        ckpt = load_checkpoint(checkpoint_path)
+        ckpt = load_checkpoint(checkpoint_path, expect={"task": task.name, "network": network})
         actor.load_state_dict(ckpt["actor"])
         critic.load_state_dict(ckpt["critic"])
         ppo.load_state_dict(ckpt["ppo"])
@@ -131,7 +145,7 @@ def train_ppo(
     history_path = run_dir / "eval_history.json"
     history: list[dict[str, float]] = []
     if cfg.resume and history_path.is_file():
-        history = [h for h in json.loads(history_path.read_text()) if h["iteration"] <= start_iter]
+        history = [h for h in read_json(history_path, "evaluation history") if h["iteration"] <= start_iter]
     pbar = tqdm.tqdm(total=total, initial=start_iter, desc="PPO iterations", disable=None)  # silent off a terminal
     stop = total
     if cfg.checkpoint.stop_after > 0:
@@ -146,6 +160,8 @@ def train_ppo(
         with clock("update"):
             mask = select(data, it) if select is not None else None
             stats = ppo.update(data, mask=mask)
+        if it == start_iter:  # a threshold out of reach shows at once (later, success may)
+            _warn_constant_reward(data, it)
         done = data["next", "done"]
         episode_reward = data["next", "episode_reward"][done]
         stats["train/episode_reward"] = episode_reward.mean().item() if episode_reward.numel() else float("nan")
@@ -161,7 +177,7 @@ def train_ppo(
                 evaluation = summarize(run_episodes(on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1), task)
             stats.update(scalars("eval/", evaluation))
             history.append({"iteration": it + 1, "frames": frames, **scalars("", evaluation)})
-            history_path.write_text(json.dumps(history, indent=1))
+            write_json(history, history_path, indent=1)
         pending.append((stats, frames))
         pbar.update(1)
         pbar.set_postfix({k: round(v, 3) for k, v in stats.items() if k.startswith(("train/episode", "eval/static"))})
@@ -170,6 +186,8 @@ def train_ppo(
                 checkpoint_path,
                 {
                     "iteration": it + 1,
+                    "task": task.name,
+                    "network": network,
                     "actor": actor.state_dict(),
                     "critic": critic.state_dict(),
                     "ppo": ppo.state_dict(),

@@ -5,13 +5,13 @@ are shared with the SAC recipe (``recipes/sac.py``).
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from omegaconf import DictConfig
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
 from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv
+from torchrl_prorl._io import read_json, write_json
 from torchrl_prorl.data import SOURCES, load_buffer
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.transforms import RewardShaping
@@ -23,9 +23,10 @@ from torchrl_prorl.transforms import RewardShaping
 def make_dataset(cfg: DictConfig, task, run_dir: Path):
     """Stage 1: the real-simulator transitions, saved in the run directory (reused on resume)."""
     path = run_dir / "data"
-    if cfg.resume and path.exists():
-        return load_buffer(path, task=task.name)
     source = SOURCES[cfg.data.source](task, seed=cfg.seed)
+    if cfg.resume and path.exists():  # the run's own data: another dataset put there refits nothing
+        expect = {"n": cfg.data.n, "source": source.kind, "seed": cfg.seed, "uncertainty": repr(source.uncertainty)}
+        return load_buffer(path, task=task.name, expect=expect)
     return source.make_buffer(cfg.data.n, path, overwrite=True, progress=True)
 
 
@@ -34,7 +35,7 @@ def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tupl
     path = run_dir / "surrogate.pt"
     if cfg.resume and path.exists():
         model = DynamicsModel.load(path, task)
-        return model.to(device), json.loads((run_dir / "surrogate.json").read_text())
+        return model.to(device), read_json(run_dir / "surrogate.json", "surrogate report")
     model = DynamicsModel(task, hidden=tuple(cfg.surrogate.hidden), activation=cfg.surrogate.activation)
     report = model.fit(
         buffer,
@@ -49,7 +50,7 @@ def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tupl
     )
     model.save(path)
     stats = {f"surrogate/nrmse_{n}": float(v) for n, v in report.nrmse.items()}
-    (run_dir / "surrogate.json").write_text(json.dumps(stats, indent=1))
+    write_json(stats, run_dir / "surrogate.json", indent=1)
     return model.to(device), stats
 
 

@@ -1,4 +1,4 @@
-"""A recipe run's life: its directory (lock, resume, overwrite), its start, its end.
+"""A recipe run's life: its start (its directory taken by :mod:`prorl_recipes.rundir`), its end.
 
 :func:`start_run` checks the config and takes the run directory before anything is drawn;
 :func:`finish_run` saves the policy, validates it and writes ``metrics.json``. Every recipe
@@ -9,21 +9,18 @@ from __future__ import annotations
 import contextlib
 import copy
 import ctypes
-import fcntl
-import json
 import logging
 import math
-import os
-import shutil
 import sys
 import time
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import torch
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 from torchrl_prorl import make_task
+from torchrl_prorl._io import atomic_write_bytes, write_json
 from torchrl_prorl.evaluation import (
     default_maps,
     plot_returns,
@@ -36,16 +33,12 @@ from torchrl_prorl.evaluation import (
 from torchrl_prorl.policy import save_policy
 from torchrl_prorl.tasks import Task
 
+from .rundir import take_run_dir
+
 log = logging.getLogger("recipes")
 
-RUN_MARKERS = ("checkpoint.pt", "metrics.json", "policy.pt")
-# what overwrite=true removes: the markers and everything resume=true would read back
-RUN_OUTPUTS = (*RUN_MARKERS, "eval_history.json", "surrogate.pt", "surrogate.json", "data")
-# settings a resumed run may change: they do not alter the result
-RESUMABLE = {"resume", "overwrite", "checkpoint.stop_after", "logger.backend"}
-# This process's run: the lock on its directory (held until the process exits or starts its
-# next run, as the jobs of a multirun do under Hydra's basic launcher) and its clock, which
-# counts the time of the invocations a resumed run continues (time/train_s).
+# This process's run: its clock, which counts the time of the invocations a resumed run
+# continues (time/train_s). Its directory's lock is rundir's.
 _RUN: dict[str, Any] = {}
 # glibc's mallopt parameters (malloc.h); 32 MiB is mallopt(3)'s ceiling on the mmap threshold
 # (64-bit); a trim threshold of 1 GiB means the heap is in effect never trimmed
@@ -53,62 +46,9 @@ _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
 _MMAP_THRESHOLD_MAX, _TRIM_THRESHOLD = 32 * 2**20, 2**30
 
 
-def _flat(cfg: DictConfig, prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in cfg.items():
-        if key == "hydra":
-            continue
-        if isinstance(value, DictConfig):
-            out.update(_flat(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = OmegaConf.to_container(value) if isinstance(value, ListConfig) else value
-    return out
-
-
-def lock_run_dir(run_dir: Path) -> IO:
-    """Takes the exclusive lock of ``run_dir`` (``.lock``), held until the file is closed or
-    the process ends (a killed process releases it); raises if another run holds it."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    lock = open(run_dir / ".lock", "a")
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError as err:
-        lock.close()
-        raise RuntimeError(
-            f"another run is using {str(run_dir)!r} (it holds {str(run_dir / '.lock')!r}); wait "
-            "for it to end or choose another hydra.run.dir"
-        ) from err
-    return lock
-
-
-def prepare_run_dir(run_dir: Path, cfg: DictConfig) -> None:
-    """Refuses to reuse a directory that holds another run, unless resuming or overwriting;
-    overwriting removes the other run's outputs first, so that nothing of it is resumed."""
-    if not os.access(run_dir, os.W_OK):
-        raise PermissionError(f"the run directory {str(run_dir)!r} is not writable")
-    existing = [m for m in RUN_MARKERS if (run_dir / m).exists()]
-    if cfg.resume:
-        if not (run_dir / "checkpoint.pt").is_file():
-            raise FileNotFoundError(
-                f"resume=true but {str(run_dir)!r} holds no checkpoint.pt; nothing to resume"
-            )
-        saved, now = (_flat(OmegaConf.load(run_dir / "config.yaml")), _flat(cfg))
-        changed = sorted(k for k in saved.keys() | now.keys() if saved.get(k) != now.get(k) and k not in RESUMABLE)
-        if changed:
-            raise ValueError(f"resume=true with settings that differ from the run's config.yaml: {changed}")
-        return
-    if existing and not cfg.overwrite:
-        raise FileExistsError(
-            f"{str(run_dir)!r} already holds a run ({', '.join(existing)}); pass resume=true to "
-            "continue it, overwrite=true to replace it, or choose another hydra.run.dir"
-        )
-    if existing:
-        for name in RUN_OUTPUTS:
-            path = run_dir / name
-            if (path / "metadata.json").is_file():  # a dataset directory
-                shutil.rmtree(path)
-            elif path.is_file():
-                path.unlink()
+def save_config(cfg: DictConfig, run_dir: Path) -> Path:
+    """Writes the run's resolved config to ``run_dir / "config.yaml"`` atomically."""
+    return atomic_write_bytes(OmegaConf.to_yaml(cfg, resolve=True).encode(), run_dir / "config.yaml")
 
 
 def hold_freed_memory() -> bool:
@@ -142,9 +82,9 @@ def start_run(cfg: DictConfig, run_dir: Path) -> tuple[Task, torch.device]:
             f"task's episode length ({task.name}: {task.horizon} steps, Task.horizon), which "
             f"validation and success use, got {max_steps}"
         )
-    _RUN.update(lock=lock_run_dir(run_dir), t_start=time.perf_counter(), resumed_s=0.0)
-    prepare_run_dir(run_dir, cfg)
-    OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    take_run_dir(run_dir, cfg)  # done already where Hydra's RunDirGuard took it
+    _RUN.update(t_start=time.perf_counter(), resumed_s=0.0)
+    save_config(cfg, run_dir)
     hold_freed_memory()
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
@@ -248,7 +188,7 @@ def finish_run(
     metrics["time/train_s"] = train_time
     metrics["time/total_s"] = resumed + time.perf_counter() - t_start
     metrics = scalars("", metrics)
-    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
+    write_json(metrics, run_dir / "metrics.json", indent=1, sort_keys=True)
     return metrics
 
 
