@@ -133,7 +133,7 @@ def _snapshot(run_dir: Path) -> dict[str, bytes]:
 
 
 def test_a_refused_command_leaves_the_run_it_was_refused_from_as_it_was(tmp_path):
-    """R15: today Hydra has rewritten .hydra/*.yaml and appended to cartpole.log by the time
+    """R15: today Hydra has rewritten .hydra/*.yaml and appended to prorl.log (its job log) by the time
     the recipe refuses the command."""
     from prorl_recipes.rundir import lock_run_dir
 
@@ -141,7 +141,7 @@ def test_a_refused_command_leaves_the_run_it_was_refused_from_as_it_was(tmp_path
     proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     before = _snapshot(run_dir)
-    assert ".hydra/config.yaml" in before and "cartpole.log" in before
+    assert ".hydra/config.yaml" in before and "prorl.log" in before
     refused = [
         ((), "already holds a run"),
         (("resume=true", "seed=1"), "settings that differ from the run's config.yaml: ['seed']"),
