@@ -65,6 +65,6 @@ def make_task(name: str, **kwargs) -> Task:
 
 
 __all__ = [
-    "Task", "Acrobot", "CartPole", "Pendulum", "TASKS", "EXTRA_TASKS", "ExtraTask", "make_task",
+    "Task", "Acrobot", "CartPole", "Pendulum", "TASKS", "make_task",
     "task_class", "angle_normalize", "stack_columns",
 ]

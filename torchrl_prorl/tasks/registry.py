@@ -9,6 +9,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+__all__ = ["EXTRA_TASKS", "TASK_PATHS", "ExtraTask"]
+
+#: Every registered task's ``"module:Class"``, by the name ``task=`` and :func:`make_task` take.
 TASK_PATHS: dict[str, str] = {
     "acrobot": "torchrl_prorl.tasks.acrobot:Acrobot",
     "cartpole": "torchrl_prorl.tasks.cartpole:CartPole",
