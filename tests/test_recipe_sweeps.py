@@ -29,7 +29,7 @@ def _plugin(name: str):
 )
 def test_multirun_writes_one_run_directory_per_seed(tmp_path, tiny_prorl, launcher):
     proc = subprocess.run(
-        [sys.executable, str(RECIPES / "prorl.py"), "task=cartpole", "-m", "seed=0,1", f"hydra/launcher={launcher}",
+        [sys.executable, str(RECIPES / "prorl.py"), "-m", "task=cartpole", "seed=0,1", f"hydra/launcher={launcher}",
          f"hydra.sweep.dir={tmp_path}", *tiny_prorl],
         capture_output=True, text=True, env=ENV, timeout=600,
     )
