@@ -12,9 +12,9 @@ from torchrl.envs import GymEnv
 from torchrl.envs.utils import check_env_specs
 
 from torchrl_prorl.envs import ProbabilisticEnv
-from torchrl_prorl.tasks import EXTRA_TASKS
 from torchrl_prorl.envs.gym_bridge import GYM_IDS, UncertainPhysics, make_gym_env, step_batch
 from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum, angle_normalize, make_task
+from torchrl_prorl.tasks.registry import EXTRA_TASKS
 from torchrl_prorl.uncertainty import Fixed
 
 TASKS = [CartPole(), Pendulum(), Acrobot()]

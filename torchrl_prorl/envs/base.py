@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 from abc import abstractmethod
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -10,7 +11,7 @@ from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from torchrl_prorl import keys
-from torchrl_prorl.sampling import VARIATIONS, PhiSampler
+from torchrl_prorl.sampling import PhiSampler
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.tasks.base import check_finite
 from torchrl_prorl.uncertainty import Uncertainty

@@ -12,7 +12,8 @@ uncertain env by id: ``gym.make("torchrl_prorl/Pendulum-v1", variation="drift")`
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -22,7 +23,8 @@ from torchrl.envs import GymWrapper
 
 from torchrl_prorl.envs.base import check_given_state
 from torchrl_prorl.sampling import PhiSampler
-from torchrl_prorl.tasks import EXTRA_TASKS, TASKS, Task, make_task, task_class
+from torchrl_prorl.tasks import TASKS, Task, make_task, task_class
+from torchrl_prorl.tasks.registry import EXTRA_TASKS
 from torchrl_prorl.uncertainty import Uncertainty
 
 __all__ = [

@@ -2,13 +2,13 @@
 from __future__ import annotations
 
 import importlib
-from typing import Iterator, Mapping
+from collections.abc import Iterator, Mapping
 
 from torchrl_prorl.tasks.acrobot import Acrobot
 from torchrl_prorl.tasks.base import Task, angle_normalize, stack_columns
 from torchrl_prorl.tasks.cartpole import CartPole
 from torchrl_prorl.tasks.pendulum import Pendulum
-from torchrl_prorl.tasks.registry import EXTRA_TASKS, TASK_PATHS, ExtraTask
+from torchrl_prorl.tasks.registry import TASK_PATHS
 
 
 class _Registry(Mapping[str, type[Task]]):

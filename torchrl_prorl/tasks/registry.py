@@ -30,7 +30,7 @@ class ExtraTask(NamedTuple):
         horizon: its episode length.
 
     Examples:
-        >>> from torchrl_prorl.tasks import EXTRA_TASKS
+        >>> from torchrl_prorl.tasks.registry import EXTRA_TASKS
         >>> EXTRA_TASKS["inverted_pendulum"].gym_id, EXTRA_TASKS["inverted_pendulum"].extra
         ('InvertedPendulum-v5', 'mujoco')
     """
