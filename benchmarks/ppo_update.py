@@ -34,15 +34,15 @@ import torch
 from hydra import compose, initialize_config_dir
 from prorl_recipes.config import TASKS as TASK_NAMES
 from prorl_recipes.config import check_settings
-from prorl_recipes.ppo import make_ppo
-from prorl_recipes.run import hold_freed_memory, network_settings
+from prorl_recipes.ppo import make_models, make_ppo
+from prorl_recipes.run import hold_freed_memory
 from torch.profiler import profile
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
 from torchrl_prorl._checks import count_arg, out_path_arg
 from torchrl_prorl._io import atomic_write_bytes, json_text
 from torchrl_prorl.envs import ProbabilisticEnv
-from torchrl_prorl.policy import make_actor_critic, policy_transforms
+from torchrl_prorl.policy import policy_transforms
 from torchrl_prorl.tasks import TASKS
 from torchrl_prorl.training import collect
 
@@ -68,7 +68,8 @@ def batch_and_update(cfg):
     """One collected batch and the recipe's PPO for it."""
     torch.manual_seed(cfg.seed)
     task = TASKS[cfg.task]()
-    actor, critic = make_actor_critic(task, **network_settings(cfg))
+    models = make_models(cfg, task, torch.device("cpu"))
+    actor = models.actor
     env = TransformedEnv(
         ProbabilisticEnv(task, batch_size=(cfg.env.num_envs,), seed=cfg.seed),
         Compose(StepCounter(cfg.env.max_steps), RewardSum()),
@@ -77,7 +78,7 @@ def batch_and_update(cfg):
     if needs is not None:
         env.append_transform(needs)
     batch, _ = collect(env, actor, cfg.collector.frames_per_batch // cfg.env.num_envs)
-    return batch, make_ppo(cfg, actor, critic, torch.device("cpu"))
+    return batch, make_ppo(cfg, models, torch.device("cpu"))
 
 
 def share(events, names) -> float:

@@ -13,7 +13,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform, training
-from torchrl_prorl.policy import make_actor_critic, policy_transforms, probabilistic_actor
+from torchrl_prorl.policy import make_actor_critic, make_policy, policy_transforms, probabilistic_actor
 from torchrl_prorl.tasks import CartPole, Pendulum
 from torchrl_prorl.training import PPO, collect, env_generators, staggered_reset, worst_episodes
 
@@ -297,7 +297,8 @@ def test_compiled_update_gives_the_eager_losses_and_gradients(monkeypatch):
     up to float rounding, and the modules' state dicts keep their keys."""
     torch.manual_seed(0)
     task = Pendulum()
-    actor, critic = make_actor_critic(task, policy="osi", window=4, critic_params=True)
+    parts = make_policy(task, policy="osi", window=4, critic_params=True)
+    actor, critic, _ = parts
     env = TransformedEnv(ProbabilisticEnv(task, batch_size=(8,), seed=0), StepCounter(10))
     env.append_transform(policy_transforms(actor))
     batch, _ = collect(env, actor, 25)
@@ -307,8 +308,9 @@ def test_compiled_update_gives_the_eager_losses_and_gradients(monkeypatch):
     stats, grads = {}, {}
     for compiled in (False, True):
         torch.manual_seed(1)  # the same minibatch order
-        ppo = PPO(copy.deepcopy(actor), copy.deepcopy(critic), frames_per_batch=200, epochs=1,
-                  mini_batch_size=200, compile=compiled)
+        copied = copy.deepcopy(parts)  # the loss's estimator stays the copied actor's
+        ppo = PPO(copied.actor, copied.critic, auxiliary_loss=copied.auxiliary_loss, frames_per_batch=200,
+                  epochs=1, mini_batch_size=200, compile=compiled)
         stats[compiled] = ppo.update(batch.clone())
         grads[compiled] = [p.grad.clone() for p in ppo._parameters]
         keys = list(ppo.loss.state_dict())

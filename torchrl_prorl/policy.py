@@ -6,10 +6,12 @@ network), so a saved policy drives ``torchrl.envs.GymEnv(task.gym_id)`` with no 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Callable, NamedTuple, Sequence
 
 import torch
+from tensordict import TensorDictBase
 from tensordict.nn import (
     NormalParamExtractor,
     ProbabilisticTensorDictSequential,
@@ -37,6 +39,10 @@ from torchrl_prorl.tasks import Task, make_task
 
 __all__ = [
     "POLICIES",
+    "POLICY_BUILDERS",
+    "PolicyParts",
+    "EstimatorLoss",
+    "make_policy",
     "RECURRENT_KEY",
     "ESTIMATE_KEY",
     "phi_estimator",
@@ -47,8 +53,6 @@ __all__ = [
     "load_policy",
 ]
 
-#: The policy kinds of :func:`make_actor_critic`.
-POLICIES = ("mlp", "history", "recurrent", "osi")
 #: The root entry holding a ``"recurrent"`` policy's GRU state ``[*batch, 1, hidden[0]]``.
 RECURRENT_KEY = keys.RECURRENT_STATE
 #: The entry an ``"osi"`` policy's estimator writes: the estimated log φ
@@ -58,8 +62,6 @@ ESTIMATE_KEY = keys.PHI_ESTIMATE
 _FORMAT = POLICY_FORMAT
 #: The activations of the actor and critic networks, by name.
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
-#: The policy kinds whose actor and critic read different inputs, so cannot share a trunk.
-SEPARATE_NETWORK_POLICIES = ("recurrent", "osi")
 
 
 class _Scale(nn.Module):
@@ -172,7 +174,244 @@ def _action_scale(task: Task) -> list[float]:
     return spec.space.high.abs().clamp_min(1e-6).reshape(-1).tolist()
 
 
-def make_actor_critic(
+class EstimatorLoss(nn.Module):
+    """UP-OSI's auxiliary loss: the squared error of the estimator's log φ against the
+    episodes' true φ (a batch's ``("params", name)``, which every env of this package carries).
+
+    :class:`~torchrl_prorl.training.PPO` adds it to each minibatch's loss as :attr:`key`.
+
+    Args:
+        estimator: the module writing ``"phi_estimate"``, with its ``parameter_names``.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> parts = make_policy(Pendulum(), policy="osi", window=2)
+        >>> loss = parts.auxiliary_loss
+        >>> td = TensorDict(observation=torch.zeros(4, 3), history=torch.zeros(4, 2, 4),
+        ...                 params=TensorDict(m=torch.ones(4), l=torch.ones(4), g=torch.ones(4), batch_size=[4]),
+        ...                 batch_size=[4])
+        >>> loss.key, loss(td).shape
+        ('loss_estimator', torch.Size([]))
+        >>> loss.check(td.exclude("params"))
+        Traceback (most recent call last):
+        ...
+        KeyError: "an 'osi' policy learns its estimate from the episodes' true φ: the batch lacks [('params', 'm'), ('params', 'l'), ('params', 'g')] (every env of this package writes them)"
+    """
+
+    #: the name of its term among PPO's losses
+    key = "loss_estimator"
+
+    def __init__(self, estimator: TensorDictModule) -> None:
+        super().__init__()
+        self.estimator = estimator
+
+    def forward(self, minibatch: TensorDictBase) -> torch.Tensor:
+        names = self.estimator.parameter_names
+        target = log_params(*(minibatch[keys.PARAMS, n] for n in names)).reshape(*minibatch.shape, -1)
+        estimate = self.estimator.module(*(minibatch[key] for key in self.estimator.in_keys))
+        return (estimate - target.to(estimate.dtype)).pow(2).mean()
+
+    def check(self, batch: TensorDictBase) -> None:
+        """Raises a ``KeyError`` naming the entries of φ that ``batch`` lacks."""
+        present = batch.keys(True)
+        missing = [n for n in self.estimator.parameter_names if (keys.PARAMS, n) not in present]
+        if missing:
+            raise KeyError(
+                f"an 'osi' policy learns its estimate from the episodes' true φ: the batch lacks "
+                f"{[(keys.PARAMS, n) for n in missing]} (every env of this package writes them)"
+            )
+
+
+class PolicyParts(NamedTuple):
+    """What a policy builder returns (:func:`make_policy`).
+
+    Attributes:
+        actor: the acting policy.
+        critic: the value module writing ``"state_value"``.
+        auxiliary_loss: a loss module PPO adds to its own (``forward(minibatch)``, with a
+            ``key`` and a ``check(batch)``), or ``None``: UP-OSI's :class:`EstimatorLoss`.
+    """
+
+    actor: TensorDictModuleBase
+    critic: ValueOperator
+    auxiliary_loss: EstimatorLoss | None
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """The network settings a builder reads, with the task's sizes."""
+
+    task: Task
+    hidden: Sequence[int]
+    activation: str
+    shared: bool
+    deterministic: bool
+    window: int
+    critic_params: bool
+
+    @property
+    def sizes(self) -> tuple[int, int]:
+        """The observation's and the action's sizes."""
+        return self.task.observation_dim, self.task.action_spec().shape[-1]
+
+    def mlp(self, in_features: int, out_features: int, hidden: Sequence[int] | None = None) -> MLP:
+        return _mlp(in_features, out_features, self.hidden if hidden is None else hidden, self.activation)
+
+
+class _Inputs(NamedTuple):
+    """What a network reads: its keys, their size once turned to features, and the module
+    that turns them (a factory: each network gets its own)."""
+
+    keys: list
+    size: int
+    features: Callable[[], nn.Module]
+
+
+def _observation_inputs(s: _Settings) -> _Inputs:
+    return _Inputs([keys.OBSERVATION], s.task.observation_dim, lambda: _Scale(s.task.observation_scale, s.task.name))
+
+
+def _window_inputs(s: _Settings, window: int) -> _Inputs:
+    """The observation and the window of the last ``window`` steps (:mod:`torchrl_prorl.history`)."""
+    obs_dim, action_dim = s.sizes
+    return _Inputs(
+        [keys.OBSERVATION, HISTORY_KEY],
+        obs_dim + check_window(window) * (obs_dim + action_dim),
+        lambda: _WindowFeatures(s.task.observation_scale, _action_scale(s.task), s.task.name),
+    )
+
+
+def _n_out(task: Task) -> int:
+    """The actor network's outputs: a logit per action, or a location and a scale per coordinate."""
+    spec = task.action_spec()
+    return spec.space.n if task.discrete else 2 * spec.shape[-1]
+
+
+def _probabilistic(s: _Settings, actor_net: TensorDictModuleBase) -> ProbabilisticActor:
+    """The actor distribution over ``actor_net``'s ``"actor_out"``: categorical over one-hot
+    actions, or TanhNormal over the action bounds."""
+    spec = s.task.action_spec()
+    if s.task.discrete:
+        head = TensorDictModule(nn.Identity(), ["actor_out"], ["logits"])
+        dist_keys, dist_class, dist_kwargs = ["logits"], _OneHotCategorical, {}
+    else:
+        head = TensorDictModule(NormalParamExtractor(), ["actor_out"], ["loc", "scale"])
+        dist_keys, dist_class = ["loc", "scale"], TanhNormal
+        dist_kwargs = {"low": spec.space.low, "high": spec.space.high}
+    return ProbabilisticActor(
+        TensorDictSequential(actor_net, head),
+        in_keys=dist_keys,
+        out_keys=["action"],
+        spec=spec,
+        distribution_class=dist_class,
+        distribution_kwargs=dist_kwargs,
+        return_log_prob=True,
+        default_interaction_type=ExplorationType.DETERMINISTIC if s.deterministic else ExplorationType.RANDOM,
+    )
+
+
+def _critic(s: _Settings, inputs: _Inputs) -> ValueOperator:
+    """A feed-forward critic of ``inputs`` (with ``critic_params``, also φ)."""
+    params = [(keys.PARAMS, n) for n in s.task.physics_parameters] if s.critic_params else []
+    net = _Net(inputs.features(), s.mlp(inputs.size + len(params), 1), len(params))
+    return ValueOperator(net, in_keys=[*inputs.keys, *params])
+
+
+def _feed_forward(
+    s: _Settings, inputs: _Inputs, critic_inputs: _Inputs | None = None
+) -> tuple[TensorDictModuleBase, ValueOperator]:
+    """A feed-forward actor of ``inputs`` and a critic of ``critic_inputs`` (by default the
+    same), or with ``shared`` TorchRL's :class:`~torchrl.modules.ActorValueOperator`: one
+    trunk, then a linear head for each."""
+    if not s.shared:
+        actor_net = TensorDictModule(_Net(inputs.features(), s.mlp(inputs.size, _n_out(s.task))), inputs.keys, ["actor_out"])
+        critic = _critic(s, critic_inputs or inputs)
+        return _probabilistic(s, actor_net), critic
+    width = s.hidden[-1]
+    trunk_net = nn.Sequential(s.mlp(inputs.size, width, s.hidden[:-1]), ACTIVATIONS[s.activation]())
+    trunk = TensorDictModule(_Net(inputs.features(), trunk_net), inputs.keys, ["hidden"])
+    actor_net = TensorDictModule(nn.Linear(width, _n_out(s.task)), ["hidden"], ["actor_out"])
+    value_head = ValueOperator(nn.Linear(width, 1), in_keys=["hidden"])
+    operator = ActorValueOperator(trunk, _probabilistic(s, actor_net), value_head)
+    return operator.get_policy_operator(), operator.get_value_operator()
+
+
+def _windowed(
+    s: _Settings, window: int, actor: TensorDictModuleBase, *, estimator: TensorDictModule | None = None,
+    carried: dict | None = None,
+) -> TensorDictSequential:
+    """``actor`` between the start and the push of its window (and of the ``carried`` state),
+    after the ``estimator`` if any."""
+    obs_dim, action_dim = s.sizes
+    return TensorDictSequential(
+        HistoryStart(window, obs_dim, action_dim, carried),
+        *([estimator] if estimator is not None else []),
+        actor,
+        HistoryPush(window, obs_dim, action_dim),
+    )
+
+
+def _mlp_policy(s: _Settings) -> PolicyParts:
+    """The current observation."""
+    return PolicyParts(*_feed_forward(s, _observation_inputs(s)), None)
+
+
+def _history_policy(s: _Settings) -> PolicyParts:
+    """The observation and a window of past steps, for both networks."""
+    actor, critic = _feed_forward(s, _window_inputs(s, s.window))
+    return PolicyParts(_windowed(s, s.window, actor), critic, None)
+
+
+def _recurrent_policy(s: _Settings) -> PolicyParts:
+    """A GRU over the observation and the previous step (a window of one); a feed-forward critic."""
+    inputs = _window_inputs(s, 1)
+    memory = s.hidden[0]
+    actor_net = TensorDictSequential(
+        TensorDictModule(inputs.features(), inputs.keys, ["memory_in"]),
+        GRUModule(
+            input_size=inputs.size,
+            hidden_size=memory,
+            in_keys=["memory_in", RECURRENT_KEY],
+            out_keys=["memory", ("next", RECURRENT_KEY)],
+        ),
+        TensorDictModule(s.mlp(memory, _n_out(s.task), s.hidden[1:]), ["memory"], ["actor_out"]),
+    )
+    critic = _critic(s, inputs)
+    actor = _windowed(s, 1, _probabilistic(s, actor_net), carried={RECURRENT_KEY: (1, memory)})
+    return PolicyParts(actor, critic, None)
+
+
+def _osi_policy(s: _Settings) -> PolicyParts:
+    """UP-OSI: an estimator of log φ from a window of past steps; the actor reads the
+    observation and the estimate, the critic the observation and the window."""
+    window = _window_inputs(s, s.window)
+    n_params = len(s.task.physics_parameters)
+    estimator = TensorDictModule(_Net(window.features(), s.mlp(window.size, n_params)), window.keys, [ESTIMATE_KEY])
+    estimator.parameter_names = tuple(s.task.physics_parameters)  # the order of its outputs
+    estimate = _Inputs(
+        [keys.OBSERVATION, ESTIMATE_KEY],
+        s.task.observation_dim + n_params,
+        lambda: _EstimateFeatures(s.task.observation_scale, s.task.name),
+    )
+    actor, critic = _feed_forward(s, estimate, critic_inputs=window)
+    return PolicyParts(_windowed(s, s.window, actor, estimator=estimator), critic, EstimatorLoss(estimator))
+
+
+#: The builder of each policy kind of :func:`make_policy`.
+POLICY_BUILDERS: dict[str, Callable[[_Settings], PolicyParts]] = {
+    "mlp": _mlp_policy,
+    "history": _history_policy,
+    "recurrent": _recurrent_policy,
+    "osi": _osi_policy,
+}
+#: The policy kinds of :func:`make_policy`.
+POLICIES = tuple(POLICY_BUILDERS)
+#: The policy kinds whose actor and critic read different inputs, so cannot share a trunk.
+SEPARATE_NETWORK_POLICIES = ("recurrent", "osi")
+
+
+def make_policy(
     task: Task,
     *,
     hidden: Sequence[int] = (64, 64),
@@ -182,8 +421,10 @@ def make_actor_critic(
     policy: str = "mlp",
     window: int = 8,
     critic_params: bool = False,
-) -> tuple[TensorDictModuleBase, ValueOperator | TensorDictSequential]:
-    """The PPO actor and critic for ``task``.
+) -> PolicyParts:
+    """The PPO actor and critic for ``task``, and the auxiliary loss of its policy kind.
+
+    Each kind is a builder of :data:`POLICY_BUILDERS`.
 
     CartPole gets a categorical actor over one-hot actions, Pendulum a TanhNormal actor over
     ``[-max_torque, max_torque]``. Both read ``"observation"`` and write ``"action"`` (and
@@ -207,10 +448,10 @@ def make_actor_critic(
     and the window of the last ``window`` steps and writes its estimate of log φ under
     ``"phi_estimate"`` (one value per ``task.physics_parameters``); the actor and the critic read
     the observation and that estimate (the critic, the observation and the window).
-    :class:`~torchrl_prorl.training.PPO` trains the estimator
-    by regression on the episode's true φ, which every env of this package carries under
-    ``"params"`` (on the surrogate, φ is known for free), while the actor learns to act on the
-    estimate it will have when deployed; :func:`phi_estimator` gives the estimator.
+    :class:`~torchrl_prorl.training.PPO`, given the :class:`EstimatorLoss` this returns, trains
+    the estimator by regression on the episode's true φ, which every env of this package carries
+    under ``"params"`` (on the surrogate, φ is known for free), while the actor learns to act on
+    the estimate it will have when deployed; :func:`phi_estimator` finds the estimator in an actor.
 
     Args:
         task: the task.
@@ -231,10 +472,13 @@ def make_actor_critic(
             asymmetric actor-critic, whose values tell the plants apart while the actor must
             infer them. Not with ``shared``.
 
+    Returns:
+        the :class:`PolicyParts`: actor, critic and auxiliary loss (``None`` but for ``"osi"``).
+
     Examples:
         >>> from tensordict import TensorDict
         >>> import torch
-        >>> from torchrl_prorl.policy import make_actor_critic
+        >>> from torchrl_prorl.policy import make_actor_critic, make_policy
         >>> from torchrl_prorl.tasks import CartPole, Pendulum
         >>> actor, critic = make_actor_critic(CartPole())
         >>> td = actor(TensorDict(observation=torch.zeros(5, 4), batch_size=[5]))
@@ -250,106 +494,34 @@ def make_actor_critic(
         ...                 batch_size=[5])
         >>> actor(td)["next", "recurrent_state"].shape, critic(td)["state_value"].shape
         (torch.Size([5, 1, 32]), torch.Size([5, 1]))
-        >>> actor, critic = make_actor_critic(Pendulum(), policy="osi", window=4)
+        >>> actor, critic, estimator_loss = make_policy(Pendulum(), policy="osi", window=4)
         >>> td = TensorDict(observation=torch.zeros(5, 3), is_init=torch.ones(5, 1, dtype=torch.bool),
         ...                 batch_size=[5])
         >>> actor(td)["phi_estimate"].shape, critic(td)["state_value"].shape  # log m, l, g
         (torch.Size([5, 3]), torch.Size([5, 1]))
+        >>> estimator_loss.key, make_policy(Pendulum()).auxiliary_loss is None
+        ('loss_estimator', True)
     """
-    if policy not in POLICIES:
+    if policy not in POLICY_BUILDERS:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
-    obs_dim = task.observation_dim
-    spec = task.action_spec()
-    action_dim = spec.shape[-1]
-    n_out = spec.space.n if task.discrete else 2 * action_dim
     if shared and (critic_params or policy in SEPARATE_NETWORK_POLICIES):
         what = "critic_params=True" if critic_params else f"policy={policy!r}"
         raise ValueError(f"{what} needs separate networks (shared=False)")
-    recurrent = policy == "recurrent"
-    if recurrent:
-        window = 1  # the GRU reads the previous step's observation and action beside the current
-    if policy != "mlp":
-        check_window(window)
-        in_keys = [keys.OBSERVATION, HISTORY_KEY]
-        in_features = obs_dim + window * (obs_dim + action_dim)
+    settings = _Settings(task, hidden, activation, shared, deterministic, window, critic_params)
+    return POLICY_BUILDERS[policy](settings)
 
-        def features() -> nn.Module:
-            return _WindowFeatures(task.observation_scale, _action_scale(task), task.name)
-    else:
-        in_keys, in_features = [keys.OBSERVATION], obs_dim
 
-        def features() -> nn.Module:
-            return _Scale(task.observation_scale, task.name)
+def make_actor_critic(task: Task, **network: Any) -> tuple[TensorDictModuleBase, ValueOperator]:
+    """The actor and the critic of :func:`make_policy` (the same keyword arguments), for a
+    caller with no use for the auxiliary loss.
 
-    # the critic reads what the env carries at every step (GAE evaluates it on the next one)
-    critic_keys, critic_in, critic_features = in_keys, in_features, features
-    estimator = None
-    if policy == "osi":
-        n_params = len(task.physics_parameters)
-        estimator = TensorDictModule(
-            _Net(features(), _mlp(in_features, n_params, hidden, activation)), in_keys, [ESTIMATE_KEY]
-        )
-        estimator.parameter_names = tuple(task.physics_parameters)  # the order of its outputs
-        in_keys, in_features = [keys.OBSERVATION, ESTIMATE_KEY], obs_dim + n_params
-
-        def features() -> nn.Module:
-            return _EstimateFeatures(task.observation_scale, task.name)
-
-    if shared:  # TorchRL's ActorValueOperator: the trunk, then a linear head for each
-        trunk_net = nn.Sequential(_mlp(in_features, hidden[-1], hidden[:-1], activation), ACTIVATIONS[activation]())
-        trunk = TensorDictModule(_Net(features(), trunk_net), in_keys, ["hidden"])
-        actor_net = TensorDictModule(nn.Linear(hidden[-1], n_out), ["hidden"], ["actor_out"])
-        value_head = ValueOperator(nn.Linear(hidden[-1], 1), in_keys=["hidden"])
-    else:
-        if recurrent:
-            actor_net = TensorDictSequential(
-                TensorDictModule(features(), in_keys, ["memory_in"]),
-                GRUModule(
-                    input_size=in_features,
-                    hidden_size=hidden[0],
-                    in_keys=["memory_in", RECURRENT_KEY],
-                    out_keys=["memory", ("next", RECURRENT_KEY)],
-                ),
-                TensorDictModule(_mlp(hidden[0], n_out, hidden[1:], activation), ["memory"], ["actor_out"]),
-            )
-        else:
-            actor_net = TensorDictModule(_Net(features(), _mlp(in_features, n_out, hidden, activation)), in_keys, ["actor_out"])
-        params = [(keys.PARAMS, n) for n in task.physics_parameters] if critic_params else []
-        critic_net = TensorDictModule(
-            _Net(critic_features(), _mlp(critic_in + len(params), 1, hidden, activation), len(params)),
-            [*critic_keys, *params],
-            ["state_value"],
-        )
-    interaction = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
-    if task.discrete:
-        head = TensorDictModule(nn.Identity(), ["actor_out"], ["logits"])
-        dist_keys, dist_class, dist_kwargs = ["logits"], _OneHotCategorical, {}
-    else:
-        head = TensorDictModule(NormalParamExtractor(), ["actor_out"], ["loc", "scale"])
-        dist_keys, dist_class = ["loc", "scale"], TanhNormal
-        dist_kwargs = {"low": spec.space.low, "high": spec.space.high}
-    actor = ProbabilisticActor(
-        TensorDictSequential(actor_net, head),
-        in_keys=dist_keys,
-        out_keys=["action"],
-        spec=spec,
-        distribution_class=dist_class,
-        distribution_kwargs=dist_kwargs,
-        return_log_prob=True,
-        default_interaction_type=interaction,
-    )
-    if shared:
-        operator = ActorValueOperator(trunk, actor, value_head)
-        actor, critic = operator.get_policy_operator(), operator.get_value_operator()
-    else:
-        critic = ValueOperator(critic_net.module, in_keys=critic_net.in_keys)
-    if policy != "mlp":
-        actor = TensorDictSequential(
-            HistoryStart(window, obs_dim, action_dim, {RECURRENT_KEY: (1, hidden[0])} if recurrent else None),
-            *([estimator] if estimator is not None else []),
-            actor,
-            HistoryPush(window, obs_dim, action_dim),
-        )
+    Examples:
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> actor, critic = make_actor_critic(CartPole(), hidden=(16,))
+        >>> critic.in_keys
+        ['observation']
+    """
+    actor, critic, _ = make_policy(task, **network)
     return actor, critic
 
 

@@ -25,7 +25,7 @@ from torchrl.objectives.value import GAE
 
 from torchrl_prorl import keys
 from torchrl_prorl._io import CHECKPOINT_FORMAT, atomic_torch_save, checked_torch_load, describe
-from torchrl_prorl.policy import log_params, phi_estimator, probabilistic_actor
+from torchrl_prorl.policy import EstimatorLoss, probabilistic_actor
 
 __all__ = [
     "PPO",
@@ -238,10 +238,12 @@ class PPO:
     ``"is_init"`` marks a new episode; a batch without ``"is_init"`` is refused, since the
     sequences would run across episode boundaries.
 
-    An actor with a φ estimator (``policy="osi"``) also trains the estimator on each minibatch:
-    the squared error of its estimate of log φ against the episode's true φ (the batch's
-    ``("params", name)``), added to the loss as ``"loss_estimator"``. The PPO terms read the
-    estimate stored at collection, so they leave the estimator alone.
+    An ``auxiliary_loss`` (UP-OSI's :class:`~torchrl_prorl.policy.EstimatorLoss`, which
+    :func:`~torchrl_prorl.policy.make_policy` returns for ``policy="osi"``) is added to each
+    minibatch's loss under its ``key`` (``"loss_estimator"``: the squared error of the
+    estimate of log φ against the episode's true φ, the batch's ``("params", name)``), and its
+    parameters are trained with the others. The PPO terms read the estimate stored at
+    collection, so they leave the estimator alone.
 
     Args:
         actor: a ``ProbabilisticActor`` built with ``return_log_prob=True``, or an actor of
@@ -250,6 +252,8 @@ class PPO:
         critic: a value module writing ``"state_value"``.
 
     Keyword Args:
+        auxiliary_loss: a loss module added to PPO's (``forward(minibatch)``, ``key``,
+            ``check(batch)``), or ``None``.
         frames_per_batch: size of each collected batch.
         gamma, gae_lambda: GAE's discount and λ.
         clip_epsilon, entropy_coeff, critic_coeff, loss_critic_type: ``ClipPPOLoss`` settings.
@@ -291,6 +295,7 @@ class PPO:
         actor: nn.Module,
         critic: nn.Module,
         *,
+        auxiliary_loss: EstimatorLoss | None = None,
         frames_per_batch: int,
         gamma: float = 0.99,
         gae_lambda: float = 0.95,
@@ -345,10 +350,11 @@ class PPO:
             functional=False,
         ).to(device)
         self._terms = ("loss_objective", "loss_critic") + (("loss_entropy",) if entropy_coeff else ())
-        self.estimator = phi_estimator(actor)
-        if self.estimator is not None:
-            self._terms += ("loss_estimator",)
-        extra = list(self.estimator.parameters()) if self.estimator is not None else []
+        self.auxiliary_loss = auxiliary_loss
+        extra = []
+        if auxiliary_loss is not None:
+            self._terms += (auxiliary_loss.key,)
+            extra = list(auxiliary_loss.parameters())
         self._parameters = [*self.loss.parameters(), *extra]  # what the optimizer steps and clips
         # foreach: one kernel per step for all the tensors, the same values as the per-tensor loop
         self.optimizer = torch.optim.Adam(self._parameters, lr=lr, eps=1e-5, foreach=True)
@@ -382,8 +388,8 @@ class PPO:
             raise ValueError("mask selects no frame of the batch")
         if self.recurrent:
             self._check_sequences(batch)
-        if self.estimator is not None:
-            self._check_params(batch)
+        if self.auxiliary_loss is not None:
+            self.auxiliary_loss.check(batch)
         lr = self.lr * (1 - self.updates / self.total_updates) if self.anneal_lr else self.lr
         for group in self.optimizer.param_groups:
             group["lr"] = lr
@@ -434,8 +440,8 @@ class PPO:
                 losses = self.loss(minibatch)
             return [_masked_mean(losses[key], weight) for key in self._terms]
         losses = self.loss(minibatch)
-        if self.estimator is not None:
-            losses["loss_estimator"] = self._estimator_loss(minibatch)
+        if self.auxiliary_loss is not None:
+            losses[self.auxiliary_loss.key] = self.auxiliary_loss(minibatch)
         return [losses[key] for key in self._terms]
 
     def _minibatches(self, batch: TensorDictBase, mask: torch.Tensor | None):
@@ -462,22 +468,6 @@ class PPO:
         for start in range(0, rows.numel(), per):
             chosen = rows[start : start + per]
             yield batch[chosen], weight[chosen]
-
-    def _estimator_loss(self, minibatch: TensorDictBase) -> torch.Tensor:
-        """The squared error of the estimator's log φ against the episodes' true φ."""
-        names = self.estimator.parameter_names
-        target = log_params(*(minibatch[keys.PARAMS, n] for n in names)).reshape(*minibatch.shape, -1)
-        estimate = self.estimator.module(*(minibatch[key] for key in self.estimator.in_keys))
-        return (estimate - target.to(estimate.dtype)).pow(2).mean()
-
-    def _check_params(self, batch: TensorDictBase) -> None:
-        present = batch.keys(True)
-        missing = [n for n in self.estimator.parameter_names if (keys.PARAMS, n) not in present]
-        if missing:
-            raise KeyError(
-                f"an 'osi' policy learns its estimate from the episodes' true φ: the batch lacks "
-                f"{[(keys.PARAMS, n) for n in missing]} (every env of this package writes them)"
-            )
 
     @staticmethod
     def _check_sequences(batch: TensorDictBase) -> None:

@@ -15,7 +15,7 @@ from torchrl.record.loggers import generate_exp_name, get_logger
 
 from torchrl_prorl._io import read_json, write_json
 from torchrl_prorl.evaluation import run_episodes, summarize
-from torchrl_prorl.policy import make_actor_critic, policy_transforms
+from torchrl_prorl.policy import PolicyParts, make_policy, policy_transforms
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.training import (
     PPO,
@@ -43,11 +43,13 @@ def training_frames(cfg: DictConfig) -> int:
     return iterations(cfg) * cfg.collector.frames_per_batch
 
 
-def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
-    """The PPO update of ``actor`` and ``critic`` with the config's loss and optimizer settings."""
+def make_ppo(cfg: DictConfig, models: PolicyParts, device) -> PPO:
+    """The PPO update of ``models`` (actor, critic and auxiliary loss) with the config's loss
+    and optimizer settings."""
     return PPO(
-        actor,
-        critic,
+        models.actor,
+        models.critic,
+        auxiliary_loss=models.auxiliary_loss,
         frames_per_batch=cfg.collector.frames_per_batch,
         gamma=cfg.loss.gamma,
         gae_lambda=cfg.loss.gae_lambda,
@@ -67,10 +69,12 @@ def make_ppo(cfg: DictConfig, actor, critic, device) -> PPO:
     )
 
 
-def make_models(cfg: DictConfig, task: Task, device) -> tuple[torch.nn.Module, torch.nn.Module]:
-    """The actor and the critic of the config's policy kind and network, on ``device``."""
-    actor, critic = make_actor_critic(task, **network_settings(cfg))
-    return actor.to(device), critic.to(device)
+def make_models(cfg: DictConfig, task: Task, device) -> PolicyParts:
+    """The actor, the critic and the auxiliary loss of the config's policy kind and network,
+    on ``device``."""
+    actor, critic, auxiliary_loss = make_policy(task, **network_settings(cfg))
+    # an auxiliary loss's modules are the actor's own, moved with it
+    return PolicyParts(actor.to(device), critic.to(device), auxiliary_loss)
 
 
 Selection = Callable[[TensorDictBase, int], "torch.Tensor | None"]
@@ -93,7 +97,7 @@ def train_ppo(
     cfg: DictConfig,
     task: Task,
     train_env: TransformedEnv,
-    models: tuple[torch.nn.Module, torch.nn.Module],
+    models: PolicyParts,
     run_dir: Path,
     device: torch.device,
     *,
@@ -101,7 +105,7 @@ def train_ppo(
     clock: Stopwatch,
     select: Selection | None = None,
 ):
-    """PPO of ``models`` (:func:`make_models`' actor and critic) on ``train_env``, with evaluations, logging and atomic checkpoints in ``run_dir``.
+    """PPO of ``models`` (:func:`make_models`' actor, critic and auxiliary loss) on ``train_env``, with evaluations, logging and atomic checkpoints in ``run_dir``.
 
     Each iteration collects ``frames_per_batch / num_envs`` steps of every env with
     :func:`~torchrl_prorl.training.collect`; episodes run on across batches unless
@@ -115,14 +119,14 @@ def train_ppo(
     goes to ``clock`` under ``collect``, ``update`` and ``evaluation``. Returns the trained
     actor, or ``None`` when ``checkpoint.stop_after`` stopped the run early.
     """
-    actor, critic = models
+    actor, critic, _ = models
     network = network_settings(cfg)
     generators = env_generators(train_env)  # the env's draws, kept in every checkpoint
     needs = policy_transforms(actor)
     if needs is not None:
         train_env.append_transform(needs)
     total = iterations(cfg)
-    ppo = make_ppo(cfg, actor, critic, device)
+    ppo = make_ppo(cfg, models, device)
     steps = cfg.collector.frames_per_batch // cfg.env.num_envs
     start_iter, carry = 0, None
     exp_name = generate_exp_name(name, cfg.logger.exp_name)
