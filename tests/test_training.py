@@ -113,7 +113,7 @@ def test_advantages_come_from_the_critic_of_each_epoch_or_of_the_batch(each_epoc
 
 def _gae_batch(task, policy: str, critic_params: bool = False, steps: int = 24):
     """16 envs: frames a multiple of 16, so that TorchRL's passes, like PPO's, end on a full
-    group of rows (``training._ROWS``)."""
+    group of rows (``training.advantages._ROWS``)."""
     torch.manual_seed(0)
     actor, critic = make_actor_critic(task, policy=policy, window=4, critic_params=critic_params)
     env = TransformedEnv(ProbabilisticEnv(task, batch_size=(16,), seed=0), StepCounter(10))
@@ -166,7 +166,7 @@ def test_advantages_of_a_recurrent_critic_are_torchrl_gae(monkeypatch):
     def refused(*args):
         raise AssertionError("the values of a recurrent critic were written frame by frame")
 
-    monkeypatch.setattr(training, "_write_state_values", refused)
+    monkeypatch.setattr(training.ppo, "_write_state_values", refused)
     ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
     assert ppo._distinct_inputs(ours) is None
     _advantages(ppo, ours)

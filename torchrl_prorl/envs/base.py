@@ -370,6 +370,13 @@ class TaskEnv(EnvBase):
         ``step_mdp``, ``reset`` of the done rows, then a merge that in a partial reset zeroes
         what the reset does not write, such as the action); the reset rows go straight into
         copies of the root's entries, which skips the zero-filled full-batch reset and the merge.
+
+        It overrides a private method of TorchRL's ``EnvBase`` (the one ``step_and_maybe_reset``
+        calls) because the bare env's step then nearly doubles its rate (CartPole at 16,384
+        envs: 4.18M → 7.85M steps/s, ``docs/performance.rst``, with the column-by-column states);
+        ``tests/test_envs.py::test_step_and_maybe_reset_gives_what_envbase_gives`` holds it to
+        ``EnvBase``'s own path, entry by entry. Where TorchRL's path has more to do (post-step
+        hooks, native auto-reset, an unbatched env) it is TorchRL's.
         """
         if (
             not self.batch_size
