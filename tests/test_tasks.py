@@ -26,6 +26,30 @@ def gen(seed: int = 0) -> torch.Generator:
     return torch.Generator().manual_seed(seed)
 
 
+
+#: p0 of each task as written before Task drew it from a box, in gymnasium's arithmetic
+P0_BEFORE = {
+    "cartpole": lambda u, task: u * 0.1 - 0.05,
+    "acrobot": lambda u, task: u * 0.2 - 0.1,
+    "pendulum": lambda u, task: (lambda low, high: low + u * (high - low))(*task.state_box(u.dtype)),
+    "inverted_pendulum": lambda u, task: (u * 2 - 1) * 0.01,
+}
+
+
+@pytest.mark.parametrize("name", sorted(P0_BEFORE))
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_initial_state_is_the_draw_of_each_task_before_bit_for_bit(name, dtype):
+    """``Task.initial_state``'s one box draw gives each task's former draws to the last bit
+    (so seeded runs keep their figures), over 100,000 draws."""
+    if name == "inverted_pendulum":
+        pytest.importorskip("mujoco", reason="the MuJoCo tasks need the [mujoco] extra")
+    task = make_task(name)
+    state = task.initial_state((1000, 100), generator=gen(3), dtype=dtype)
+    u = torch.rand(1000, 100, task.state_dim, generator=gen(3), dtype=dtype)
+    assert state.dtype == dtype and state.shape == (1000, 100, task.state_dim)
+    assert torch.equal(state, P0_BEFORE[name](u, task))
+
+
 def random_inputs(task, shape, dtype, seed=0):
     """A state from the LHS box, an action from the action spec, φ from Φ and control noise."""
     g = gen(seed)

@@ -15,7 +15,6 @@ from torchrl_prorl.uncertainty import (
     Parameter,
     TruncatedNormal,
     Uncertainty,
-    check_float_dtype,
     noise,
 )
 
@@ -70,6 +69,7 @@ class Acrobot(Task):
     control_noise = "noise_torque"
     state_low = (-math.pi, -math.pi, -_MAX_VEL_1, -_MAX_VEL_2)
     state_high = (math.pi, math.pi, _MAX_VEL_1, _MAX_VEL_2)
+    initial_box = (-0.1, 0.1)  # gymnasium's reset
     control_low = (-1.0,)
     control_high = (1.0,)
     observation_scale = (1.0, 1.0, 1.0, 1.0, _MAX_VEL_1, _MAX_VEL_2)
@@ -190,17 +190,6 @@ class Acrobot(Task):
             dtheta1,
             dtheta2,
         )
-
-    def initial_state(
-        self,
-        shape: Sequence[int],
-        generator: torch.Generator | None = None,
-        dtype: torch.dtype = torch.float32,
-        device=None,
-    ) -> torch.Tensor:
-        check_float_dtype(dtype)
-        u = torch.rand(*shape, 4, generator=generator, dtype=dtype, device=device)
-        return u * 0.2 - 0.1
 
     # -- evaluation, controllers and the gymnasium bridge ----------------------------------
 

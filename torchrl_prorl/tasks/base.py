@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from torchrl.data import OneHot, TensorSpec
 
-from torchrl_prorl.uncertainty import Kind, Uncertainty
+from torchrl_prorl.uncertainty import Kind, Uncertainty, check_float_dtype
 
 __all__ = ["Task", "angle_normalize", "check_finite", "settle_step", "stack_columns"]
 
@@ -160,6 +160,9 @@ class Task(ABC):
     target: str | None = None
     lqr_state_costs: tuple[float, ...] | None = None
     gym_env_class: type | None = None
+    #: p0's box ``(low, high)``, the same for every coordinate; ``None``: the LHS box
+    #: (:meth:`state_box`)
+    initial_box: tuple[float, float] | None = None
 
     @property
     def state_dim(self) -> int:
@@ -209,7 +212,6 @@ class Task(ABC):
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         """The observation of a (noise-free, or already noised) state."""
 
-    @abstractmethod
     def initial_state(
         self,
         shape: Sequence[int],
@@ -217,7 +219,20 @@ class Task(ABC):
         dtype: torch.dtype = torch.float32,
         device=None,
     ) -> torch.Tensor:
-        """Draws states from p0."""
+        """Draws states from p0, ``[*shape, state_dim]``: a uniform draw in ``[0, 1)`` for each
+        coordinate, which :meth:`initial_of_unit` maps to a state."""
+        check_float_dtype(dtype)
+        u = torch.rand(*shape, self.state_dim, generator=generator, dtype=dtype, device=device)
+        return self.initial_of_unit(u)
+
+    def initial_of_unit(self, u: torch.Tensor) -> torch.Tensor:
+        """p0's states of uniform draws ``u`` in ``[0, 1)`` ``[*batch, state_dim]``: by default
+        ``low + u * (high - low)`` of :attr:`initial_box` (or of :meth:`state_box`)."""
+        if self.initial_box is None:
+            low, high = (t.to(u.device) for t in self.state_box(u.dtype))
+        else:
+            low, high = (torch.full((self.state_dim,), v, dtype=u.dtype, device=u.device) for v in self.initial_box)
+        return low + u * (high - low)
 
     # -- evaluation, controllers and the gymnasium bridge ----------------------------------
 

@@ -15,7 +15,6 @@ from torchrl_prorl.uncertainty import (
     Parameter,
     TruncatedNormal,
     Uncertainty,
-    check_float_dtype,
     noise,
 )
 
@@ -69,6 +68,7 @@ class CartPole(Task):
     control_noise = "noise_force"
     state_low = (-_X_LIMIT, -3.0, -_THETA_LIMIT, -3.5)
     state_high = (_X_LIMIT, 3.0, _THETA_LIMIT, 3.5)
+    initial_box = (-0.05, 0.05)  # gymnasium's reset
     observation_scale = state_high
     threshold = 1.0
     reward_scale = 1.0
@@ -164,17 +164,6 @@ class CartPole(Task):
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
         return state
-
-    def initial_state(
-        self,
-        shape: Sequence[int],
-        generator: torch.Generator | None = None,
-        dtype: torch.dtype = torch.float32,
-        device=None,
-    ) -> torch.Tensor:
-        check_float_dtype(dtype)
-        u = torch.rand(*shape, 4, generator=generator, dtype=dtype, device=device)
-        return u * 0.1 - 0.05
 
     # -- evaluation, controllers and the gymnasium bridge ----------------------------------
 

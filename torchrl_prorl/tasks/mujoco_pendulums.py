@@ -107,16 +107,8 @@ class InvertedPendulum(MujocoTask):
         self.check_state(state)
         return state
 
-    def initial_state(
-        self,
-        shape: Sequence[int],
-        generator: torch.Generator | None = None,
-        dtype: torch.dtype = torch.float32,
-        device=None,
-    ) -> torch.Tensor:
-        check_float_dtype(dtype)
-        u = torch.rand(*shape, 4, generator=generator, dtype=dtype, device=device)
-        return (u * 2 - 1) * 0.01
+    def initial_of_unit(self, u: torch.Tensor) -> torch.Tensor:
+        return (u * 2 - 1) * 0.01  # gymnasium's uniform(-0.01, 0.01), in its own arithmetic
 
     def success_return(self, horizon: int) -> float:
         return float(horizon)

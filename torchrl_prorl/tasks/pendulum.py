@@ -15,7 +15,6 @@ from torchrl_prorl.uncertainty import (
     Parameter,
     TruncatedNormal,
     Uncertainty,
-    check_float_dtype,
     noise,
 )
 
@@ -142,18 +141,6 @@ class Pendulum(Task):
         self.check_state(state)
         th, thdot = state[..., 0], state[..., 1]
         return stack_columns(torch.cos(th), torch.sin(th), thdot)
-
-    def initial_state(
-        self,
-        shape: Sequence[int],
-        generator: torch.Generator | None = None,
-        dtype: torch.dtype = torch.float32,
-        device=None,
-    ) -> torch.Tensor:
-        check_float_dtype(dtype)
-        u = torch.rand(*shape, 2, generator=generator, dtype=dtype, device=device)
-        low, high = (t.to(device) for t in self.state_box(dtype))
-        return low + u * (high - low)
 
     # -- evaluation, controllers and the gymnasium bridge ----------------------------------
 
