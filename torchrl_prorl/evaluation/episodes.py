@@ -49,11 +49,8 @@ class Episodes:
 
     Examples:
         >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_left = TensorDictModule(
-        ...     lambda obs: torch.tensor([1, 0]).expand(*obs.shape[:-1], 2), ["observation"], ["action"]
-        ... )
+        >>> # push_left: CartPole's policy pushing left at every step (conftest.py)
         >>> result = run_episodes(push_left, CartPole(), episodes=5, horizon=100)
         >>> result.episodes, result.horizon, result.states.shape
         (5, 100, torch.Size([5, 100, 4]))
@@ -234,13 +231,8 @@ def run_episodes(
 
     Examples:
         >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> result = run_episodes(push_right, CartPole(), episodes=8, horizon=50)
         >>> result.states.shape, bool((result.returns == result.lengths - 1).all())
         (torch.Size([8, 50, 4]), True)

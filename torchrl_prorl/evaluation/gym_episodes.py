@@ -191,14 +191,9 @@ def run_gym_episodes(
 
     Examples:
         >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import run_episodes
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> exact = run_episodes(push_right, CartPole(), episodes=3, seed=1)
         >>> gym = run_gym_episodes(push_right, CartPole(), episodes=3, seed=1)
         >>> torch.equal(gym.params["masscart"], exact.params["masscart"])

@@ -115,13 +115,8 @@ def reward_map(
 
     Examples:
         >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> rmap = reward_map(
         ...     push_right, CartPole(), "masscart", "masspole", n=3, episodes_per_cell=2
         ... )

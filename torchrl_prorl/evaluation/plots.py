@@ -44,13 +44,10 @@ def plot_reward_map(reward_map: RewardMap, path: str | Path, *, title: str | Non
         ``path``.
 
     Examples:
-        >>> import tempfile, torch
-        >>> from tensordict.nn import TensorDictModule
+        >>> import tempfile
         >>> from torchrl_prorl.evaluation import plot_reward_map, reward_map
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2), ["observation"], ["action"]
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> rmap = reward_map(push_right, CartPole(), "masscart", "masspole", n=3, episodes_per_cell=1)
         >>> path = plot_reward_map(rmap, f"{tempfile.mkdtemp()}/map.png")
         >>> path.suffix, path.stat().st_size > 0
@@ -103,13 +100,10 @@ def plot_returns(
         ``path``.
 
     Examples:
-        >>> import tempfile, torch
-        >>> from tensordict.nn import TensorDictModule
+        >>> import tempfile
         >>> from torchrl_prorl.evaluation import plot_returns, run_episodes
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2), ["observation"], ["action"]
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> result = run_episodes(push_right, CartPole(), episodes=20)
         >>> plot_returns(result, CartPole(), f"{tempfile.mkdtemp()}/returns.png").is_file()
         True
@@ -148,11 +142,10 @@ def plot_stabilisation(
         ``path``.
 
     Examples:
-        >>> import tempfile, torch
-        >>> from tensordict.nn import TensorDictModule
+        >>> import tempfile
         >>> from torchrl_prorl.evaluation import plot_stabilisation, run_episodes
         >>> from torchrl_prorl.tasks import Pendulum
-        >>> idle = TensorDictModule(lambda obs: obs[..., :1] * 0, ["observation"], ["action"])
+        >>> # idle: Pendulum's policy of zero torque (conftest.py)
         >>> result = run_episodes(idle, Pendulum(), episodes=10)
         >>> plot_stabilisation(result, Pendulum(), f"{tempfile.mkdtemp()}/stab.png").is_file()
         True

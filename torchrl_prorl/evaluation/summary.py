@@ -59,10 +59,9 @@ def time_to_stabilise(result: Episodes, task: Task) -> tuple[torch.Tensor, torch
 
     Examples:
         >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import run_episodes
         >>> from torchrl_prorl.tasks import Pendulum
-        >>> idle = TensorDictModule(lambda obs: obs[..., :1] * 0, ["observation"], ["action"])
+        >>> # idle: Pendulum's policy of zero torque (conftest.py)
         >>> upright = torch.zeros(3, 2)  # at rest, upright: the maximum reward from step 0
         >>> result = run_episodes(idle, Pendulum(), episodes=3, horizon=20, initial_state=upright)
         >>> first_max, stabilise = time_to_stabilise(result, Pendulum())
@@ -85,11 +84,9 @@ def success(result: Episodes, task: Task) -> torch.Tensor:
     0.1`` rad holds from step 100 of 200 (half the horizon) to the end.
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import run_episodes
         >>> from torchrl_prorl.tasks import Pendulum
-        >>> idle = TensorDictModule(lambda obs: obs[..., :1] * 0, ["observation"], ["action"])
+        >>> # idle: Pendulum's policy of zero torque (conftest.py)
         >>> success(run_episodes(idle, Pendulum(), episodes=4), Pendulum())
         tensor([False, False, False, False])
     """
@@ -117,15 +114,9 @@ def summarize(result: Episodes, task: Task, *, confidence: float = 0.95) -> dict
     (:func:`time_to_stabilise`), e.g. ``stabilise_step_median``.
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import run_episodes
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> summary = summarize(run_episodes(push_right, CartPole(), episodes=16), CartPole())
         >>> summary["episodes"], summary["success_rate"], summary["return_max"] < 195
         (16, 0.0, True)

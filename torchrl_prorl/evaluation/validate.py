@@ -58,15 +58,9 @@ def run_checks(
         seed: the seed of the first check.
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import run_checks
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> results = run_checks(push_right, CartPole(), checks=[("static", 20)], gym_episodes=2)
         >>> {prefix: result.episodes for prefix, result in results.items()}
         {'static_20': 20, 'gym_2': 2}
@@ -116,15 +110,9 @@ def summarize_checks(
         confidence: the confidence of the success bounds.
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import run_checks, summarize_checks
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_left = TensorDictModule(
-        ...     lambda obs: torch.tensor([1, 0]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_left: CartPole's policy pushing left at every step (conftest.py)
         >>> checks = [("static", 10), ("static", 30)]
         >>> results = run_checks(push_left, CartPole(), checks=checks, gym_episodes=0)
         >>> metrics = summarize_checks(results, CartPole())
@@ -191,15 +179,9 @@ def validate(
         confidence: the confidence of the success bounds.
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import validate
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> checks = [("static", 20), ("drift", 20)]
         >>> metrics = validate(push_right, CartPole(), checks=checks, gym_episodes=2)
         >>> metrics["static_20/success_rate"], metrics["certificate/reliability_lower"]
