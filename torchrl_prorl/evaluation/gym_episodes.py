@@ -72,7 +72,6 @@ def _gym_episodes(
     make_env: Callable[[int], gym.Env],
     task: Task,
     uncertainty: Uncertainty | None,
-    *,
     episodes: int,
     horizon: int,
     seed: int,
@@ -81,7 +80,8 @@ def _gym_episodes(
     record: Sequence[str],
 ) -> Episodes:
     """One episode on each of ``episodes`` envs ``make_env(noise_seed)``, stepped as a batch
-    (:func:`~torchrl_prorl.envs.gym_bridge.step_batch`)."""
+    (:func:`~torchrl_prorl.envs.gym_bridge.step_batch`); the settings are
+    :func:`run_gym_episodes`' own, in its order."""
     # φ and the initial states as run_episodes' reset draws them with the same seed: φ, p0,
     # then the first observation's noise, which fixes where the noise seeds below come from
     sampler = PhiSampler(task, uncertainty, seed=seed)
@@ -207,17 +207,9 @@ def run_gym_episodes(
         env = gym.make(task.gym_id, max_episode_steps=horizon, disable_env_checker=True)
         return UncertainPhysics(env, task, uncertainty, seed=noise_seed, **env_kwargs)
 
+    actor = _tensordict_actor(policy, episodes)
     return _gym_episodes(
-        _tensordict_actor(policy, episodes),
-        make_env,
-        task,
-        uncertainty,
-        episodes=episodes,
-        horizon=horizon,
-        seed=seed,
-        params=params,
-        initial_state=initial_state,
-        record=record,
+        actor, make_env, task, uncertainty, episodes, horizon, seed, params, initial_state, record
     )
 
 
@@ -299,16 +291,8 @@ def score_policy(
             actions = [policy(o) for o in observation]
         return torch.stack([task.action_from_gym(a) for a in actions])
 
+    uncertainty = env_kwargs.get("uncertainty")
     result = _gym_episodes(
-        act,
-        make_env,
-        task,
-        env_kwargs.get("uncertainty"),
-        episodes=episodes,
-        horizon=horizon,
-        seed=seed,
-        params=None,
-        initial_state=None,
-        record=(keys.STATE,),
+        act, make_env, task, uncertainty, episodes, horizon, seed, None, None, (keys.STATE,)
     )
     return summarize(result, task, confidence=confidence)

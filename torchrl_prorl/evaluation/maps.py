@@ -147,15 +147,6 @@ def reward_map(
     mean_return = result.returns.reshape(cells).mean(-1)
     ok = success(result, task).reshape(cells)
     passing = task.map_passes(result.returns.reshape(cells), ok, result.horizon)
-    return RewardMap(
-        x=x,
-        y=y,
-        x_values=x_values,
-        y_values=y_values,
-        params=grid,
-        mean_return=mean_return,
-        success_rate=ok.double().mean(-1),
-        passing=passing,
-        x_label=task.label(x),
-        y_label=task.label(y),
-    )
+    axes = (x, y, x_values, y_values, grid)
+    scores = (mean_return, ok.double().mean(-1), passing)
+    return RewardMap(*axes, *scores, task.label(x), task.label(y))

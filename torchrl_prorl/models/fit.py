@@ -148,8 +148,42 @@ def fit(
     num_threads: int | None = 1,
     progress: bool = True,
 ) -> FitReport:
-    """Trains ``model`` on the transitions of ``buffer``: :meth:`DynamicsModel.fit
-    <torchrl_prorl.DynamicsModel.fit>`, whose arguments these are."""
+    """Trains ``model``'s network on the transitions of a replay buffer: the method
+    :meth:`DynamicsModel.fit <torchrl_prorl.DynamicsModel.fit>` (``model.fit(buffer, ...)``).
+
+    The buffer's content is split once, at random, into a training part and a held-out part
+    of fraction ``holdout``. The normalisation statistics (and the clamp range) are set from
+    the training part; then every epoch visits the training transitions once, in shuffled
+    batches (sampled as index batches into the buffer's storage, which avoids per-sample
+    buffer overhead), with Adam. Meant for a fresh model: it (re)sets the normalisation the
+    weights are trained in. The defaults are the paper's.
+
+    Args:
+        model: the dynamics model.
+        buffer: transitions in the format of :class:`~torchrl_prorl.data.LatinHypercubeSource`.
+
+    Keyword Args:
+        epochs: passes over the training transitions.
+        batch_size: transitions per optimiser step.
+        lr: Adam's learning rate.
+        weight_decay: Adam's L2 penalty.
+        loss: ``"huber"`` or ``"mse"``, on normalised targets.
+        schedule: ``"constant"`` learning rate, or ``"cosine"`` decay to zero over training.
+        holdout: the fraction of transitions held out for the report, in (0, 1).
+        seed: seed of the split and of the batch order.
+        num_threads: torch's intra-op threads while training (restored afterwards);
+            ``None`` keeps the current setting. Small batches through a small network gain
+            nothing from more threads and, on cores shared with other processes, run many
+            times slower with them.
+        progress: show a progress bar over epochs when the output is a terminal.
+
+    Returns:
+        a :class:`FitReport`, with the held-out normalised RMSE of every target.
+
+    Raises:
+        ValueError: if a transition has a non-finite feature or target.
+        FloatingPointError: if the training loss becomes non-finite.
+    """
     _check_settings(epochs, batch_size, lr, weight_decay, loss, schedule, holdout, num_threads)
     with _intra_op_threads(num_threads):
         start = time.perf_counter()
