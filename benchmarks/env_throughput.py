@@ -31,7 +31,7 @@ import torchrl
 from tqdm import tqdm
 
 from torchrl_prorl._checks import count_arg, out_path_arg, real_arg
-from torchrl_prorl._io import atomic_write_bytes, json_text
+from torchrl_prorl._io import json_line
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.tasks import TASKS
 
@@ -165,10 +165,7 @@ def main(argv: list[str] | None = None) -> dict:
             for t, r in ratios.items()
         },
     }
-    line = json_text(result)  # null, never NaN or Infinity, for what was not measured
-    print(line)
-    if args.out:
-        atomic_write_bytes(f"{line}\n".encode(), args.out)
+    print(json_line(result, args.out))  # null, never NaN or Infinity, for what was not measured
     return result
 
 

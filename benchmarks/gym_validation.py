@@ -38,7 +38,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import torchrl_prorl
 from torchrl_prorl._checks import count_arg, out_path_arg
-from torchrl_prorl._io import atomic_write_bytes, json_text
+from torchrl_prorl._io import json_line
 from torchrl_prorl.controllers import lqr_policy, swing_up_policy
 from torchrl_prorl.envs import ProbabilisticEnv, make_gym_env
 from torchrl_prorl.evaluation import run_gym_episodes, success
@@ -129,10 +129,7 @@ def main(argv: list[str] | None = None) -> dict:
         result["speedup"] = round(
             results["sequential"]["seconds"] / results["run_gym_episodes"]["seconds"], 2
         )
-    line = json_text(result)  # null, never NaN or Infinity, for what was not measured
-    print(line)
-    if args.out:
-        atomic_write_bytes(f"{line}\n".encode(), args.out)
+    print(json_line(result, args.out))  # null, never NaN or Infinity, for what was not measured
     return result
 
 

@@ -40,7 +40,7 @@ from torch.profiler import profile
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
 from torchrl_prorl._checks import count_arg, out_path_arg
-from torchrl_prorl._io import atomic_write_bytes, json_text
+from torchrl_prorl._io import json_line
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.policy import policy_transforms
 from torchrl_prorl.tasks import TASKS
@@ -135,10 +135,7 @@ def main() -> None:
     parser.add_argument("--profile", action="store_true", help="also profile one update")
     parser.add_argument("--out", type=out_path_arg, help="also write the JSON line to this file")
     args = parser.parse_args()
-    line = json_text(run(args.recipe, args.overrides, args.repeats, args.profile))
-    print(line)
-    if args.out:
-        atomic_write_bytes(f"{line}\n".encode(), args.out)
+    print(json_line(run(args.recipe, args.overrides, args.repeats, args.profile), args.out))
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ from pathlib import Path
 import yaml
 
 from torchrl_prorl._checks import out_path_arg
-from torchrl_prorl._io import atomic_write_bytes, json_text
+from torchrl_prorl._io import json_line
 
 RECIPES = Path(__file__).resolve().parents[1] / "recipes"
 STAGES = ("data", "fit", "collect", "update", "evaluation", "validation")
@@ -94,10 +94,7 @@ def main() -> None:
     args = parser.parse_args()
     for stop in (signal.SIGTERM, signal.SIGHUP):  # an exception, as Ctrl-C: the run stops too
         signal.signal(stop, lambda signum, _: sys.exit(128 + signum))
-    line = json_text(run(args.recipe, args.overrides, args.run_dir))
-    print(line)
-    if args.out:
-        atomic_write_bytes(f"{line}\n".encode(), args.out)
+    print(json_line(run(args.recipe, args.overrides, args.run_dir), args.out))
 
 
 if __name__ == "__main__":

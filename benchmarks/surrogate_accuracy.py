@@ -22,7 +22,7 @@ import logging
 import torch
 
 from torchrl_prorl._checks import count_arg, out_path_arg
-from torchrl_prorl._io import atomic_write_bytes, json_text
+from torchrl_prorl._io import json_line
 from torchrl_prorl.data import LatinHypercubeSource
 from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.tasks import Task, make_task
@@ -140,10 +140,7 @@ def main() -> None:
         "target_nrmse": TARGET,
         "tasks": {name: run_task(name, args) for name in args.tasks},
     }
-    line = json_text(record)  # null, never NaN or Infinity
-    print(line)
-    if args.out is not None:
-        atomic_write_bytes(f"{line}\n".encode(), args.out)
+    print(json_line(record, args.out))  # null, never NaN or Infinity
 
 
 if __name__ == "__main__":

@@ -57,7 +57,7 @@ from torchrl.envs.utils import step_mdp
 
 from env_throughput import steps_per_second
 from torchrl_prorl._checks import count_arg, out_path_arg, real_arg
-from torchrl_prorl._io import atomic_write_bytes, json_text
+from torchrl_prorl._io import json_line
 from torchrl_prorl import DynamicsModel, LatinHypercubeSource, ReliabilityTransform, SurrogateEnv
 from torchrl_prorl.models.dynamics import _CHUNK
 from torchrl_prorl.tasks import TASKS, Task
@@ -239,10 +239,7 @@ def main(argv: list[str] | None = None) -> dict:
         },
         "seconds": round(time.perf_counter() - start, 1),
     }
-    line = json_text(result)  # null, never NaN or Infinity, for what was not measured
-    print(line)
-    if args.out:
-        atomic_write_bytes(f"{line}\n".encode(), args.out)
+    print(json_line(result, args.out))  # null, never NaN or Infinity, for what was not measured
     return result
 
 

@@ -105,6 +105,23 @@ def json_text(obj: Any, **dumps_kwargs: Any) -> str:
     return json.dumps(_finite_or_none(obj), allow_nan=False, **dumps_kwargs)
 
 
+
+def json_line(obj: Any, path: str | os.PathLike | None = None) -> str:
+    """:func:`json_text` of ``obj``, also written as one line to ``path`` atomically where one is
+    given (what a benchmark prints and keeps).
+
+    Examples:
+        >>> import os, tempfile
+        >>> path = os.path.join(tempfile.mkdtemp(), "r.json")
+        >>> json_line({"rate": float("nan")}, path), open(path).read()
+        ('{"rate": null}', '{"rate": null}\\n')
+    """
+    line = json_text(obj)
+    if path is not None:
+        atomic_write_bytes(f"{line}\n".encode(), path)
+    return line
+
+
 def read_json(path: str | os.PathLike, what: str) -> Any:
     """Reads the JSON file ``path``, with an error that names ``what`` and ``path``.
 
