@@ -584,3 +584,19 @@ def test_acrobot_observation_state_estimate_and_actions():
     assert torque.squeeze(-1).tolist() == [-1.0, 0.0, 1.0]
     with pytest.raises(ValueError, match="one-hot"):
         task.control(torch.tensor([[1, 1, 0]]), torch.zeros(1))
+
+
+def test_reward_defaults_to_the_outcome_and_a_task_with_neither_is_refused():
+    """CartPole and Acrobot define only ``outcome``: their reward is its first part; a task that
+    defines neither ``reward`` nor ``outcome`` says so instead of recursing."""
+    from torchrl_prorl.tasks.base import Task
+
+    for task in (CartPole(), Acrobot()):
+        state, control = task.initial_state((5,), generator=gen()), torch.zeros(5, task.control_dim)
+        assert torch.equal(task.reward(state, control), task.outcome(state, control)[0])
+
+    class Neither(Pendulum):
+        reward = Task.reward
+
+    with pytest.raises(NotImplementedError, match="Neither defines neither reward nor outcome"):
+        Neither().reward(torch.zeros(2, 2), torch.zeros(2, 1))

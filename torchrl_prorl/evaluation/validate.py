@@ -3,7 +3,7 @@ on gymnasium, and the reliability certificate, as one flat dict of metrics."""
 from __future__ import annotations
 
 import logging
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from torchrl_prorl.evaluation.episodes import Episodes, Policy, run_episodes
 from torchrl_prorl.evaluation.gym_episodes import run_gym_episodes
@@ -146,11 +146,8 @@ def validate(
     task: Task,
     uncertainty: Uncertainty | None = None,
     *,
-    checks: Sequence[tuple[str, int]] = CHECKS,
-    gym_episodes: int = 100,
-    horizon: int | None = None,
-    seed: int = 0,
     confidence: float = 0.95,
+    **settings: Any,
 ) -> dict[str, float]:
     """The validation of a policy: :func:`summarize_checks` of :func:`run_checks`.
 
@@ -172,11 +169,11 @@ def validate(
         uncertainty: Φ; defaults to the task's paper preset.
 
     Keyword Args:
-        checks: the ``(variation, episodes)`` batches to run.
-        gym_episodes: episodes on gymnasium's own env; 0 skips that check.
-        horizon: the steps per episode; defaults to ``task.horizon``.
-        seed: the seed of the first check.
         confidence: the confidence of the success bounds.
+        settings: :func:`run_checks`' keyword arguments, its defaults where not given:
+            ``checks`` (the ``(variation, episodes)`` batches to run), ``gym_episodes``
+            (episodes on gymnasium's own env; 0 skips that check), ``horizon`` (the steps per
+            episode; defaults to ``task.horizon``) and ``seed`` (the seed of the first check).
 
     Examples:
         >>> from torchrl_prorl.evaluation import validate
@@ -190,8 +187,5 @@ def validate(
         >>> metrics["transitions"] == sum(metrics[f"{p}/transitions"] for p in prefixes)
         True
     """
-    results = run_checks(
-        policy, task, uncertainty, checks=checks, gym_episodes=gym_episodes, horizon=horizon,
-        seed=seed,
-    )
+    results = run_checks(policy, task, uncertainty, **settings)
     return summarize_checks(results, task, confidence=confidence)

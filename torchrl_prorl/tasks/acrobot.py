@@ -168,9 +168,6 @@ class Acrobot(Task):
         self.check_state(state)
         return self._terminated(state, self._at_goal(state))
 
-    def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        return self.outcome(state, control)[0]
-
     def outcome(
         self, state: torch.Tensor, control: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:

@@ -192,9 +192,13 @@ class Task(ABC):
         returns its failed rows' input state, flagged."""
         return self.step(state, control, params), None
 
-    @abstractmethod
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        """The paper's reward ``[*batch, 1]`` of ``state`` reached under ``control``."""
+        """The paper's reward ``[*batch, 1]`` of ``state`` reached under ``control``: by default
+        the first of :meth:`outcome`, for a task that computes the two at once (it overrides
+        one of them)."""
+        if type(self).outcome is Task.outcome:
+            raise NotImplementedError(f"{type(self).__name__} defines neither reward nor outcome")
+        return self.outcome(state, control)[0]
 
     @abstractmethod
     def terminated(self, state: torch.Tensor) -> torch.Tensor:

@@ -150,9 +150,6 @@ class CartPole(Task):
         inside = (x.abs() <= _X_LIMIT) & (theta.abs() <= _THETA_LIMIT)
         return (~(inside & (x_dot + theta_dot).isfinite())).unsqueeze(-1)
 
-    def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        return self.outcome(state, control)[0]
-
     def outcome(
         self, state: torch.Tensor, control: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
