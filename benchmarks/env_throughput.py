@@ -19,8 +19,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import time
 from collections.abc import Callable
 
@@ -31,7 +29,7 @@ import torchrl
 from tqdm import tqdm
 
 from torchrl_prorl._checks import count_arg, out_path_arg, real_arg
-from torchrl_prorl._io import json_line
+from torchrl_prorl._io import json_line, machine_record
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.tasks import TASKS
 
@@ -149,15 +147,7 @@ def main(argv: list[str] | None = None) -> dict:
         "torch_api": TORCH_API,
         "duration_s": args.duration,
         "warmup_s": args.warmup,
-        "torch_threads": torch.get_num_threads(),
-        "cpu_count": os.cpu_count(),
-        "machine": platform.processor() or platform.machine(),
-        "versions": {
-            "torch": torch.__version__,
-            "torchrl": torchrl.__version__,
-            "gymnasium": gym.__version__,
-            "numpy": np.__version__,
-        },
+        **machine_record(torch, torchrl, gym, np),
         "rates": rates,
         "ratios": {t: {k: round(v, 3) for k, v in r.items()} for t, r in ratios.items()},
         "targets": {

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import time
 from collections.abc import Callable
 
@@ -38,7 +37,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import torchrl_prorl
 from torchrl_prorl._checks import count_arg, out_path_arg
-from torchrl_prorl._io import json_line
+from torchrl_prorl._io import json_line, machine_record
 from torchrl_prorl.controllers import lqr_policy, swing_up_policy
 from torchrl_prorl.envs import ProbabilisticEnv, make_gym_env
 from torchrl_prorl.evaluation import run_gym_episodes, success
@@ -112,15 +111,8 @@ def main(argv: list[str] | None = None) -> dict:
         "episodes": args.episodes,
         "package": os.path.dirname(torchrl_prorl.__file__),
         "results": results,
-        "torch_threads": torch.get_num_threads(),
-        "cpu_count": os.cpu_count(),
         "load_average_1min": round(os.getloadavg()[0], 2),
-        "machine": platform.processor() or platform.machine(),
-        "versions": {
-            "torch": torch.__version__,
-            "torchrl": torchrl.__version__,
-            "gymnasium": gym.__version__,
-        },
+        **machine_record(torch, torchrl, gym),
     }
     if args.task == "pendulum" and args.episodes == 100:
         seconds = results["run_gym_episodes"]["seconds"]

@@ -44,8 +44,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import time
 from collections.abc import Callable
 
@@ -57,7 +55,7 @@ from torchrl.envs.utils import step_mdp
 
 from env_throughput import steps_per_second
 from torchrl_prorl._checks import count_arg, out_path_arg, real_arg
-from torchrl_prorl._io import json_line
+from torchrl_prorl._io import json_line, machine_record
 from torchrl_prorl import DynamicsModel, LatinHypercubeSource, ReliabilityTransform, SurrogateEnv
 from torchrl_prorl.models.dynamics import _CHUNK
 from torchrl_prorl.tasks import TASKS, Task
@@ -229,14 +227,7 @@ def main(argv: list[str] | None = None) -> dict:
         "duration_s": args.duration,
         "warmup_s": args.warmup,
         "rounds": args.rounds,
-        "torch_threads": torch.get_num_threads(),
-        "cpu_count": os.cpu_count(),
-        "machine": platform.processor() or platform.machine(),
-        "versions": {
-            "torch": torch.__version__,
-            "torchrl": torchrl.__version__,
-            "tensordict": tensordict.__version__,
-        },
+        **machine_record(torch, torchrl, tensordict),
         "seconds": round(time.perf_counter() - start, 1),
     }
     print(json_line(result, args.out))  # null, never NaN or Infinity, for what was not measured

@@ -9,6 +9,7 @@ import io
 import json
 import math
 import os
+import platform
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -120,6 +121,25 @@ def json_line(obj: Any, path: str | os.PathLike | None = None) -> str:
     if path is not None:
         atomic_write_bytes(f"{line}\n".encode(), path)
     return line
+
+
+
+def machine_record(*modules: Any) -> dict[str, Any]:
+    """What a measurement ran on: torch's threads, the CPUs, the processor, and the version of
+    each of ``modules`` by name (a benchmark's record keeps it beside its figures).
+
+    Examples:
+        >>> import torch
+        >>> record = machine_record(torch)
+        >>> sorted(record), record["versions"] == {"torch": torch.__version__}
+        (['cpu_count', 'machine', 'torch_threads', 'versions'], True)
+    """
+    return {
+        "torch_threads": torch.get_num_threads(),
+        "cpu_count": os.cpu_count(),
+        "machine": platform.processor() or platform.machine(),
+        "versions": {m.__name__: m.__version__ for m in modules},
+    }
 
 
 def read_json(path: str | os.PathLike, what: str) -> Any:
