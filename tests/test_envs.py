@@ -372,9 +372,10 @@ def test_reset_with_set_state_starts_from_the_given_state():
     assert not torch.equal(env.reset(TensorDict(state=state, batch_size=(3,)))["state"], state)
 
 
-def _mid_episode(env):
-    td = run(env, 4)
-    return step_mdp(td[:, -1])
+def _mid_episode(task):
+    """An env of 6 and its root tensordict after 4 steps, with the names of its φ."""
+    env = make_env(task, batch_size=(6,))
+    return env, step_mdp(run(env, 4)[:, -1]), env.task.physics_parameters
 
 
 MASK = torch.tensor([True, False, True, False, False, True])
@@ -394,9 +395,7 @@ def _check_partial_reset(before, after, mask, names):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_partial_reset_keeps_the_envs_not_reset(task):
-    env = make_env(task, batch_size=(6,))
-    names = env.task.physics_parameters
-    before = _mid_episode(env)
+    env, before, names = _mid_episode(task)
     td = before.clone()
     td["_reset"] = MASK.unsqueeze(-1)
     after = env.reset(td)
@@ -407,9 +406,7 @@ def test_partial_reset_keeps_the_envs_not_reset(task):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_auto_reset_draws_a_fresh_phi_for_the_envs_reset(task):
-    env = make_env(task, batch_size=(6,))
-    names = env.task.physics_parameters
-    before = _mid_episode(env)
+    env, before, names = _mid_episode(task)
     td = before.clone()
     td["done"] = MASK.unsqueeze(-1).clone()
     after = env.maybe_reset(td)

@@ -51,32 +51,31 @@ def _flip_a_byte_of(path, tensor: torch.Tensor) -> None:
     path.write_bytes(bytes(data))
 
 
-@pytest.mark.parametrize("kind", KINDS)
-def test_a_flipped_byte_inside_a_tensor_fails_the_checksum(tmp_path, kind):
-    save, load = KINDS[kind]
-    path = tmp_path / f"{kind}.pt"
-    tensor = save(path)
+@pytest.fixture(params=list(KINDS))
+def saved(request, tmp_path):
+    """A file of each kind, saved: its path, its loader and the tensor it holds."""
+    save, load = KINDS[request.param]
+    path = tmp_path / f"{request.param}.pt"
+    return path, load, save(path)
+
+
+def test_a_flipped_byte_inside_a_tensor_fails_the_checksum(saved):
+    path, load, tensor = saved
     load(path)
     _flip_a_byte_of(path, tensor)  # today this loads, with one weight changed
     with pytest.raises(ValueError, match=rf"{path.name}' is corrupt: its content no longer matches"):
         load(path)
 
 
-@pytest.mark.parametrize("kind", KINDS)
-def test_a_truncated_file_names_its_path(tmp_path, kind):
-    save, load = KINDS[kind]
-    path = tmp_path / f"{kind}.pt"
-    save(path)
+def test_a_truncated_file_names_its_path(saved):
+    path, load, _ = saved
     path.write_bytes(path.read_bytes()[:200])  # today: a bare error with no path
     with pytest.raises(ValueError, match=rf"{path.name}' is truncated, corrupt or unreadable"):
         load(path)
 
 
-@pytest.mark.parametrize("kind", KINDS)
-def test_a_file_without_its_checksum_does_not_load(tmp_path, kind):
-    save, load = KINDS[kind]
-    path = tmp_path / f"{kind}.pt"
-    save(path)
+def test_a_file_without_its_checksum_does_not_load(saved):
+    path, load, _ = saved
     payload = torch.load(path, weights_only=True)
     del payload["sha256"]
     torch.save(payload, path)  # today: loads unverified, as a file from before checksums

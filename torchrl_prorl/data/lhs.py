@@ -1,6 +1,8 @@
 """The Latin-hypercube transition source: a global, stratified one-step dataset (PRO-RL step 1)."""
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from scipy.stats import qmc
 from tensordict import TensorDict
@@ -33,10 +35,11 @@ class LatinHypercubeSource(TransitionSource):
         uncertainty: Φ; defaults to the task's paper preset.
 
     Keyword Args:
-        seed: the seed of the sampler (see :class:`~torchrl_prorl.data.TransitionSource`).
         scramble: place each point uniformly inside its cell; ``False`` puts it at the centre.
-        dtype: the dtype of the floating entries, ``torch.float32`` or ``torch.float64``.
         chunk_size: the number of points the physics step at once.
+        source: ``seed`` (of the sampler) and ``dtype`` (of the floating entries,
+            ``torch.float32`` or ``torch.float64``), as :class:`~torchrl_prorl.data.TransitionSource`
+            takes them.
 
     Examples:
         >>> from torchrl_prorl.data import LatinHypercubeSource
@@ -58,12 +61,11 @@ class LatinHypercubeSource(TransitionSource):
         task: Task,
         uncertainty: Uncertainty | None = None,
         *,
-        seed: int | None = None,
         scramble: bool = True,
-        dtype: torch.dtype = torch.float32,
         chunk_size: int = 2**16,
+        **source: Any,
     ) -> None:
-        super().__init__(task, uncertainty, seed=seed, dtype=dtype)
+        super().__init__(task, uncertainty, **source)
         if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
             raise ValueError(f"chunk_size must be an int >= 1, got {chunk_size!r}")
         self.scramble = bool(scramble)

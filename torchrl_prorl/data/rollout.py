@@ -1,6 +1,8 @@
 """Transitions of random-policy episodes: the paper's contrast to the Latin hypercube."""
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from tensordict import TensorDict
 
@@ -33,9 +35,9 @@ class RandomRolloutSource(TransitionSource):
         uncertainty: Φ; defaults to the task's paper preset.
 
     Keyword Args:
-        seed: the seed of the source's generator.
-        dtype: the dtype of the floating entries.
         num_envs: the number of episodes run side by side.
+        source: ``seed`` (of the source's generator) and ``dtype`` (of the floating entries),
+            as :class:`~torchrl_prorl.data.TransitionSource` takes them.
 
     Examples:
         >>> from torchrl_prorl.data import RandomRolloutSource
@@ -52,11 +54,10 @@ class RandomRolloutSource(TransitionSource):
         task: Task,
         uncertainty: Uncertainty | None = None,
         *,
-        seed: int | None = None,
-        dtype: torch.dtype = torch.float32,
         num_envs: int = 1024,
+        **source: Any,
     ) -> None:
-        super().__init__(task, uncertainty, seed=seed, dtype=dtype)
+        super().__init__(task, uncertainty, **source)
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         self.num_envs = num_envs

@@ -217,11 +217,8 @@ class Task(ABC):
         """The observation of a (noise-free, or already noised) state."""
 
     def initial_state(
-        self,
-        shape: Sequence[int],
-        generator: torch.Generator | None = None,
-        dtype: torch.dtype = torch.float32,
-        device=None,
+        self, shape: Sequence[int], generator: torch.Generator | None = None,
+        dtype: torch.dtype = torch.float32, device=None,
     ) -> torch.Tensor:
         """Draws states from p0, ``[*shape, state_dim]``: a uniform draw in ``[0, 1)`` for each
         coordinate, which :meth:`initial_of_unit` maps to a state."""
