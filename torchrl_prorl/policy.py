@@ -189,14 +189,15 @@ class EstimatorLoss(nn.Module):
         >>> parts = make_policy(Pendulum(), policy="osi", window=2)
         >>> loss = parts.auxiliary_loss
         >>> td = TensorDict(observation=torch.zeros(4, 3), history=torch.zeros(4, 2, 4),
-        ...                 params=TensorDict(m=torch.ones(4), l=torch.ones(4), g=torch.ones(4), batch_size=[4]),
+        ...                 params=TensorDict(m=torch.ones(4), l=torch.ones(4), g=torch.ones(4),
+        ...                                   batch_size=[4]),
         ...                 batch_size=[4])
         >>> loss.key, loss(td).shape
         ('loss_estimator', torch.Size([]))
         >>> loss.check(td.exclude("params"))
         Traceback (most recent call last):
         ...
-        KeyError: "an 'osi' policy learns its estimate from the episodes' true φ: the batch lacks [('params', 'm'), ('params', 'l'), ('params', 'g')] (every env of this package writes them)"
+        KeyError: "an 'osi' policy learns ... lacks [('params', 'm'), ('params', 'l'), ..."
     """
 
     #: the name of its term among PPO's losses
@@ -208,7 +209,8 @@ class EstimatorLoss(nn.Module):
 
     def forward(self, minibatch: TensorDictBase) -> torch.Tensor:
         names = self.estimator.parameter_names
-        target = log_params(*(minibatch[keys.PARAMS, n] for n in names)).reshape(*minibatch.shape, -1)
+        target = log_params(*(minibatch[keys.PARAMS, n] for n in names))
+        target = target.reshape(*minibatch.shape, -1)
         estimate = self.estimator.module(*(minibatch[key] for key in self.estimator.in_keys))
         return (estimate - target.to(estimate.dtype)).pow(2).mean()
 
@@ -231,6 +233,13 @@ class PolicyParts(NamedTuple):
         critic: the value module writing ``"state_value"``.
         auxiliary_loss: a loss module PPO adds to its own (``forward(minibatch)``, with a
             ``key`` and a ``check(batch)``), or ``None``: UP-OSI's :class:`EstimatorLoss`.
+
+    Examples:
+        >>> from torchrl_prorl.tasks import Pendulum
+        >>> parts = make_policy(Pendulum(), policy="osi", hidden=(16,))
+        >>> loss = parts.auxiliary_loss
+        >>> type(loss).__name__, any(m is loss.estimator for m in parts.actor.modules())
+        ('EstimatorLoss', True)
     """
 
     actor: TensorDictModuleBase
@@ -256,7 +265,8 @@ class _Settings:
         return self.task.observation_dim, self.task.action_spec().shape[-1]
 
     def mlp(self, in_features: int, out_features: int, hidden: Sequence[int] | None = None) -> MLP:
-        return _mlp(in_features, out_features, self.hidden if hidden is None else hidden, self.activation)
+        hidden = self.hidden if hidden is None else hidden
+        return _mlp(in_features, out_features, hidden, self.activation)
 
 
 class _Inputs(NamedTuple):
@@ -269,11 +279,14 @@ class _Inputs(NamedTuple):
 
 
 def _observation_inputs(s: _Settings) -> _Inputs:
-    return _Inputs([keys.OBSERVATION], s.task.observation_dim, lambda: _Scale(s.task.observation_scale, s.task.name))
+    def features() -> nn.Module:
+        return _Scale(s.task.observation_scale, s.task.name)
+
+    return _Inputs([keys.OBSERVATION], s.task.observation_dim, features)
 
 
 def _window_inputs(s: _Settings, window: int) -> _Inputs:
-    """The observation and the window of the last ``window`` steps (:mod:`torchrl_prorl.history`)."""
+    """The observation and the window of its last ``window`` steps (``torchrl_prorl.history``)."""
     obs_dim, action_dim = s.sizes
     return _Inputs(
         [keys.OBSERVATION, HISTORY_KEY],
@@ -307,7 +320,9 @@ def _probabilistic(s: _Settings, actor_net: TensorDictModuleBase) -> Probabilist
         distribution_class=dist_class,
         distribution_kwargs=dist_kwargs,
         return_log_prob=True,
-        default_interaction_type=ExplorationType.DETERMINISTIC if s.deterministic else ExplorationType.RANDOM,
+        default_interaction_type=(
+            ExplorationType.DETERMINISTIC if s.deterministic else ExplorationType.RANDOM
+        ),
     )
 
 
@@ -325,7 +340,8 @@ def _feed_forward(
     same), or with ``shared`` TorchRL's :class:`~torchrl.modules.ActorValueOperator`: one
     trunk, then a linear head for each."""
     if not s.shared:
-        actor_net = TensorDictModule(_Net(inputs.features(), s.mlp(inputs.size, _n_out(s.task))), inputs.keys, ["actor_out"])
+        actor_mlp = _Net(inputs.features(), s.mlp(inputs.size, _n_out(s.task)))
+        actor_net = TensorDictModule(actor_mlp, inputs.keys, ["actor_out"])
         critic = _critic(s, critic_inputs or inputs)
         return _probabilistic(s, actor_net), critic
     width = s.hidden[-1]
@@ -338,7 +354,11 @@ def _feed_forward(
 
 
 def _windowed(
-    s: _Settings, window: int, actor: TensorDictModuleBase, *, estimator: TensorDictModule | None = None,
+    s: _Settings,
+    window: int,
+    actor: TensorDictModuleBase,
+    *,
+    estimator: TensorDictModule | None = None,
     carried: dict | None = None,
 ) -> TensorDictSequential:
     """``actor`` between the start and the push of its window (and of the ``carried`` state),
@@ -387,7 +407,8 @@ def _osi_policy(s: _Settings) -> PolicyParts:
     observation and the estimate, the critic the observation and the window."""
     window = _window_inputs(s, s.window)
     n_params = len(s.task.physics_parameters)
-    estimator = TensorDictModule(_Net(window.features(), s.mlp(window.size, n_params)), window.keys, [ESTIMATE_KEY])
+    estimator_net = _Net(window.features(), s.mlp(window.size, n_params))
+    estimator = TensorDictModule(estimator_net, window.keys, [ESTIMATE_KEY])
     estimator.parameter_names = tuple(s.task.physics_parameters)  # the order of its outputs
     estimate = _Inputs(
         [keys.OBSERVATION, ESTIMATE_KEY],
@@ -395,7 +416,8 @@ def _osi_policy(s: _Settings) -> PolicyParts:
         lambda: _EstimateFeatures(s.task.observation_scale, s.task.name),
     )
     actor, critic = _feed_forward(s, estimate, critic_inputs=window)
-    return PolicyParts(_windowed(s, s.window, actor, estimator=estimator), critic, EstimatorLoss(estimator))
+    actor = _windowed(s, s.window, actor, estimator=estimator)
+    return PolicyParts(actor, critic, EstimatorLoss(estimator))
 
 
 #: The builder of each policy kind of :func:`make_policy`.
