@@ -93,11 +93,11 @@ def test_the_osi_estimator_learns_phi_and_the_ppo_terms_leave_it_alone():
     task = Pendulum()
     actor, critic, estimator_loss = make_policy(task, policy="osi", window=WINDOW, hidden=(32, 32))
     estimator = phi_estimator(actor)
-    assert estimator_loss.estimator is estimator  # the builder's loss trains the actor's own estimator
+    assert estimator_loss.estimator is estimator  # the builder's loss trains the actor's own
     env = TransformedEnv(ProbabilisticEnv(task, batch_size=(64,), seed=0), policy_transforms(actor))
     batch, carry = collect(env, actor, 25)
-    ppo = PPO(actor, critic, auxiliary_loss=estimator_loss, frames_per_batch=1600, epochs=4, mini_batch_size=400,
-              total_updates=10, lr=1e-3)
+    ppo = PPO(actor, critic, auxiliary_loss=estimator_loss, frames_per_batch=1600, epochs=4,
+              mini_batch_size=400, total_updates=10, lr=1e-3)
     # the PPO terms read the estimate stored at collection: no gradient reaches the estimator
     losses = ppo.loss(batch.reshape(-1)[:400])
     (losses["loss_objective"] + losses["loss_critic"]).backward()

@@ -27,11 +27,15 @@ def gen(seed: int = 0) -> torch.Generator:
 
 
 
+def _box(u, low, high):
+    return low + u * (high - low)
+
+
 #: p0 of each task as written before Task drew it from a box, in gymnasium's arithmetic
 P0_BEFORE = {
     "cartpole": lambda u, task: u * 0.1 - 0.05,
     "acrobot": lambda u, task: u * 0.2 - 0.1,
-    "pendulum": lambda u, task: (lambda low, high: low + u * (high - low))(*task.state_box(u.dtype)),
+    "pendulum": lambda u, task: _box(u, *task.state_box(u.dtype)),
     "inverted_pendulum": lambda u, task: (u * 2 - 1) * 0.01,
 }
 

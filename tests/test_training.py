@@ -13,7 +13,12 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform, training
-from torchrl_prorl.policy import make_actor_critic, make_policy, policy_transforms, probabilistic_actor
+from torchrl_prorl.policy import (
+    make_actor_critic,
+    make_policy,
+    policy_transforms,
+    probabilistic_actor,
+)
 from torchrl_prorl.tasks import CartPole, Pendulum
 from torchrl_prorl.training import PPO, collect, env_generators, staggered_reset, worst_episodes
 
@@ -309,8 +314,8 @@ def test_compiled_update_gives_the_eager_losses_and_gradients(monkeypatch):
     for compiled in (False, True):
         torch.manual_seed(1)  # the same minibatch order
         copied = copy.deepcopy(parts)  # the loss's estimator stays the copied actor's
-        ppo = PPO(copied.actor, copied.critic, auxiliary_loss=copied.auxiliary_loss, frames_per_batch=200,
-                  epochs=1, mini_batch_size=200, compile=compiled)
+        ppo = PPO(copied.actor, copied.critic, auxiliary_loss=copied.auxiliary_loss,
+                  frames_per_batch=200, epochs=1, mini_batch_size=200, compile=compiled)
         stats[compiled] = ppo.update(batch.clone())
         grads[compiled] = [p.grad.clone() for p in ppo._parameters]
         keys = list(ppo.loss.state_dict())

@@ -105,7 +105,8 @@ def train_ppo(
     clock: Stopwatch,
     select: Selection | None = None,
 ):
-    """PPO of ``models`` (:func:`make_models`' actor, critic and auxiliary loss) on ``train_env``, with evaluations, logging and atomic checkpoints in ``run_dir``.
+    """PPO of ``models`` (:func:`make_models`' actor, critic and auxiliary loss) on
+    ``train_env``, with evaluations, logging and atomic checkpoints in ``run_dir``.
 
     Each iteration collects ``frames_per_batch / num_envs`` steps of every env with
     :func:`~torchrl_prorl.training.collect`; episodes run on across batches unless

@@ -38,8 +38,8 @@ class LatinHypercubeSource(TransitionSource):
         scramble: place each point uniformly inside its cell; ``False`` puts it at the centre.
         chunk_size: the number of points the physics step at once.
         source: ``seed`` (of the sampler) and ``dtype`` (of the floating entries,
-            ``torch.float32`` or ``torch.float64``), as :class:`~torchrl_prorl.data.TransitionSource`
-            takes them.
+            ``torch.float32`` or ``torch.float64``), as
+            :class:`~torchrl_prorl.data.TransitionSource` takes them.
 
     Examples:
         >>> from torchrl_prorl.data import LatinHypercubeSource

@@ -232,7 +232,10 @@ class Task(ABC):
         if self.initial_box is None:
             low, high = (t.to(u.device) for t in self.state_box(u.dtype))
         else:
-            low, high = (torch.full((self.state_dim,), v, dtype=u.dtype, device=u.device) for v in self.initial_box)
+            low, high = (
+                torch.full((self.state_dim,), v, dtype=u.dtype, device=u.device)
+                for v in self.initial_box
+            )
         return low + u * (high - low)
 
     # -- evaluation, controllers and the gymnasium bridge ----------------------------------
