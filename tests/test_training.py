@@ -13,7 +13,12 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from torchrl_prorl import ProbabilisticEnv, ReliabilityTransform, training
-from torchrl_prorl.policy import make_actor_critic, policy_transforms, probabilistic_actor
+from torchrl_prorl.policy import (
+    make_actor_critic,
+    make_policy,
+    policy_transforms,
+    probabilistic_actor,
+)
 from torchrl_prorl.tasks import CartPole, Pendulum
 from torchrl_prorl.training import PPO, collect, env_generators, staggered_reset, worst_episodes
 
@@ -113,7 +118,7 @@ def test_advantages_come_from_the_critic_of_each_epoch_or_of_the_batch(each_epoc
 
 def _gae_batch(task, policy: str, critic_params: bool = False, steps: int = 24):
     """16 envs: frames a multiple of 16, so that TorchRL's passes, like PPO's, end on a full
-    group of rows (``training._ROWS``)."""
+    group of rows (``training.advantages._ROWS``)."""
     torch.manual_seed(0)
     actor, critic = make_actor_critic(task, policy=policy, window=4, critic_params=critic_params)
     env = TransformedEnv(ProbabilisticEnv(task, batch_size=(16,), seed=0), StepCounter(10))
@@ -166,7 +171,7 @@ def test_advantages_of_a_recurrent_critic_are_torchrl_gae(monkeypatch):
     def refused(*args):
         raise AssertionError("the values of a recurrent critic were written frame by frame")
 
-    monkeypatch.setattr(training, "_write_state_values", refused)
+    monkeypatch.setattr(training.ppo, "_write_state_values", refused)
     ours, theirs = batch.clone(), _torchrl_gae(critic, batch.clone())
     assert ppo._distinct_inputs(ours) is None
     _advantages(ppo, ours)
@@ -297,7 +302,8 @@ def test_compiled_update_gives_the_eager_losses_and_gradients(monkeypatch):
     up to float rounding, and the modules' state dicts keep their keys."""
     torch.manual_seed(0)
     task = Pendulum()
-    actor, critic = make_actor_critic(task, policy="osi", window=4, critic_params=True)
+    parts = make_policy(task, policy="osi", window=4, critic_params=True)
+    actor, critic, _ = parts
     env = TransformedEnv(ProbabilisticEnv(task, batch_size=(8,), seed=0), StepCounter(10))
     env.append_transform(policy_transforms(actor))
     batch, _ = collect(env, actor, 25)
@@ -307,8 +313,9 @@ def test_compiled_update_gives_the_eager_losses_and_gradients(monkeypatch):
     stats, grads = {}, {}
     for compiled in (False, True):
         torch.manual_seed(1)  # the same minibatch order
-        ppo = PPO(copy.deepcopy(actor), copy.deepcopy(critic), frames_per_batch=200, epochs=1,
-                  mini_batch_size=200, compile=compiled)
+        copied = copy.deepcopy(parts)  # the loss's estimator stays the copied actor's
+        ppo = PPO(copied.actor, copied.critic, auxiliary_loss=copied.auxiliary_loss,
+                  frames_per_batch=200, epochs=1, mini_batch_size=200, compile=compiled)
         stats[compiled] = ppo.update(batch.clone())
         grads[compiled] = [p.grad.clone() for p in ppo._parameters]
         keys = list(ppo.loss.state_dict())

@@ -115,13 +115,8 @@ def reward_map(
 
     Examples:
         >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> rmap = reward_map(
         ...     push_right, CartPole(), "masscart", "masspole", n=3, episodes_per_cell=2
         ... )
@@ -152,15 +147,6 @@ def reward_map(
     mean_return = result.returns.reshape(cells).mean(-1)
     ok = success(result, task).reshape(cells)
     passing = task.map_passes(result.returns.reshape(cells), ok, result.horizon)
-    return RewardMap(
-        x=x,
-        y=y,
-        x_values=x_values,
-        y_values=y_values,
-        params=grid,
-        mean_return=mean_return,
-        success_rate=ok.double().mean(-1),
-        passing=passing,
-        x_label=task.label(x),
-        y_label=task.label(y),
-    )
+    axes = (x, y, x_values, y_values, grid)
+    scores = (mean_return, ok.double().mean(-1), passing)
+    return RewardMap(*axes, *scores, task.label(x), task.label(y))

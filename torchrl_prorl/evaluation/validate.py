@@ -3,7 +3,7 @@ on gymnasium, and the reliability certificate, as one flat dict of metrics."""
 from __future__ import annotations
 
 import logging
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from torchrl_prorl.evaluation.episodes import Episodes, Policy, run_episodes
 from torchrl_prorl.evaluation.gym_episodes import run_gym_episodes
@@ -58,15 +58,9 @@ def run_checks(
         seed: the seed of the first check.
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import run_checks
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> results = run_checks(push_right, CartPole(), checks=[("static", 20)], gym_episodes=2)
         >>> {prefix: result.episodes for prefix, result in results.items()}
         {'static_20': 20, 'gym_2': 2}
@@ -116,15 +110,9 @@ def summarize_checks(
         confidence: the confidence of the success bounds.
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import run_checks, summarize_checks
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_left = TensorDictModule(
-        ...     lambda obs: torch.tensor([1, 0]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_left: CartPole's policy pushing left at every step (conftest.py)
         >>> checks = [("static", 10), ("static", 30)]
         >>> results = run_checks(push_left, CartPole(), checks=checks, gym_episodes=0)
         >>> metrics = summarize_checks(results, CartPole())
@@ -158,11 +146,8 @@ def validate(
     task: Task,
     uncertainty: Uncertainty | None = None,
     *,
-    checks: Sequence[tuple[str, int]] = CHECKS,
-    gym_episodes: int = 100,
-    horizon: int | None = None,
-    seed: int = 0,
     confidence: float = 0.95,
+    **settings: Any,
 ) -> dict[str, float]:
     """The validation of a policy: :func:`summarize_checks` of :func:`run_checks`.
 
@@ -184,22 +169,16 @@ def validate(
         uncertainty: Φ; defaults to the task's paper preset.
 
     Keyword Args:
-        checks: the ``(variation, episodes)`` batches to run.
-        gym_episodes: episodes on gymnasium's own env; 0 skips that check.
-        horizon: the steps per episode; defaults to ``task.horizon``.
-        seed: the seed of the first check.
         confidence: the confidence of the success bounds.
+        settings: :func:`run_checks`' keyword arguments, its defaults where not given:
+            ``checks`` (the ``(variation, episodes)`` batches to run), ``gym_episodes``
+            (episodes on gymnasium's own env; 0 skips that check), ``horizon`` (the steps per
+            episode; defaults to ``task.horizon``) and ``seed`` (the seed of the first check).
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import validate
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
+        >>> # push_right: CartPole's policy pushing right at every step (conftest.py)
         >>> checks = [("static", 20), ("drift", 20)]
         >>> metrics = validate(push_right, CartPole(), checks=checks, gym_episodes=2)
         >>> metrics["static_20/success_rate"], metrics["certificate/reliability_lower"]
@@ -208,8 +187,5 @@ def validate(
         >>> metrics["transitions"] == sum(metrics[f"{p}/transitions"] for p in prefixes)
         True
     """
-    results = run_checks(
-        policy, task, uncertainty, checks=checks, gym_episodes=gym_episodes, horizon=horizon,
-        seed=seed,
-    )
+    results = run_checks(policy, task, uncertainty, **settings)
     return summarize_checks(results, task, confidence=confidence)

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from torchrl.data import OneHot, TensorSpec
 
-from torchrl_prorl.uncertainty import Kind, Uncertainty
+from torchrl_prorl.uncertainty import Kind, Uncertainty, check_float_dtype
 
 __all__ = ["Task", "angle_normalize", "check_finite", "settle_step", "stack_columns"]
 
@@ -160,6 +160,9 @@ class Task(ABC):
     target: str | None = None
     lqr_state_costs: tuple[float, ...] | None = None
     gym_env_class: type | None = None
+    #: p0's box ``(low, high)``, the same for every coordinate; ``None``: the LHS box
+    #: (:meth:`state_box`)
+    initial_box: tuple[float, float] | None = None
 
     @property
     def state_dim(self) -> int:
@@ -189,9 +192,13 @@ class Task(ABC):
         returns its failed rows' input state, flagged."""
         return self.step(state, control, params), None
 
-    @abstractmethod
     def reward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        """The paper's reward ``[*batch, 1]`` of ``state`` reached under ``control``."""
+        """The paper's reward ``[*batch, 1]`` of ``state`` reached under ``control``: by default
+        the first of :meth:`outcome`, for a task that computes the two at once (it overrides
+        one of them)."""
+        if type(self).outcome is Task.outcome:
+            raise NotImplementedError(f"{type(self).__name__} defines neither reward nor outcome")
+        return self.outcome(state, control)[0]
 
     @abstractmethod
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
@@ -209,15 +216,27 @@ class Task(ABC):
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         """The observation of a (noise-free, or already noised) state."""
 
-    @abstractmethod
     def initial_state(
-        self,
-        shape: Sequence[int],
-        generator: torch.Generator | None = None,
-        dtype: torch.dtype = torch.float32,
-        device=None,
+        self, shape: Sequence[int], generator: torch.Generator | None = None,
+        dtype: torch.dtype = torch.float32, device=None,
     ) -> torch.Tensor:
-        """Draws states from p0."""
+        """Draws states from p0, ``[*shape, state_dim]``: a uniform draw in ``[0, 1)`` for each
+        coordinate, which :meth:`initial_of_unit` maps to a state."""
+        check_float_dtype(dtype)
+        u = torch.rand(*shape, self.state_dim, generator=generator, dtype=dtype, device=device)
+        return self.initial_of_unit(u)
+
+    def initial_of_unit(self, u: torch.Tensor) -> torch.Tensor:
+        """p0's states of uniform draws ``u`` in ``[0, 1)`` ``[*batch, state_dim]``: by default
+        ``low + u * (high - low)`` of :attr:`initial_box` (or of :meth:`state_box`)."""
+        if self.initial_box is None:
+            low, high = (t.to(u.device) for t in self.state_box(u.dtype))
+        else:
+            low, high = (
+                torch.full((self.state_dim,), v, dtype=u.dtype, device=u.device)
+                for v in self.initial_box
+            )
+        return low + u * (high - low)
 
     # -- evaluation, controllers and the gymnasium bridge ----------------------------------
 
