@@ -120,12 +120,13 @@ def _gae_batch(task, policy: str, critic_params: bool = False, steps: int = 24):
     """16 envs: frames a multiple of 16, so that TorchRL's passes, like PPO's, end on a full
     group of rows (``training.advantages._ROWS``)."""
     torch.manual_seed(0)
-    actor, critic = make_actor_critic(task, policy=policy, window=4, critic_params=critic_params)
+    actor, critic, auxiliary_loss = make_policy(task, policy=policy, window=4, critic_params=critic_params)
     env = TransformedEnv(ProbabilisticEnv(task, batch_size=(16,), seed=0), StepCounter(10))
     if policy_transforms(actor) is not None:
         env.append_transform(policy_transforms(actor))
     batch, _ = collect(env, actor, steps)  # episodes of at most 10 steps: resets inside the rows
-    ppo = PPO(actor, critic, frames_per_batch=batch.numel(), epochs=1, mini_batch_size=16)
+    ppo = PPO(actor, critic, auxiliary_loss=auxiliary_loss, frames_per_batch=batch.numel(), epochs=1,
+              mini_batch_size=16)
     return ppo, critic, batch
 
 
@@ -185,10 +186,10 @@ def test_advantages_of_recipe_sized_batches_equal_torchrl_gae():
     TorchRL's two passes where the batch's frames are a multiple of 16, as the recipes' are)."""
     torch.manual_seed(0)
     task = Pendulum()
-    actor, critic = make_actor_critic(task, policy="osi", window=8, critic_params=True)
+    actor, critic, auxiliary_loss = make_policy(task, policy="osi", window=8, critic_params=True)
     env = TransformedEnv(ProbabilisticEnv(task, batch_size=(64,), seed=0), StepCounter(10))
     env.append_transform(policy_transforms(actor))
-    ppo = PPO(actor, critic, frames_per_batch=1600, epochs=1, mini_batch_size=400)
+    ppo = PPO(actor, critic, auxiliary_loss=auxiliary_loss, frames_per_batch=1600, epochs=1, mini_batch_size=400)
     carry = staggered_reset(env, torch.Generator().manual_seed(0))
     for _ in range(2):
         batch, carry = collect(env, actor, 25, carry)
@@ -325,7 +326,8 @@ def test_compiled_update_gives_the_eager_losses_and_gradients(monkeypatch):
         assert stats[True][key] == pytest.approx(stats[False][key], rel=1e-5, abs=1e-6)  # the objective is ~0 here
     for eager, compiled in zip(grads[False], grads[True]):
         torch.testing.assert_close(compiled, eager, rtol=1e-4, atol=1e-6)
-    assert keys == list(PPO(actor, critic, frames_per_batch=200, mini_batch_size=200).loss.state_dict())
+    eager = PPO(actor, critic, auxiliary_loss=parts.auxiliary_loss, frames_per_batch=200, mini_batch_size=200)
+    assert keys == list(eager.loss.state_dict())
     # a batch whose entries come in another order (collection's first batch does) reuses the
     # compiled losses instead of compiling them again
     monkeypatch.setattr(torch._dynamo.config, "error_on_recompile", True)
@@ -359,3 +361,12 @@ def test_env_generators_finds_the_env_and_transform_generators_by_name():
     assert len(found) == 2 and found[0] is base.rng and found[1] is rel.generator
     assert env_generators(base) == (base.rng,)
     assert not base.is_surrogate
+
+
+def test_an_osi_actor_without_its_estimators_loss_is_refused():
+    """PPO's own loss never trains UP-OSI's estimator: without the auxiliary loss, the policy
+    would act on an untrained estimate of φ."""
+    actor, critic, auxiliary_loss = make_policy(Pendulum(), policy="osi", window=4)
+    with pytest.raises(ValueError, match="holds a φ estimator .* but no auxiliary_loss was given"):
+        PPO(actor, critic, frames_per_batch=200, mini_batch_size=200)
+    assert PPO(actor, critic, auxiliary_loss=auxiliary_loss, frames_per_batch=200, mini_batch_size=200).auxiliary_loss is auxiliary_loss

@@ -10,7 +10,7 @@ from torchrl.modules import GRUModule, LSTMModule, set_recurrent_mode
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from torchrl_prorl.policy import EstimatorLoss, probabilistic_actor
+from torchrl_prorl.policy import EstimatorLoss, phi_estimator, probabilistic_actor
 from torchrl_prorl.training.advantages import _distinct_inputs, _DistinctInputs, _write_state_values
 
 __all__ = ["PPO"]
@@ -115,6 +115,12 @@ class PPO:
         if mini_batch_size > frames_per_batch:
             raise ValueError(
                 f"mini_batch_size ({mini_batch_size}) must be <= frames_per_batch ({frames_per_batch})"
+            )
+        if auxiliary_loss is None and phi_estimator(actor) is not None:
+            # PPO's loss alone never trains the estimator: a UP-OSI policy would act on a random φ
+            raise ValueError(
+                "actor holds a φ estimator (policy 'osi') but no auxiliary_loss was given: pass "
+                "auxiliary_loss=make_policy(...).auxiliary_loss so the estimator is trained"
             )
         self.recurrent = any(isinstance(m, (GRUModule, LSTMModule)) for m in actor.modules())
         # deactivate_vmap: the root and next critic passes one after the other instead of under
