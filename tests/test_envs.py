@@ -87,7 +87,7 @@ MODES = [
     for task, batch, K, hold, variation, dtype in itertools.product(
         TASKS, [(), (3,)], [None, 1, 4], [False, True], VARIATIONS, [torch.float32, torch.float64]
     )
-    if not (hold and K is None)
+    if not (hold and K is None) and not (variation == "mixed" and not batch)
 ]
 
 
@@ -502,7 +502,7 @@ def test_collector_with_step_counter_and_reward_sum(task, K, random_policy):
         ({"num_realizations": 2.0}, r"num_realizations \(K\) must be an int >= 1, got 2.0"),
         (
             {"variation": "sudden"},
-            r"variation must be one of \('static', 'drift', 'abrupt'\), got 'sudden'",
+            r"variation must be one of \('static', 'drift', 'abrupt', 'mixed'\), got 'sudden'",
         ),
         ({"batch_size": (2, 3)}, r"batch_size must be \(\) or \(B,\) with B >= 1, got \(2, 3\)"),
         (
@@ -662,3 +662,27 @@ def test_a_nan_state_is_never_reliable_on_the_exact_env():
     nxt = env.step(td)["next"]
     assert nxt["terminated"][:, 0].tolist() == [True, False]
     assert nxt["reward"][0].item() == 0.0 and nxt["task_reward"][0].item() == 0.0
+
+
+@pytest.mark.parametrize("batch", [(), (2,)])
+def test_mixed_needs_a_batch_of_three_rows(batch):
+    with pytest.raises(ValueError, match=rf"variation='mixed' .* B >= 3, got {re.escape(str(tuple(batch)))}"):
+        make_env("pendulum", batch_size=batch, variation="mixed")
+
+
+def test_the_realizations_follow_the_moving_phi():
+    """Under drift the step's φ moves and is what the env writes under "params" (the UP-OSI
+    estimator's target); realization_spread=0 realizes exactly that φ at every step."""
+    task = Pendulum()
+    phi = task.default_uncertainty().replace(**{task.control_noise: Fixed(0.0)})
+    env = ProbabilisticEnv(task, phi, batch_size=(4,), num_realizations=3, variation="drift",
+                           drift_std=0.5, realization_spread=0.0, seed=0)
+    td = env.rollout(5, break_when_any_done=False)
+    m = td["next", "params", "m"]
+    assert (m[:, 1:] != m[:, :-1]).all()  # φ moved at every step
+    state = td["state"][:, :, None].expand(-1, -1, 3, -1)
+    action = td["action"][:, :, None].expand(-1, -1, 3, -1)
+    params = td["next", "params"][:, :, None].expand(4, 5, 3)
+    exact, _ = task.transition(state, task.control(action, torch.zeros(4, 5, 3)), params)
+    assert torch.allclose(td["next", "realizations", "state"], exact, atol=1e-6)
+    assert torch.allclose(td["next", "state"], exact[:, :, 0], atol=1e-6)

@@ -68,3 +68,28 @@ def test_bad_arguments_raise(kwargs, match):
         PhiSampler(Pendulum(), **kwargs)
     with pytest.raises(TypeError, match="must be an Uncertainty"):
         PhiSampler(Pendulum(), {"m": 1.0})
+
+
+def test_mixed_splits_the_rows_into_static_drift_and_abrupt():
+    task = Pendulum()
+    phi = PhiSampler(task, seed=0).draw_params((9,))
+    mixed = PhiSampler(task, variation="mixed", drift_std=0.5, change_step=3, seed=0)
+    static, drifting, abrupt = (torch.arange(9) % 3 == i for i in range(3))
+    before = mixed.vary(phi, torch.full((9, 1), 2))
+    at = mixed.vary(phi, torch.full((9, 1), 3))
+    for n in task.physics_parameters:
+        assert torch.equal(before[n][static | abrupt], phi[n][static | abrupt])
+        assert (before[n][drifting] != phi[n][drifting]).all()
+        assert torch.equal(at[n][static], phi[n][static])
+        assert (at[n][abrupt] != phi[n][abrupt]).all()
+    with pytest.raises(ValueError, match=r"params must have one batch dim \[B\], got batch_size \[\]"):
+        mixed.vary(phi[0], torch.full((1,), 3))
+
+
+@pytest.mark.parametrize("variation", ["drift", "abrupt", "mixed"])
+def test_a_varying_phi_needs_a_physics_parameter_to_vary(variation):
+    task = Pendulum()
+    nominal = task.default_uncertainty().fixed_at_nominal()
+    with pytest.raises(ValueError, match=rf"variation='{variation}' moves φ .* fixes every physics parameter of pendulum"):
+        PhiSampler(task, nominal, variation=variation)
+    assert PhiSampler(task, nominal).variation == "static"  # a fixed Φ is fine held static

@@ -15,10 +15,12 @@ from torchrl_prorl._checks import check_count, check_real
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Kind, Uncertainty
 
-__all__ = ["PhiSampler", "VARIATIONS"]
+__all__ = ["MIXED", "PhiSampler", "VARIATIONS"]
 
 #: How φ may change within an episode (see :class:`PhiSampler`'s ``variation``).
-VARIATIONS = ("static", "drift", "abrupt")
+VARIATIONS = ("static", "drift", "abrupt", "mixed")
+#: The rows of a batch under ``variation="mixed"``: row ``i`` varies as ``MIXED[i % 3]``.
+MIXED = ("static", "drift", "abrupt")
 
 
 class PhiSampler:
@@ -36,7 +38,10 @@ class PhiSampler:
     Keyword Args:
         variation: how :meth:`vary` moves φ within an episode: ``"static"`` (fixed),
             ``"drift"`` (a random walk of ``drift_std`` σ per step, clipped to each parameter's
-            interval) or ``"abrupt"`` (φ redrawn from Φ once, at step ``change_step``).
+            interval), ``"abrupt"`` (φ redrawn from Φ once, at step ``change_step``) or
+            ``"mixed"`` (the batch's rows split in three: row ``i`` varies as
+            ``MIXED[i % 3]``, static, drift or abrupt, so a training batch sees all three). A
+            variation other than ``"static"`` needs a physics parameter that Φ does not fix.
         drift_std: random-walk step in units of each parameter's std.
         change_step: the step of the abrupt change.
         dtype: floating dtype of the draws.
@@ -96,6 +101,12 @@ class PhiSampler:
         self._std = torch.tensor([d.std for d in dists], dtype=dtype, device=device)
         self._low = torch.tensor([d.low for d in dists], dtype=dtype, device=device)
         self._high = torch.tensor([d.high for d in dists], dtype=dtype, device=device)
+        if variation != "static" and not any(d.std > 0 for d in dists):
+            raise ValueError(
+                f"variation={variation!r} moves φ within an episode, but Φ fixes every physics "
+                f"parameter of {task.name} ({', '.join(task.physics_parameters)}): there is "
+                "nothing to vary; use variation='static' or a Φ with uncertain physics"
+            )
         if seed is None:
             seed = int(torch.empty((), dtype=torch.int64).random_().item())
         self.manual_seed(seed)
@@ -149,15 +160,28 @@ class PhiSampler:
         return torch.minimum(torch.maximum(moved, self._low), self._high)
 
     def vary(self, params: TensorDictBase, t: torch.Tensor) -> TensorDictBase:
-        """φ for the coming step ``t`` (``[*batch, 1]``) under :attr:`variation`."""
+        """φ for the coming step ``t`` (``[*batch, 1]``) under :attr:`variation`; with
+        ``"mixed"`` the batch is ``[B]`` and row ``i`` varies as ``MIXED[i % 3]``."""
         if self.variation == "static":
             return params
         values = self.stack(params)
-        if self.variation == "drift":
-            values = self.perturb(values, self.drift_std)
-        else:
+        if self.variation in ("drift", "mixed"):
+            drifted = self.perturb(values, self.drift_std)
+        if self.variation in ("abrupt", "mixed"):
             fresh = self.stack(self.draw_params(values.shape[:-1]))
-            values = torch.where(t == self.change_step, fresh, values)
+            changed = torch.where(t == self.change_step, fresh, values)
+        if self.variation == "drift":
+            values = drifted
+        elif self.variation == "abrupt":
+            values = changed
+        else:
+            if params.batch_dims != 1:
+                raise ValueError(
+                    f"variation='mixed' splits a batch of episodes by row: params must have "
+                    f"one batch dim [B], got batch_size {list(params.batch_size)}"
+                )
+            mode = (torch.arange(values.shape[0], device=values.device) % 3).unsqueeze(-1)
+            values = torch.where(mode == 1, drifted, torch.where(mode == 2, changed, values))
         return self.unstack(values, params.batch_size)
 
     def __repr__(self) -> str:

@@ -21,14 +21,19 @@ from torchrl_prorl.tasks import Task
 from torchrl_prorl.training import worst_episodes
 
 from .ppo import Selection
+from .prorl import variation_settings
 
 
 def make_exact_env(cfg: DictConfig, task: Task, device) -> TransformedEnv:
-    """The training env: the exact simulator under Φ (or at its mean), the scaled task reward."""
+    """The training env: the exact simulator under Φ (or at its mean), φ varied in time as
+    ``env.variation`` says (as PRO-RL's surrogate episodes), the scaled task reward."""
     uncertainty = task.default_uncertainty()
     if cfg.method == "nominal":
         uncertainty = uncertainty.fixed_at_nominal()
-    env = ProbabilisticEnv(task, uncertainty, batch_size=(cfg.env.num_envs,), device=device, seed=cfg.seed)
+    env = ProbabilisticEnv(
+        task, uncertainty, batch_size=(cfg.env.num_envs,), **variation_settings(cfg), device=device,
+        seed=cfg.seed,
+    )
     transforms = Compose(
         RewardScaling(loc=0.0, scale=1.0 / task.reward_scale),
         StepCounter(cfg.env.max_steps),

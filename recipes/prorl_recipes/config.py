@@ -47,6 +47,7 @@ ESTIMATORS = ("empirical", "kde")
 NEXT_STATE_RULES = ("mode", "mean", "median", "sample", "env")
 BANDWIDTH_RULES = ("scott", "silverman")
 CONTROLLERS = ("lqr", "swing_up")
+VARIATIONS = ("static", "drift", "abrupt", "mixed")  # torchrl_prorl.sampling.VARIATIONS
 # the recipes' own choices
 SIMULATORS = ("surrogate", "exact")
 METHODS = ("nominal", "dr", "epopt")
@@ -119,6 +120,11 @@ class SurrogateConfig:
 class EnvConfig:
     num_envs: int = setting(128, _at_least(1))  # envs stepped in parallel
     max_steps: int = setting(200, _at_least(1))  # training episodes' step limit, >= the task's horizon
+    # how φ moves within a training episode (PhiSampler): static | drift (a random walk of
+    # drift_std σ a step) | abrupt (redrawn at change_step) | mixed (the envs split in three)
+    variation: str = setting("static", _one_of(VARIATIONS))
+    drift_std: float = setting(0.05, ((lambda v: math.isfinite(v) and v >= 0), "finite and >= 0"))
+    change_step: int = setting(100, _at_least(1))  # the step of the abrupt change, < max_steps
 
 
 @dataclass
@@ -427,6 +433,48 @@ def spread_needs_fresh_realizations(cfg: DictConfig) -> Optional[str]:
             "config 'env.realization_spread' draws the realizations around the episode's φ at "
             "every step: it needs 'env.hold_realizations' false, got true "
             "(env.realization_spread=null holds K realizations from all of Φ)"
+        )
+    return None
+
+
+@cross_rule
+def change_within_the_episode(cfg: DictConfig) -> Optional[str]:
+    step, limit = _get(cfg, "env.change_step"), _get(cfg, "env.max_steps")
+    if _get(cfg, "env.variation") in ("abrupt", "mixed") and step >= limit:
+        return (
+            f"config 'env.change_step' must be < 'env.max_steps' ({limit}) with env.variation "
+            f"{cfg.env.variation}: the change would come after the training episode ends, got {step}"
+        )
+    return None
+
+
+@cross_rule
+def drift_that_moves(cfg: DictConfig) -> Optional[str]:
+    if _get(cfg, "env.variation") in ("drift", "mixed") and _get(cfg, "env.drift_std") == 0:
+        return (
+            f"config 'env.drift_std' must be > 0 with env.variation {cfg.env.variation}: a drift "
+            "of 0 σ a step holds φ fixed (that is env.variation=static), got 0.0"
+        )
+    return None
+
+
+@cross_rule
+def mixed_needs_three_envs(cfg: DictConfig) -> Optional[str]:
+    if _get(cfg, "env.variation") == "mixed" and cfg.env.num_envs < 3:
+        return (
+            "config 'env.num_envs' must be >= 3 with env.variation mixed: its envs split in "
+            f"three (static, drift, abrupt), got {cfg.env.num_envs}"
+        )
+    return None
+
+
+@cross_rule
+def variation_needs_uncertain_physics(cfg: DictConfig) -> Optional[str]:
+    if _get(cfg, "method") == "nominal" and _get(cfg, "env.variation") not in (None, "static"):
+        return (
+            f"config 'env.variation' is {cfg.env.variation!r} but method nominal fixes every "
+            "physics parameter at its nominal value: there is no φ to vary; use "
+            "env.variation=static, or method dr / epopt"
         )
     return None
 

@@ -54,14 +54,22 @@ def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tupl
     return model.to(device), stats
 
 
+def variation_settings(cfg: DictConfig) -> dict:
+    """The training env's time variation of φ (``env.variation``, ``env.drift_std``,
+    ``env.change_step``), as :class:`~torchrl_prorl.envs.TaskEnv`'s keyword arguments."""
+    return {k: cfg.env[k] for k in ("variation", "drift_std", "change_step")}
+
+
 def make_train_env(cfg: DictConfig, task, model: DynamicsModel | None, device) -> TransformedEnv:
-    """Stage 3's env: the surrogate (the exact physics where ``model`` is ``None``), the
-    reliability reward, a step limit and episode sums."""
+    """Stage 3's env: the surrogate (the exact physics where ``model`` is ``None``) with φ
+    varied in time as ``env.variation`` says, the reliability reward, a step limit and episode
+    sums."""
     settings = dict(
         batch_size=(cfg.env.num_envs,),
         num_realizations=cfg.env.num_realizations,
         hold_realizations=cfg.env.hold_realizations,
         realization_spread=cfg.env.realization_spread,
+        **variation_settings(cfg),
         device=device,
         seed=cfg.seed,
     )

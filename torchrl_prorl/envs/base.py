@@ -89,7 +89,10 @@ class TaskEnv(EnvBase):
             exactly, with only the control and observation noise drawn).
         variation: ``"static"`` (φ fixed per episode), ``"drift"`` (a random walk of
             ``drift_std`` σ per step, clipped to each parameter's interval) or ``"abrupt"``
-            (φ redrawn from Φ once, at step ``change_step``).
+            (φ redrawn from Φ once, at step ``change_step``), or ``"mixed"`` (row ``i`` of a
+            batch of at least 3 varies as :data:`~torchrl_prorl.sampling.MIXED` ``[i % 3]``).
+            The step's φ is written under ``"params"``; with ``realization_spread`` the K
+            realizations are drawn around it, so they follow the moving φ.
         drift_std: random-walk step in units of each parameter's std.
         change_step: the step of the abrupt change.
         dtype: floating dtype of states and parameters.
@@ -153,6 +156,11 @@ class TaskEnv(EnvBase):
         batch_size = torch.Size(batch_size)
         if len(batch_size) > 1 or any(b < 1 for b in batch_size):
             raise ValueError(f"batch_size must be () or (B,) with B >= 1, got {tuple(batch_size)}")
+        if variation == "mixed" and (not batch_size or batch_size[0] < 3):
+            raise ValueError(
+                f"variation='mixed' splits the env's rows into static, drift and abrupt ones: "
+                f"it needs batch_size (B,) with B >= 3, got {tuple(batch_size)}"
+            )
         super().__init__(device=device, batch_size=batch_size)
         self.phi_sampler = PhiSampler(
             task,

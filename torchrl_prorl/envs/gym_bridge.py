@@ -187,6 +187,11 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
             seed=seed,
         )
         gym.Wrapper.__init__(self, env)
+        if variation == "mixed":
+            raise ValueError(
+                "variation='mixed' splits a batch of episodes into static, drift and abrupt "
+                "rows; a gymnasium env runs one episode: give 'static', 'drift' or 'abrupt'"
+            )
         task = make_task(task) if isinstance(task, str) else task
         _check_bridge(env, task)
         self.task = task
