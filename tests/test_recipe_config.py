@@ -18,6 +18,7 @@ from prorl_recipes import config
 from prorl_recipes.reference import CONTROLLERS
 from torchrl_prorl.data import SOURCES
 from torchrl_prorl.models import dynamics
+from torchrl_prorl.sampling import VARIATIONS
 from torchrl_prorl.policy import ACTIVATIONS, POLICIES, SEPARATE_NETWORK_POLICIES
 from torchrl_prorl.tasks import TASKS
 from torchrl_prorl.transforms.kde import BANDWIDTH_RULES
@@ -66,6 +67,7 @@ def test_the_schema_choices_are_the_library_tables():
     assert set(config.NEXT_STATE_RULES) == set(NEXT_STATE_RULES)
     assert set(config.BANDWIDTH_RULES) == set(BANDWIDTH_RULES)
     assert set(config.CONTROLLERS) == set(CONTROLLERS)
+    assert config.VARIATIONS == VARIATIONS
 
 
 @pytest.mark.parametrize("name, task", [e[1:] for e in ENTRY_POINTS], ids=IDS)
@@ -180,3 +182,31 @@ def test_a_logger_whose_package_is_missing_is_refused_at_start(monkeypatch, back
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == backend else find_spec(name, *a))
     with pytest.raises(ValueError, match=rf"'logger.backend' is '{backend}' but the {backend} package is not installed"):
         config.check_settings(cfg)
+
+
+# (config, overrides, the message) of a training time variation that makes no valid run
+BAD_VARIATIONS = [
+    ("prorl", ["env.variation=sudden"], "config 'env.variation' must be one of ['static', 'drift', 'abrupt', 'mixed'], got 'sudden'"),
+    ("prorl", ["env.variation=drift", "env.drift_std=-0.1"], "config 'env.drift_std' must be finite and >= 0, got -0.1"),
+    ("prorl", ["env.variation=drift", "env.drift_std=nan"], "config 'env.drift_std' must be finite and >= 0, got nan"),
+    ("baseline", ["env.variation=drift", "env.drift_std=inf"], "config 'env.drift_std' must be finite and >= 0, got inf"),
+    ("prorl", ["env.variation=drift", "env.drift_std=0.0"], "config 'env.drift_std' must be > 0 with env.variation drift"),
+    ("prorl", ["env.variation=abrupt", "env.change_step=200"], "config 'env.change_step' must be < 'env.max_steps' (200) with env.variation abrupt"),
+    ("baseline", ["env.variation=mixed", "env.change_step=250"], "config 'env.change_step' must be < 'env.max_steps' (200) with env.variation mixed"),
+    ("prorl", ["env.variation=abrupt", "env.change_step=0"], "config 'env.change_step' must be >= 1, got 0"),
+    ("prorl", ["env.variation=mixed", "env.num_envs=2", "collector.frames_per_batch=400"], "config 'env.num_envs' must be >= 3 with env.variation mixed"),
+    ("baseline", ["method=nominal", "env.variation=drift"], "method nominal fixes every physics parameter"),
+]
+
+
+@pytest.mark.parametrize("name, overrides, needle", BAD_VARIATIONS, ids=[" ".join(b[1]) for b in BAD_VARIATIONS])
+def test_a_training_variation_that_makes_no_valid_run_is_refused(name, overrides, needle):
+    with pytest.raises(ValueError) as info:
+        config.check_settings(_compose(name, "task=pendulum", *overrides))
+    assert needle in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("name", ["prorl", "baseline", "sac"])
+def test_a_time_varying_training_setting_passes_every_rule(name):
+    for variation in ("drift", "abrupt", "mixed"):
+        config.check_settings(_compose(name, "task=pendulum", f"env.variation={variation}", "env.change_step=50"))
