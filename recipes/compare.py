@@ -211,9 +211,27 @@ COLUMNS = [  # (header, metric key, decimals)
 ]
 
 
+# the drift curve (evaluation.drift_curve, evaluation.curve_episodes a point: 200 by default):
+# success and return p5 against the drift rate, and at abrupt changes early and late
+DRIFT_COLUMNS = [
+    ("success, 1,000 static", "static_{n}/success_rate", 3),
+    *[(f"success, drift {s:g}σ", f"drift_std_{s:g}/success_rate", 3) for s in config.DRIFT_STDS],
+    ("success, abrupt early", "abrupt_at_{early}/success_rate", 3),
+    ("success, abrupt late", "abrupt_at_{late}/success_rate", 3),
+    *[(f"return p5, drift {s:g}σ", f"drift_std_{s:g}/return_p5", 1) for s in config.DRIFT_STDS],
+    ("return p5, abrupt early", "abrupt_at_{early}/return_p5", 1),
+    ("return p5, abrupt late", "abrupt_at_{late}/return_p5", 1),
+]
+#: The column sets ``--columns`` picks from.
+COLUMN_SETS = {"main": COLUMNS, "drift": DRIFT_COLUMNS}
+
+
 def _value(metrics: dict, key: str) -> float:
-    """A metric; ``{n}`` in ``key`` is the run's final episode count (1,000 by default)."""
-    key = key.format(n=int(metrics.get("certificate/episodes", 0)))
+    """A metric; ``{n}`` in ``key`` is the run's final episode count (1,000 by default),
+    ``{early}`` and ``{late}`` the first and last step of its drift curve's abrupt changes."""
+    changes = sorted(int(k[len("abrupt_at_"):-len("/episodes")]) for k in metrics
+                     if k.startswith("abrupt_at_") and k.endswith("/episodes")) or [-1]
+    key = key.format(n=int(metrics.get("certificate/episodes", 0)), early=changes[0], late=changes[-1])
     if key == "map/fraction_passing":  # the mean over the task's maps
         maps = [v for k, v in metrics.items() if k.startswith("map_") and k.endswith("/fraction_passing")]
         return sum(maps) / len(maps) if maps else math.nan
@@ -235,11 +253,11 @@ def _cell(values: list[float], decimals: int) -> str:
     return f"{mean:,.{decimals}f} ± {statistics.stdev(values):,.{decimals}f}"
 
 
-def summarize_rows(rows: list[Row]) -> list[dict]:
+def summarize_rows(rows: list[Row], columns=COLUMNS) -> list[dict]:
     out = []
     for row in rows:
         entry = {"row": row.name, "task": row.task, "group": row.group, "seeds": len(row.runs)}
-        for _, key, _ in COLUMNS:
+        for _, key, _ in columns:
             values = [_value(r["metrics"], key) for r in row.runs]
             finite = [v for v in values if not math.isnan(v)]
             entry[key] = {
@@ -256,30 +274,30 @@ NOTE = ("Mean ± standard deviation over seeds; success and returns over 1,000 r
         "the same ~640,000 for every method).")
 
 
-def _table(rows: list[Row]) -> dict[str, list[list[str]]]:
+def _table(rows: list[Row], columns=COLUMNS) -> dict[str, list[list[str]]]:
     """Per task, the table's lines of cells, header first."""
     tables: dict[str, list[list[str]]] = {}
     for row in rows:
-        lines = tables.setdefault(row.task, [["method", "seeds"] + [c[0] for c in COLUMNS]])
+        lines = tables.setdefault(row.task, [["method", "seeds"] + [c[0] for c in columns]])
         label = f"{row.group}: {row.name}" if row.group else row.name
-        cells = [_cell([_value(r["metrics"], key) for r in row.runs], d) for _, key, d in COLUMNS]
+        cells = [_cell([_value(r["metrics"], key) for r in row.runs], d) for _, key, d in columns]
         lines.append([label, str(len(row.runs))] + cells)
     return tables
 
 
-def markdown(rows: list[Row], title: str) -> str:
+def markdown(rows: list[Row], title: str, columns=COLUMNS) -> str:
     out = [f"## {title}", ""]
-    for task, lines in _table(rows).items():
+    for task, lines in _table(rows, columns).items():
         out += [f"### {task}", "", "| " + " | ".join(lines[0]) + " |", "|" + "---|" * len(lines[0])]
         out += ["| " + " | ".join(cells) + " |" for cells in lines[1:]]
         out.append("")
     return "\n".join(out + [NOTE]) + "\n"
 
 
-def restructuredtext(rows: list[Row], title: str) -> str:
+def restructuredtext(rows: list[Row], title: str, columns=COLUMNS) -> str:
     """The same tables as ``list-table`` directives, for the Sphinx docs."""
     out = [title, "=" * len(title), ""]
-    for task, lines in _table(rows).items():
+    for task, lines in _table(rows, columns).items():
         out += [f".. list-table:: {task}", "   :header-rows: 1", ""]
         for cells in lines:
             cells = [c.replace("-", "\N{MINUS SIGN}") if c.startswith("-") else c for c in cells]  # not a bullet
@@ -409,6 +427,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--collect", action="store_true", help="launch nothing: tabulate the runs under --root")
     parser.add_argument("--threads", type=int, default=2, help="torch threads of each run")
     parser.add_argument("--override", action="append", default=[], help="a Hydra override for every run")
+    parser.add_argument("--columns", choices=sorted(COLUMN_SETS), default="main",
+                        help="the table's columns: main, or drift (success and return p5 against the "
+                             "drift rate, written to <study>_drift.md/.rst/.json)")
     args = parser.parse_args(argv)
     if args.threads < 1:
         parser.error("--threads must be >= 1")
@@ -453,17 +474,18 @@ def main(argv: list[str] | None = None) -> int:
     rows_list = [r for r in rows.values() if r.runs]
     root.mkdir(parents=True, exist_ok=True)
     title = "PRO-RL against the baselines" if args.study == "methods" else "Ablations of PRO-RL"
-    table = markdown(rows_list, title)
-    (root / f"{args.study}.md").write_text(table)
-    (root / f"{args.study}.rst").write_text(restructuredtext(rows_list, title))
-    (root / f"{args.study}.json").write_text(json.dumps(
-        {"rows": summarize_rows(rows_list),
+    columns, stem = COLUMN_SETS[args.columns], args.study if args.columns == "main" else f"{args.study}_{args.columns}"
+    table = markdown(rows_list, title, columns)
+    (root / f"{stem}.md").write_text(table)
+    (root / f"{stem}.rst").write_text(restructuredtext(rows_list, title, columns))
+    (root / f"{stem}.json").write_text(json.dumps(
+        {"rows": summarize_rows(rows_list, columns),
          "runs": [{"row": k[0], "task": k[1], "seed": k[2], "metrics": v["metrics"], "eval_history": v["history"]}
                   for k, v in results.items()]},
         indent=1))
     plots = plot_methods(rows_list, root, args.seeds) if args.study == "methods" else plot_ablations(rows_list, root)
     print(table)
-    print("wrote", *(root / f"{args.study}.{ext}" for ext in ("md", "rst", "json")), *plots)
+    print("wrote", *(root / f"{stem}.{ext}" for ext in ("md", "rst", "json")), *plots)
     for failure in failures:
         print("FAILED", failure, file=sys.stderr)
     return 1 if failures else 0

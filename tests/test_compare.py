@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import runpy
 import statistics
@@ -98,3 +99,31 @@ def test_unknown_method_and_group_are_refused():
     proc = subprocess.run([sys.executable, str(RECIPES / "compare.py"), "--study", "ablations", "--groups", "lr"],
                           capture_output=True, text=True)
     assert proc.returncode != 0 and "unknown ablation groups ['lr']" in proc.stderr
+
+
+def test_the_drift_columns_show_the_drift_curve_of_each_run():
+    compare_module = runpy.run_path(str(RECIPES / "compare.py"))
+    Row, markdown, value = compare_module["Row"], compare_module["markdown"], compare_module["_value"]
+    columns = compare_module["COLUMN_SETS"]["drift"]
+
+    def metrics(success_at_0_2: float, early: float) -> dict:
+        out = {"certificate/episodes": 1000, "static_1000/success_rate": 0.97}
+        for std in (0.05, 0.1, 0.2, 0.4):
+            out[f"drift_std_{std:g}/success_rate"] = success_at_0_2 if std == 0.2 else 0.5
+            out[f"drift_std_{std:g}/return_p5"] = -300.0
+        for step, success in ((50, early), (150, 0.25)):
+            out[f"abrupt_at_{step}/episodes"] = 200
+            out[f"abrupt_at_{step}/success_rate"] = success
+        return out
+
+    runs = [{"metrics": metrics(0.9, 0.8)}, {"metrics": metrics(0.7, 0.6)}]
+    assert value(runs[0]["metrics"], "abrupt_at_{early}/success_rate") == 0.8
+    assert value(runs[0]["metrics"], "abrupt_at_{late}/success_rate") == 0.25
+    assert math.isnan(value({}, "abrupt_at_{early}/success_rate"))  # a run without the curve
+    table = markdown([Row("PRO-RL", "pendulum", "", runs)], "drift", columns)
+    header = next(line for line in table.splitlines() if line.startswith("| method"))
+    cells = next(line for line in table.splitlines() if line.startswith("| PRO-RL")).split(" | ")
+    names = header.split(" | ")
+    assert cells[names.index("success, drift 0.2σ")] == f"0.800 ± {statistics.stdev([0.9, 0.7]):.3f}"
+    assert cells[names.index("success, abrupt early")] == f"0.700 ± {statistics.stdev([0.8, 0.6]):.3f}"
+    assert cells[names.index("return p5, drift 0.4σ")] == "-300.0 ± 0.0"

@@ -513,3 +513,44 @@ def test_a_third_task_validates_with_its_own_success_rule():
     assert not success(still, task).any() and (still.lengths == 300).all()
     assert default_maps(task) == (("mass_1", "mass_2"), ("length_1", "length_2"))
     assert "stabilise_step_mean" not in summarize(still, task)  # no target set to stay in
+
+
+# -- the drift curve ------------------------------------------------------------------------
+
+
+def test_the_drift_curve_points_share_their_draws_and_differ_in_the_rate_of_change():
+    from torchrl_prorl.evaluation import DRIFT_STDS, drift_curve, run_drift_curve
+
+    task = Pendulum()
+    policy = lqr_policy(task)
+    results = run_drift_curve(policy, task, episodes=32, seed=3)
+    assert list(results) == [f"drift_std_{s:g}" for s in DRIFT_STDS] + ["abrupt_at_50", "abrupt_at_150"]
+    first = results["drift_std_0.05"]
+    for result in results.values():  # common random numbers: the same φ and initial states
+        assert torch.equal(result.initial_state, first.initial_state)
+        assert torch.equal(result.params["m"], first.params["m"])
+    metrics = drift_curve(policy, task, episodes=32, seed=3)
+    for prefix, result in results.items():
+        assert metrics[f"{prefix}/success_rate"] == summarize(result, task)["success_rate"]
+    assert metrics["drift_curve/transitions"] == 6 * 32 * task.horizon
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"drift_stds": [0.1, -0.1]}, r"drift_stds must be a finite number > 0.0, got -0.1"),
+        ({"drift_stds": [float("nan")]}, r"drift_stds must be a finite number > 0.0, got nan"),
+        ({"drift_stds": [0.0]}, r"drift_stds must be a finite number > 0.0, got 0.0"),
+        ({"change_steps": [50, 200]}, r"change_steps must be < horizon \(200\).* got \[200\]"),
+        ({"change_steps": [0]}, r"change_steps must be an int >= 1, got 0"),
+        ({"drift_stds": [0.1, 0.1]}, r"drift_stds and change_steps must be distinct"),
+    ],
+)
+def test_a_drift_curve_that_cannot_be_drawn_is_refused_before_any_episode(kwargs, match):
+    from torchrl_prorl.evaluation import run_drift_curve
+
+    def never_called(td):
+        raise AssertionError("an episode ran")
+
+    with pytest.raises(ValueError, match=match):
+        run_drift_curve(never_called, Pendulum(), episodes=4, **kwargs)

@@ -18,6 +18,7 @@ from prorl_recipes import config
 from prorl_recipes.reference import CONTROLLERS
 from torchrl_prorl.data import SOURCES
 from torchrl_prorl.models import dynamics
+from torchrl_prorl.evaluation import DRIFT_STDS
 from torchrl_prorl.sampling import VARIATIONS
 from torchrl_prorl.policy import ACTIVATIONS, POLICIES, SEPARATE_NETWORK_POLICIES
 from torchrl_prorl.tasks import TASKS
@@ -68,6 +69,7 @@ def test_the_schema_choices_are_the_library_tables():
     assert set(config.BANDWIDTH_RULES) == set(BANDWIDTH_RULES)
     assert set(config.CONTROLLERS) == set(CONTROLLERS)
     assert config.VARIATIONS == VARIATIONS
+    assert config.DRIFT_STDS == DRIFT_STDS
 
 
 @pytest.mark.parametrize("name, task", [e[1:] for e in ENTRY_POINTS], ids=IDS)

@@ -48,6 +48,7 @@ NEXT_STATE_RULES = ("mode", "mean", "median", "sample", "env")
 BANDWIDTH_RULES = ("scott", "silverman")
 CONTROLLERS = ("lqr", "swing_up")
 VARIATIONS = ("static", "drift", "abrupt", "mixed")  # torchrl_prorl.sampling.VARIATIONS
+DRIFT_STDS = (0.05, 0.1, 0.2, 0.4)  # torchrl_prorl.evaluation.DRIFT_STDS (compare.py's drift columns)
 # the recipes' own choices
 SIMULATORS = ("surrogate", "exact")
 METHODS = ("nominal", "dr", "epopt")
@@ -212,6 +213,9 @@ class EvaluationConfig:
     gym_episodes: int = setting(100, _at_least(0))
     map_size: int = setting(21, _at_least(2))
     map_episodes_per_cell: int = setting(4, _at_least(1))
+    # episodes of each point of the drift curve (drift_std 0.05, 0.1, 0.2, 0.4 σ a step, abrupt
+    # changes at 1/4 and 3/4 of the horizon: evaluation.drift_curve); 0 skips it
+    curve_episodes: int = setting(200, _at_least(0))
 
 
 @dataclass

@@ -23,6 +23,7 @@ from torchrl_prorl import make_task
 from torchrl_prorl._io import atomic_write_bytes, write_json
 from torchrl_prorl.evaluation import (
     default_maps,
+    drift_curve,
     plot_returns,
     plot_reward_map,
     plot_stabilisation,
@@ -146,13 +147,16 @@ class Stopwatch:
 
 
 def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool = True) -> dict[str, float]:
-    """Static, drift and abrupt checks, gymnasium (unless ``gym=False``), maps, plots."""
+    """Static, drift and abrupt checks, the drift curve (``evaluation.curve_episodes`` a point),
+    gymnasium (unless ``gym=False``), maps, plots."""
     n = cfg.evaluation.final_episodes
     checks = [("static", cfg.evaluation.episodes)] + [(v, n) for v in ("static", "drift", "abrupt")]
     seed = cfg.seed + 2
     gym_episodes = cfg.evaluation.gym_episodes if gym else 0
     results = run_checks(actor, task, checks=checks, gym_episodes=gym_episodes, seed=seed)
     metrics = summarize_checks(results, task)
+    if cfg.evaluation.curve_episodes:  # success against the rate of change of φ
+        metrics.update(drift_curve(actor, task, episodes=cfg.evaluation.curve_episodes, seed=seed + len(checks)))
     episodes = results[f"static_{n}"]
     plot_returns(episodes, task, run_dir / "returns.png")
     if task.target is not None:  # a task with a target set to settle in (Pendulum's upright)

@@ -13,14 +13,26 @@ from torchrl_prorl.evaluation.summary import (
     summarize,
     time_to_stabilise,
 )
-from torchrl_prorl.evaluation.validate import CHECKS, run_checks, summarize_checks, validate
+from torchrl_prorl.evaluation.validate import (
+    CHANGE_FRACTIONS,
+    CHECKS,
+    DRIFT_STDS,
+    drift_curve,
+    run_checks,
+    run_drift_curve,
+    summarize_checks,
+    validate,
+)
 
 __all__ = [
+    "CHANGE_FRACTIONS",
     "CHECKS",
+    "DRIFT_STDS",
     "Episodes",
     "RewardMap",
     "clopper_pearson_lower",
     "default_maps",
+    "drift_curve",
     "first_max_step",
     "GridScores",
     "grid_axes",
@@ -30,6 +42,7 @@ __all__ = [
     "plot_stabilisation",
     "reward_map",
     "run_checks",
+    "run_drift_curve",
     "run_episodes",
     "run_gym_episodes",
     "score_policy",

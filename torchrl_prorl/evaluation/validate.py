@@ -5,13 +5,23 @@ from __future__ import annotations
 import logging
 from typing import Mapping, Sequence
 
+from torchrl_prorl._checks import check_count, check_real
 from torchrl_prorl.evaluation.episodes import Episodes, Policy, run_episodes
 from torchrl_prorl.evaluation.gym_episodes import run_gym_episodes
 from torchrl_prorl.evaluation.summary import summarize
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Uncertainty
 
-__all__ = ["CHECKS", "run_checks", "summarize_checks", "validate"]
+__all__ = [
+    "CHANGE_FRACTIONS",
+    "CHECKS",
+    "DRIFT_STDS",
+    "drift_curve",
+    "run_checks",
+    "run_drift_curve",
+    "summarize_checks",
+    "validate",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -213,3 +223,124 @@ def validate(
         seed=seed,
     )
     return summarize_checks(results, task, confidence=confidence)
+
+
+#: The drift rates of :func:`drift_curve`, in σ of each parameter per step (the ``drift``
+#: check of :data:`CHECKS` drifts at 0.05).
+DRIFT_STDS: tuple[float, ...] = (0.05, 0.1, 0.2, 0.4)
+#: The abrupt changes of :func:`drift_curve`, at these fractions of the horizon.
+CHANGE_FRACTIONS: tuple[float, ...] = (0.25, 0.75)
+
+
+def run_drift_curve(
+    policy: Policy,
+    task: Task,
+    uncertainty: Uncertainty | None = None,
+    *,
+    episodes: int = 200,
+    drift_stds: Sequence[float] = DRIFT_STDS,
+    change_steps: Sequence[int] | None = None,
+    horizon: int | None = None,
+    seed: int = 0,
+) -> dict[str, Episodes]:
+    """The episodes of :func:`drift_curve`: one :func:`run_episodes` batch a point.
+
+    Every point runs ``episodes`` episodes with the same ``seed``, so that they start from the
+    same φ and initial states and a drift follows the same random walk, scaled (common random
+    numbers: the points differ in the rate of change, not in their draws). The keys are
+    ``f"drift_std_{std:g}"`` for each drift rate, then ``f"abrupt_at_{step}"`` for each change
+    step.
+
+    Args:
+        policy: as in :func:`run_episodes`.
+        task: the task.
+        uncertainty: Φ; defaults to the task's paper preset.
+
+    Keyword Args:
+        episodes: the episodes of each point.
+        drift_stds: the random walk's steps, σ of each parameter per step (finite, > 0).
+        change_steps: the steps of the abrupt changes, each in ``[1, horizon)``; defaults to
+            :data:`CHANGE_FRACTIONS` of the horizon.
+        horizon: the steps per episode; defaults to ``task.horizon``.
+        seed: the seed of every point.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.evaluation import run_drift_curve
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_right = TensorDictModule(
+        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> list(run_drift_curve(push_right, CartPole(), episodes=4, drift_stds=[0.1, 0.4]))
+        ['drift_std_0.1', 'drift_std_0.4', 'abrupt_at_50', 'abrupt_at_150']
+    """
+    horizon = check_count(task.horizon if horizon is None else horizon, "horizon")
+    if change_steps is None:
+        change_steps = [max(1, int(f * horizon)) for f in CHANGE_FRACTIONS]
+    stds = [check_real(std, "drift_stds", low=0.0, open_low=True) for std in drift_stds]
+    steps = [check_count(step, "change_steps") for step in change_steps]
+    if late := [step for step in steps if step >= horizon]:
+        raise ValueError(
+            f"change_steps must be < horizon ({horizon}): a change at or after the last step "
+            f"never happens, got {late}"
+        )
+    points = [(f"drift_std_{std:g}", {"variation": "drift", "drift_std": std}) for std in stds]
+    points += [(f"abrupt_at_{step}", {"variation": "abrupt", "change_step": step}) for step in steps]
+    if len({name for name, _ in points}) != len(points):
+        raise ValueError(f"drift_stds and change_steps must be distinct, got {stds} and {steps}")
+    return {
+        name: run_episodes(
+            policy, task, uncertainty, episodes=episodes, horizon=horizon, seed=seed, **kwargs
+        )
+        for name, kwargs in points
+    }
+
+
+def drift_curve(
+    policy: Policy,
+    task: Task,
+    uncertainty: Uncertainty | None = None,
+    *,
+    episodes: int = 200,
+    drift_stds: Sequence[float] = DRIFT_STDS,
+    change_steps: Sequence[int] | None = None,
+    horizon: int | None = None,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> dict[str, float]:
+    """Success and returns against the rate at which φ changes: the metrics of
+    :func:`run_drift_curve`'s points.
+
+    :func:`summarize` of each point, its keys prefixed with the point's (e.g.
+    ``drift_std_0.1/success_rate``, ``drift_std_0.4/return_p5``, ``abrupt_at_50/success_rate``),
+    and ``drift_curve/transitions``, the simulator steps of all the points. The arguments are
+    :func:`run_drift_curve`'s, and ``confidence`` that of the success bounds.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_prorl.evaluation import drift_curve
+        >>> from torchrl_prorl.tasks import CartPole
+        >>> push_left = TensorDictModule(
+        ...     lambda obs: torch.tensor([1, 0]).expand(*obs.shape[:-1], 2),
+        ...     in_keys=["observation"],
+        ...     out_keys=["action"],
+        ... )
+        >>> metrics = drift_curve(push_left, CartPole(), episodes=4, drift_stds=[0.2])
+        >>> metrics["drift_std_0.2/success_rate"], metrics["abrupt_at_150/episodes"]
+        (0.0, 4)
+    """
+    results = run_drift_curve(
+        policy, task, uncertainty, episodes=episodes, drift_stds=drift_stds,
+        change_steps=change_steps, horizon=horizon, seed=seed,
+    )
+    metrics: dict[str, float] = {}
+    for prefix, result in results.items():
+        summary = summarize(result, task, confidence=confidence)
+        logger.info("%s: success rate %.4f", prefix, summary["success_rate"])
+        metrics.update({f"{prefix}/{k}": v for k, v in summary.items()})
+    metrics["drift_curve/transitions"] = sum(r.transitions for r in results.values())
+    return metrics
