@@ -14,6 +14,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 from torchrl.envs import GymEnv
+from torchrl.envs.utils import step_mdp
 
 from prorl_recipes.config import check_settings  # (registers the recipes' config schemas with Hydra)
 from torchrl_prorl import load_policy
@@ -485,3 +486,50 @@ def test_a_read_only_run_directory_fails_at_start(tmp_path, monkeypatch):
     monkeypatch.setattr(os, "access", lambda path, mode: False)
     with pytest.raises(PermissionError, match=rf"the run directory '{tmp_path}/run' is not writable"):
         take_run_dir(tmp_path / "run", cfg)
+
+
+# -- φ varied in time in training -----------------------------------------------------------
+
+
+@pytest.mark.parametrize("task", ["cartpole", "acrobot", "pendulum"])
+@pytest.mark.parametrize("variation", ["drift", "abrupt", "mixed"])
+def test_the_training_envs_vary_phi_as_env_variation_says(task, variation):
+    """PRO-RL's surrogate env and the baselines' exact env both move φ within an episode."""
+    from prorl_recipes.baselines import make_exact_env
+    from prorl_recipes.prorl import make_train_env
+    from torchrl_prorl import DynamicsModel, make_task
+
+    settings = [f"task={task}", f"env.variation={variation}", "env.drift_std=0.2", "env.change_step=2", "env.num_envs=4"]
+    prorl, _ = _config("prorl", *settings)
+    dr, _ = _config("baseline", *settings, "method=dr")
+    check_settings(prorl), check_settings(dr)
+    problem = make_task(task)
+    for env in (make_train_env(prorl, problem, DynamicsModel(problem), "cpu"), make_exact_env(dr, problem, "cpu")):
+        sampler = env.base_env.phi_sampler
+        assert (sampler.variation, sampler.drift_std, sampler.change_step) == (variation, 0.2, 2)
+        base, name = env.base_env, problem.physics_parameters[0]
+        td, phi = base.reset(), []
+        for _ in range(4):  # step, never reset: an episode that ends keeps its φ's course
+            phi.append(td["params", name])
+            td = step_mdp(base.step(base.rand_action(td)))
+        phi = torch.stack([*phi, td["params", name]], 1)  # φ at reset, then after each step
+        moved = phi[:, 1:] != phi[:, :-1]
+        rows = {"drift": slice(None), "abrupt": slice(None), "mixed": slice(1, None, 3)}[variation]
+        if variation == "abrupt":
+            assert moved[:, 2].all() and not moved[:, [0, 1, 3]].any()  # once, at step 2
+        else:
+            assert moved[rows].all()
+        if variation == "mixed":
+            assert not moved[0::3].any() and moved[2::3, 2].all()
+
+
+@pytest.mark.parametrize("task", ["cartpole", "acrobot"])
+def test_a_tiny_run_trained_under_changing_phi_reports_its_drift_curve(tmp_path, task):
+    proc = run_recipe(task, tmp_path, "env.variation=mixed", "env.num_envs=4", "env.change_step=20",
+                      "evaluation.curve_episodes=4")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    horizon = {"cartpole": 200, "acrobot": 500}[task]
+    for prefix in ("drift_std_0.05", "drift_std_0.4", f"abrupt_at_{horizon // 4}", f"abrupt_at_{3 * horizon // 4}"):
+        assert metrics[f"{prefix}/episodes"] == 4 and 0 <= metrics[f"{prefix}/success_rate"] <= 1
+    assert OmegaConf.load(tmp_path / "config.yaml").env.variation == "mixed"
