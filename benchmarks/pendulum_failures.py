@@ -96,7 +96,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     lines = []
     for name, policy in runs:
         line = {"policy": name, "episodes": args.episodes, "seed": args.seed,
-                **{k: round(v, 4) if isinstance(v, float) else v for k, v in breakdown(policy, task, args.episodes, args.seed).items()},
+                **{k: round(v, 4) if isinstance(v, float) else v
+                   for k, v in breakdown(policy, task, args.episodes, args.seed).items()},
                 "machine": {"cpu": platform.machine(), "threads": args.threads}}
         print(json_text(line), flush=True)
         lines.append(line)

@@ -30,8 +30,18 @@ TINY_CARTPOLE = ["env.num_envs=8", "collector.frames_per_batch=80", "collector.t
 
 def test_true_phi_replaces_the_estimate_by_the_episodes_log_phi():
     actor, _ = make_actor_critic(Pendulum(), policy="osi", window=4)
-    params = TensorDict(m=torch.tensor([0.5, 2.0]), l=torch.tensor([1.0, 0.3]), g=torch.tensor([9.0, 11.0]), batch_size=[2])
-    td = TensorDict(observation=torch.zeros(2, 3), is_init=torch.ones(2, 1, dtype=torch.bool), params=params, batch_size=[2])
+    params = TensorDict(
+        m=torch.tensor([0.5, 2.0]),
+        l=torch.tensor([1.0, 0.3]),
+        g=torch.tensor([9.0, 11.0]),
+        batch_size=[2],
+    )
+    td = TensorDict(
+        observation=torch.zeros(2, 3),
+        is_init=torch.ones(2, 1, dtype=torch.bool),
+        params=params,
+        batch_size=[2],
+    )
     out = FAILURES["with_true_phi"](actor)(td.clone())
     expected = torch.stack([params["m"], params["l"], params["g"]], -1).log()
     assert torch.equal(out["phi_estimate"], expected)
@@ -145,11 +155,23 @@ def test_recipe_stages_stopped_stops_the_recipe_run_it_started(tmp_path):
     [
         # B13: today --rounds 0 exits 0 having timed nothing, with Infinity and NaN in its JSON
         ("surrogate_throughput.py", ["--rounds", "0"], "argument --rounds: must be an int >= 1, got '0'"),
-        ("surrogate_throughput.py", ["--duration", "-1"], "argument --duration: must be a finite number > 0.0, got '-1'"),
+        (
+            "surrogate_throughput.py",
+            ["--duration", "-1"],
+            "argument --duration: must be a finite number > 0.0, got '-1'",
+        ),
         ("env_throughput.py", ["--duration", "nan"], "argument --duration: must be a finite number > 0.0, got 'nan'"),
         ("gym_validation.py", ["--repeats", "0"], "argument --repeats: must be an int >= 1, got '0'"),
-        ("gym_validation.py", ["--out", "/no/such/dir/r.json"], "the directory '/no/such/dir' of '/no/such/dir/r.json' does not exist"),
-        ("pendulum_failures.py", ["--episodes", "0", "--references"], "argument --episodes: must be an int >= 1, got '0'"),
+        (
+            "gym_validation.py",
+            ["--out", "/no/such/dir/r.json"],
+            "the directory '/no/such/dir' of '/no/such/dir/r.json' does not exist",
+        ),
+        (
+            "pendulum_failures.py",
+            ["--episodes", "0", "--references"],
+            "argument --episodes: must be an int >= 1, got '0'",
+        ),
     ],
 )
 def test_a_bad_benchmark_argument_is_refused_before_anything_is_timed(capsys, monkeypatch, script, argv, needle):

@@ -56,7 +56,14 @@ def test_oracle_gains_follow_the_episode_physics():
     policy = lqr_policy(task, oracle=True)
     nominal = lqr_policy(task)
     obs = torch.tensor([[np.cos(0.1), np.sin(0.1), 0.0]] * 2, dtype=torch.float32)
-    params = TensorDict({"m": torch.tensor([1.0, 1.9]), "l": torch.tensor([1.0, 1.0]), "g": torch.tensor([10.0, 10.0])}, [2])
+    params = TensorDict(
+        {
+            "m": torch.tensor([1.0, 1.9]),
+            "l": torch.tensor([1.0, 1.0]),
+            "g": torch.tensor([10.0, 10.0]),
+        },
+        [2],
+    )
     action = policy(TensorDict(observation=obs, params=params, batch_size=[2]))["action"]
     reference = nominal(TensorDict(observation=obs[:1], batch_size=[1]))["action"]
     torch.testing.assert_close(action[:1], reference)  # at the nominal φ, the nominal gain

@@ -324,7 +324,13 @@ def test_a_disk_without_room_refuses_the_dataset_before_writing(tmp_path, monkey
     td = LatinHypercubeSource(CartPole(), seed=0).sample(1000)
     usage = storage.shutil.disk_usage(tmp_path)
     monkeypatch.setattr(storage.shutil, "disk_usage", lambda p: usage._replace(free=4096))
-    with pytest.raises(OSError, match=r"no space left on device for the dataset '.*data': it needs [\d,]+ bytes, 4,096 are free"):
+    with pytest.raises(
+        OSError,
+        match=(
+            r"no space left on device for the dataset '.*data': "
+            r"it needs [\d,]+ bytes, 4,096 are free"
+        ),
+    ):
         save_dataset(td, tmp_path / "data")
     assert list(tmp_path.iterdir()) == []  # nothing written, no temporary directory left
 
@@ -333,7 +339,10 @@ def test_a_failed_write_names_the_dataset_not_its_temporary_file(tmp_path, monke
     td = LatinHypercubeSource(CartPole(), seed=0).sample(100)
 
     def full(self, *args, **kwargs):
-        raise RuntimeError("unable to write to file <.../.data.tmp-x/new/data/state.memmap>: No space left on device (28)")
+        raise RuntimeError(
+            "unable to write to file <.../.data.tmp-x/new/data/state.memmap>: "
+            "No space left on device (28)"
+        )
 
     monkeypatch.setattr(TensorDict, "memmap", full)
     with pytest.raises(OSError, match=rf"could not write the dataset '{tmp_path / 'data'}': .*No space left"):

@@ -198,7 +198,10 @@ def test_fit_refuses_a_nonfinite_transition_naming_it(key):
 
 def test_fit_stops_when_training_diverges():
     buffer = LatinHypercubeSource(Pendulum(), seed=0).make_buffer(64)
-    with pytest.raises(FloatingPointError, match=r"diverged: the loss of epoch 1 is (nan|inf); lower lr \(got 1e\+30\)"):
+    with pytest.raises(
+        FloatingPointError,
+        match=r"diverged: the loss of epoch 1 is (nan|inf); lower lr \(got 1e\+30\)",
+    ):
         DynamicsModel(Pendulum()).fit(buffer, epochs=3, lr=1e30, progress=False)
 
 
@@ -207,7 +210,10 @@ def test_a_model_with_nonfinite_weights_does_not_load(tmp_path):
     with torch.no_grad():
         model.net[0].weight[0, 0] = float("nan")
     model.save(tmp_path / "surrogate.pt")
-    with pytest.raises(ValueError, match=r"surrogate.pt holds a DynamicsModel with non-finite weights \['net.0.weight'\]"):
+    with pytest.raises(
+        ValueError,
+        match=r"surrogate.pt holds a DynamicsModel with non-finite weights \['net.0.weight'\]",
+    ):
         DynamicsModel.load(tmp_path / "surrogate.pt")
 
 

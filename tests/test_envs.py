@@ -596,7 +596,14 @@ def test_realization_spread_draws_the_realizations_around_the_episode_phi():
     td = None
     spreads = {}
     for spread in (None, 0.0, 0.1):
-        env = ProbabilisticEnv(task, noiseless, batch_size=(16,), num_realizations=32, realization_spread=spread, seed=0)
+        env = ProbabilisticEnv(
+            task,
+            noiseless,
+            batch_size=(16,),
+            num_realizations=32,
+            realization_spread=spread,
+            seed=0,
+        )
         td = env.rand_step(env.reset())
         own = td["next", "state"].unsqueeze(-2)
         spreads[spread] = (td["next", "realizations", "state"] - own).abs().amax().item()
@@ -609,7 +616,13 @@ def test_realization_spread_is_checked():
         with pytest.raises(ValueError, match="realization_spread"):
             ProbabilisticEnv(Pendulum(), batch_size=(2,), num_realizations=4, realization_spread=bad)
     with pytest.raises(ValueError, match="hold_realizations"):
-        ProbabilisticEnv(Pendulum(), batch_size=(2,), num_realizations=4, realization_spread=0.1, hold_realizations=True)
+        ProbabilisticEnv(
+            Pendulum(),
+            batch_size=(2,),
+            num_realizations=4,
+            realization_spread=0.1,
+            hold_realizations=True,
+        )
 
 
 # -- bad input at the env's boundaries (issue 13) ---------------------------------------------

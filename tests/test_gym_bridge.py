@@ -390,5 +390,8 @@ def test_a_bridged_step_is_the_task_step_under_its_noisy_control_and_params(task
 
 
 def test_a_gymnasium_env_refuses_the_mixed_variation_of_a_batch():
-    with pytest.raises(ValueError, match="variation='mixed' splits a batch of episodes .* a gymnasium env runs one episode"):
+    with pytest.raises(
+        ValueError,
+        match="variation='mixed' splits a batch of episodes .* a gymnasium env runs one episode",
+    ):
         UncertainPhysics(gym.make("Pendulum-v1"), "pendulum", variation="mixed")

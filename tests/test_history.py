@@ -210,11 +210,27 @@ def test_the_by_hand_loop_carrying_what_the_policy_declares_gives_the_rollout():
 @pytest.mark.parametrize(
     "change, error, match",
     [
-        ({"is_init": torch.zeros(2, dtype=torch.bool)}, ValueError, r"'is_init' must be a bool tensor of shape \[2, 1\].*shape \[2\]"),
+        (
+            {"is_init": torch.zeros(2, dtype=torch.bool)},
+            ValueError,
+            r"'is_init' must be a bool tensor of shape \[2, 1\].*shape \[2\]",
+        ),
         ({"is_init": torch.zeros(2, 1)}, ValueError, r"'is_init' must be a bool tensor .*got a torch.float32 tensor"),
-        ({"observation": torch.zeros(2, 3, dtype=torch.float64)}, TypeError, r"'observation' must be torch.float32, .*got torch.float64"),
-        ({RECURRENT_KEY: torch.zeros(2, 1, 8)}, ValueError, r"'recurrent_state' must have shape \[2, 1, 16\], got \[2, 1, 8\]"),
-        ({RECURRENT_KEY: torch.full((2, 1, 16), float("nan"))}, ValueError, r"carried \['recurrent_state'\] must be finite"),
+        (
+            {"observation": torch.zeros(2, 3, dtype=torch.float64)},
+            TypeError,
+            r"'observation' must be torch.float32, .*got torch.float64",
+        ),
+        (
+            {RECURRENT_KEY: torch.zeros(2, 1, 8)},
+            ValueError,
+            r"'recurrent_state' must have shape \[2, 1, 16\], got \[2, 1, 8\]",
+        ),
+        (
+            {RECURRENT_KEY: torch.full((2, 1, 16), float("nan"))},
+            ValueError,
+            r"carried \['recurrent_state'\] must be finite",
+        ),
         ({"history": torch.full((2, 1, 4), float("inf"))}, ValueError, r"carried \['history'\] must be finite"),
     ],
     ids=["is-init-shape", "is-init-float", "observation-float64", "state-shape", "state-nan", "window-inf"],

@@ -182,21 +182,53 @@ def test_a_logger_whose_package_is_missing_is_refused_at_start(monkeypatch, back
     cfg = _compose("prorl", f"logger.backend={backend}")
     find_spec = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == backend else find_spec(name, *a))
-    with pytest.raises(ValueError, match=rf"'logger.backend' is '{backend}' but the {backend} package is not installed"):
+    with pytest.raises(
+        ValueError,
+        match=rf"'logger.backend' is '{backend}' but the {backend} package is not installed",
+    ):
         config.check_settings(cfg)
 
 
 # (config, overrides, the message) of a training time variation that makes no valid run
 BAD_VARIATIONS = [
-    ("prorl", ["env.variation=sudden"], "config 'env.variation' must be one of ['static', 'drift', 'abrupt', 'mixed'], got 'sudden'"),
-    ("prorl", ["env.variation=drift", "env.drift_std=-0.1"], "config 'env.drift_std' must be finite and >= 0, got -0.1"),
+    (
+        "prorl",
+        ["env.variation=sudden"],
+        "config 'env.variation' must be one of ['static', 'drift', 'abrupt', 'mixed'], "
+        "got 'sudden'",
+    ),
+    (
+        "prorl",
+        ["env.variation=drift", "env.drift_std=-0.1"],
+        "config 'env.drift_std' must be finite and >= 0, got -0.1",
+    ),
     ("prorl", ["env.variation=drift", "env.drift_std=nan"], "config 'env.drift_std' must be finite and >= 0, got nan"),
-    ("baseline", ["env.variation=drift", "env.drift_std=inf"], "config 'env.drift_std' must be finite and >= 0, got inf"),
-    ("prorl", ["env.variation=drift", "env.drift_std=0.0"], "config 'env.drift_std' must be > 0 with env.variation drift"),
-    ("prorl", ["env.variation=abrupt", "env.change_step=200"], "config 'env.change_step' must be < 'env.max_steps' (200) with env.variation abrupt"),
-    ("baseline", ["env.variation=mixed", "env.change_step=250"], "config 'env.change_step' must be < 'env.max_steps' (200) with env.variation mixed"),
+    (
+        "baseline",
+        ["env.variation=drift", "env.drift_std=inf"],
+        "config 'env.drift_std' must be finite and >= 0, got inf",
+    ),
+    (
+        "prorl",
+        ["env.variation=drift", "env.drift_std=0.0"],
+        "config 'env.drift_std' must be > 0 with env.variation drift",
+    ),
+    (
+        "prorl",
+        ["env.variation=abrupt", "env.change_step=200"],
+        "config 'env.change_step' must be < 'env.max_steps' (200) with env.variation abrupt",
+    ),
+    (
+        "baseline",
+        ["env.variation=mixed", "env.change_step=250"],
+        "config 'env.change_step' must be < 'env.max_steps' (200) with env.variation mixed",
+    ),
     ("prorl", ["env.variation=abrupt", "env.change_step=0"], "config 'env.change_step' must be >= 1, got 0"),
-    ("prorl", ["env.variation=mixed", "env.num_envs=2", "collector.frames_per_batch=400"], "config 'env.num_envs' must be >= 3 with env.variation mixed"),
+    (
+        "prorl",
+        ["env.variation=mixed", "env.num_envs=2", "collector.frames_per_batch=400"],
+        "config 'env.num_envs' must be >= 3 with env.variation mixed",
+    ),
     ("baseline", ["method=nominal", "env.variation=drift"], "method nominal fixes every physics parameter"),
 ]
 

@@ -47,7 +47,10 @@ def _wandb_records(path: Path):
             yield record
 
 
-@pytest.mark.skipif(importlib.util.find_spec("tensorboard") is None, reason='needs the [tensorboard] extra: pip install -e ".[tensorboard]"')
+@pytest.mark.skipif(
+    importlib.util.find_spec("tensorboard") is None,
+    reason='needs the [tensorboard] extra: pip install -e ".[tensorboard]"',
+)
 def test_tensorboard_logger_writes_every_iteration(tmp_path, tiny_prorl):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -62,7 +65,10 @@ def test_tensorboard_logger_writes_every_iteration(tmp_path, tiny_prorl):
     assert evaluation.value == pytest.approx(final["return_mean"])
 
 
-@pytest.mark.skipif(importlib.util.find_spec("wandb") is None, reason='needs the [wandb] extra: pip install -e ".[wandb]"')
+@pytest.mark.skipif(
+    importlib.util.find_spec("wandb") is None,
+    reason='needs the [wandb] extra: pip install -e ".[wandb]"',
+)
 def test_wandb_logger_offline_writes_every_iteration(tmp_path, tiny_prorl):
     _run(tmp_path, "wandb", tiny_prorl, WANDB_MODE="offline", WANDB_SILENT="true")
     (run_file,) = (tmp_path / "logs" / "wandb").glob("offline-run-*/run-*.wandb")

@@ -25,7 +25,11 @@ def _plugin(name: str):
 
 
 @pytest.mark.parametrize(
-    "launcher", [pytest.param("joblib", marks=_plugin("joblib")), pytest.param("submitit_local", marks=_plugin("submitit"))]
+    "launcher",
+    [
+        pytest.param("joblib", marks=_plugin("joblib")),
+        pytest.param("submitit_local", marks=_plugin("submitit")),
+    ],
 )
 def test_multirun_writes_one_run_directory_per_seed(tmp_path, tiny_prorl, launcher):
     proc = subprocess.run(

@@ -90,6 +90,9 @@ def test_mixed_splits_the_rows_into_static_drift_and_abrupt():
 def test_a_varying_phi_needs_a_physics_parameter_to_vary(variation):
     task = Pendulum()
     nominal = task.default_uncertainty().fixed_at_nominal()
-    with pytest.raises(ValueError, match=rf"variation='{variation}' moves φ .* fixes every physics parameter of pendulum"):
+    with pytest.raises(
+        ValueError,
+        match=rf"variation='{variation}' moves φ .* fixes every physics parameter of pendulum",
+    ):
         PhiSampler(task, nominal, variation=variation)
     assert PhiSampler(task, nominal).variation == "static"  # a fixed Φ is fine held static

@@ -258,7 +258,9 @@ def test_staggered_reset_spreads_the_first_episodes_over_the_horizon():
     batch, _ = collect(env, actor, 20, carry)
     done = batch["next", "done"][..., 0]
     # each env's first episode is truncated after the steps its count had left, then runs 20
-    assert torch.equal(done.float().argmax(1), 19 - start) and torch.equal(done.sum(1), torch.ones(256, dtype=torch.long))
+    assert torch.equal(done.float().argmax(1), 19 - start) and torch.equal(
+        done.sum(1), torch.ones(256, dtype=torch.long)
+    )
     assert torch.equal(batch["next", "truncated"][..., 0], done) and not batch["next", "terminated"].any()
     # every frame of the batch holds each step count of an episode in about equal shares
     shares = torch.bincount(batch["step_count"][..., 0].flatten(), minlength=20).float() / done.numel()
@@ -369,4 +371,9 @@ def test_an_osi_actor_without_its_estimators_loss_is_refused():
     actor, critic, auxiliary_loss = make_policy(Pendulum(), policy="osi", window=4)
     with pytest.raises(ValueError, match="holds a φ estimator .* but no auxiliary_loss was given"):
         PPO(actor, critic, frames_per_batch=200, mini_batch_size=200)
-    assert PPO(actor, critic, auxiliary_loss=auxiliary_loss, frames_per_batch=200, mini_batch_size=200).auxiliary_loss is auxiliary_loss
+    assert (
+        PPO(
+            actor, critic, auxiliary_loss=auxiliary_loss, frames_per_batch=200, mini_batch_size=200
+        ).auxiliary_loss
+        is auxiliary_loss
+    )

@@ -647,8 +647,8 @@ def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDi
     ``torchrl.envs.GymEnv`` for the task's gymnasium id (CartPole-v1: one-hot actions;
     Pendulum-v1: a torque in [-2, 2]); it drives ``GymEnv`` with no adapter. A policy with
     memory (``"history"``, ``"recurrent"``, ``"osi"``) also reads ``"is_init"`` and carries its window
-    (and GRU state) under ``"next"``, as TorchRL's recurrent modules do: ``GymEnv(id, policy=policy)`` adds the transforms it
-    needs (:func:`policy_transforms`).
+    (and GRU state) under ``"next"``, as TorchRL's recurrent modules do:
+    ``GymEnv(id, policy=policy)`` adds the transforms it needs (:func:`policy_transforms`).
 
     Args:
         path: the policy file.

@@ -146,7 +146,11 @@ def train_ppo(
         # a generator of its own: the env's and the policy's draws stay an unstaggered run's
         carry = staggered_reset(train_env, torch.Generator().manual_seed(cfg.seed))
 
-    logger = get_logger(cfg.logger.backend, logger_name=str(run_dir / "logs"), experiment_name=exp_name) if cfg.logger.backend else None
+    logger = (
+        get_logger(cfg.logger.backend, logger_name=str(run_dir / "logs"), experiment_name=exp_name)
+        if cfg.logger.backend
+        else None
+    )
     history_path = run_dir / "eval_history.json"
     history: list[dict[str, float]] = []
     if cfg.resume and history_path.is_file():
@@ -179,7 +183,12 @@ def train_ppo(
         frames = (it + 1) * cfg.collector.frames_per_batch
         if (it + 1) % cfg.evaluation.every == 0 or it + 1 == total:
             with clock("evaluation"):
-                evaluation = summarize(run_episodes(on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1), task)
+                evaluation = summarize(
+                    run_episodes(
+                        on_cpu(actor), task, episodes=cfg.evaluation.episodes, seed=cfg.seed + 1
+                    ),
+                    task,
+                )
             stats.update(scalars("eval/", evaluation))
             history.append({"iteration": it + 1, "frames": frames, **scalars("", evaluation)})
             write_json(history, history_path, indent=1)

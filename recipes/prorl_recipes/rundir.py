@@ -152,8 +152,9 @@ class RunDirGuard(Callback):
               _target_: prorl_recipes.rundir.RunDirGuard
 
     A refused command exits with the error's message (Hydra turns an exception raised in a
-    callback into a warning and starts the job). Only a single run (not a multirun, whose job directories Hydra names as it starts each job)
-    is taken here; :func:`~prorl_recipes.run.start_run` takes a multirun job's.
+    callback into a warning and starts the job). Only a single run (not a multirun, whose job
+    directories Hydra names as it starts each job) is taken here;
+    :func:`~prorl_recipes.run.start_run` takes a multirun job's.
     """
 
     def on_run_start(self, config: DictConfig, config_name: str | None = None, **kwargs: Any) -> None:
