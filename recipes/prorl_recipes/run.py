@@ -34,7 +34,7 @@ from torchrl_prorl.evaluation import (
     summarize_checks,
 )
 from torchrl_prorl.policy import save_policy
-from torchrl_prorl.tasks import Task
+from torchrl_prorl.tasks import EXTRA_TASKS, Task
 
 log = logging.getLogger("recipes")
 
@@ -132,7 +132,9 @@ def start_run(cfg: DictConfig, run_dir: Path) -> tuple[Task, torch.device]:
     the config, keeps freed memory (:func:`hold_freed_memory`), seeds; returns the task and the
     device. The settings themselves were checked by :func:`~prorl_recipes.config.check_settings`
     before torch was imported."""
-    task = make_task(cfg.task)
+    # a MuJoCo task steps its batch on `threads` threads too (its default: every CPU)
+    mujoco = cfg.task in EXTRA_TASKS and EXTRA_TASKS[cfg.task].extra == "mujoco"
+    task = make_task(cfg.task, **({"nthread": cfg.threads} if mujoco else {}))
     # training episodes may run on past the horizon (they then see where a slow drift ends);
     # shorter ones would never train the steps that validation scores
     max_steps = OmegaConf.select(cfg, "env.max_steps")

@@ -198,6 +198,14 @@ class BatchPhysics:
                 self._targets[p.name] = np.asarray(ids)
         self._batch: Batch | None = None
 
+    def __getstate__(self) -> dict:
+        # a copy or pickle (gymnasium's wrappers deep-copy their arguments) builds its own
+        # batch on its first step: mujoco's Batch and its live views do not copy
+        state = {k: v for k, v in self.__dict__.items()
+                 if k not in ("_fields", "_state", "_outputs")}
+        state["_batch"] = None
+        return state
+
     def _ensure(self, n: int) -> Batch:
         size = min(max(n, self._batch.nsim if self._batch else 0), self.max_rows)
         if self._batch is None or self._batch.nsim < size:
