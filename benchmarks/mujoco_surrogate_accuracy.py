@@ -1,43 +1,133 @@
-"""A first one-step surrogate on InvertedPendulum-v5: 20,000 LHS transitions from the task's
-box, the default DynamicsModel, 30 epochs; the held-out error (RMSE over the std of each
-coordinate's one-step change) on a fresh LHS sample of the box and on the states a crude PD
-balance visits under φ from Φ. Run: ``python benchmarks/mujoco_surrogate_accuracy.py``."""
+"""The MuJoCo pendulums' LHS box against the states a good policy visits, and the surrogate's
+held-out error on each.
+
+For ``--task`` (InvertedPendulum-v5 by default) it rolls out, on the exact simulator under φ
+from Φ, two controllers built from the task's LQR (:mod:`torchrl_prorl.controllers`, the gain
+of the model linearised at upright):
+
+- ``balance``: the oracle LQR (the gain of each episode's own φ), a good policy: it holds every
+  episode of InvertedPendulum's Φ for 1,000 steps;
+- ``explore``: the nominal LQR with N(0, ``--explore-std``²) added to its action, which is
+  what a PPO policy early in training does (it falls sooner or later);
+
+and prints the envelope (0.1% and 99.9% quantiles) of the states each visits, next to the
+task's LHS box. Then it fits the recipes' surrogate (``DynamicsModel``, hidden [32, 32], ELU,
+cosine schedule) on ``--n`` LHS transitions of the box (``--state-low``/``--state-high``
+replace it) and reports its error on a fresh LHS sample of the box and on each controller's
+transitions: the RMSE of each coordinate's predicted next state, over the std of that
+coordinate's one-step change in the same set (``nrmse``), and the RMSE itself (``rmse``), so
+that boxes compare on the same states.
+
+Run: ``python benchmarks/mujoco_surrogate_accuracy.py [--task inverted_pendulum] [--n 20000]``
+"""
+from __future__ import annotations
+
+import argparse
+import json
 import time
 
 import torch
-from torchrl.envs.utils import step_mdp
-from torchrl.data import ReplayBuffer, LazyTensorStorage
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+
+from torchrl_prorl.controllers import dlqr, linearize
 from torchrl_prorl.data import LatinHypercubeSource
 from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.tasks import make_task
-from torchrl_prorl.envs import ProbabilisticEnv
-torch.manual_seed(0)
-task = make_task("inverted_pendulum", nthread=1)
-td = LatinHypercubeSource(task, seed=0).sample(20000)
-rb = ReplayBuffer(storage=LazyTensorStorage(20000)); rb.extend(td)
-model = DynamicsModel(task)
-t0 = time.time()
-report = model.fit(rb, epochs=30, batch_size=256, progress=False)
-t_fit = time.time() - t0
-print("fit s", round(t_fit, 1), report)
-def nrmse(s, u, phi, nxt):
-    with torch.no_grad(): pred = model(s, u, phi)
-    d = nxt - s; err = pred - nxt
-    return (err.pow(2).mean(0).sqrt() / d.std(0)).tolist()
-test = LatinHypercubeSource(task, seed=1).sample(5000)
-print("box", nrmse(test["state"], test["control"], test["params"], test["next", "state"]))
-# states a PD balance visits (it holds the pole for a while, then loses it), φ from Φ
-env = ProbabilisticEnv(task, batch_size=(256,), seed=0)
-obs = env.reset(); S, U, P, N = [], [], [], []
-for t in range(100):
-    o = obs["observation"]
-    a = (3.0 * o[:, 1:2] + 0.5 * o[:, 3:4] + 0.3 * o[:, 2:3]).clamp(-3, 3)
-    obs["action"] = a
-    out = env.step(obs)
-    alive = ~out["next", "terminated"][:, 0]
-    S.append(obs["state"][alive]); U.append(a[alive]); N.append(out["next", "state"][alive])
-    P.append(obs["params"][alive])
-    obs = step_mdp(out)
-    if not alive.any(): break
-S, U, N = torch.cat(S), torch.cat(U), torch.cat(N); P = torch.cat(P)
-print("policy states", S.shape[0], nrmse(S, U, P, N))
+
+
+def rollouts(task, gain, explore_std: float, episodes: int, seed: int) -> dict[str, torch.Tensor]:
+    """The transitions of the LQR ``u = -gain·s`` (+ N(0, explore_std²)) until termination."""
+    g = torch.Generator().manual_seed(seed)
+    phi = task.default_uncertainty().sample((episodes,), generator=g, dtype=torch.float64)
+    s = task.initial_state((episodes,), generator=g, dtype=torch.float64)
+    alive = torch.ones(episodes, dtype=torch.bool)
+    out = {"state": [], "control": [], "next": [], "phi": []}
+    for _ in range(task.horizon):
+        u = -(gain * s).sum(-1, keepdim=True)
+        u = task.action_for(u + explore_std * torch.randn(u.shape, generator=g, dtype=u.dtype))
+        nxt = task.step(s, u, phi)
+        for k, v in (("state", s), ("control", u), ("next", nxt), ("phi", phi)):
+            out[k].append(v[alive])
+        alive &= ~task.terminated(nxt)[:, 0]
+        s = nxt
+        if not alive.any():
+            break
+    result = {k: torch.cat(v) for k, v in out.items()}
+    result["survived"] = alive.double().mean()
+    return result
+
+
+def errors(model, state, control, phi, nxt, names) -> dict[str, dict[str, float]]:
+    with torch.no_grad():
+        pred = model(state.float(), control.float(), phi.float()).double()
+    rmse = (pred - nxt).pow(2).mean(0).sqrt()
+    std = (nxt - state).std(0)
+    return {"nrmse": dict(zip(names, (rmse / std).tolist())), "rmse": dict(zip(names, rmse.tolist()))}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", default="inverted_pendulum")
+    parser.add_argument("--n", type=int, default=20000, help="LHS transitions the surrogate fits")
+    parser.add_argument("--epochs", type=int, default=200)
+    parser.add_argument("--episodes", type=int, default=256, help="episodes of each controller")
+    parser.add_argument("--explore-std", type=float, default=1.0)
+    parser.add_argument("--state-low", type=float, nargs="*", help="the LHS box (default: the task's)")
+    parser.add_argument("--state-high", type=float, nargs="*")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    task = make_task(args.task, nthread=args.threads)
+    if args.state_low or args.state_high:
+        task.state_low, task.state_high = tuple(args.state_low), tuple(args.state_high)
+    names = task.state_names
+    nominal = task.default_uncertainty().nominal((1,), dtype=torch.float64)
+    Q = torch.diag(torch.tensor(task.lqr_state_costs, dtype=torch.float64))
+    R = torch.eye(task.control_dim, dtype=torch.float64)
+    nominal_gain = dlqr(*linearize(task, nominal.select(*task.physics_parameters)), Q, R)[0, 0]
+    report: dict = {"task": task.name, "box": {"low": list(task.state_low), "high": list(task.state_high)}}
+
+    t0 = time.perf_counter()
+    sets = {}
+    g = torch.Generator().manual_seed(1)
+    phi = task.default_uncertainty().sample((args.episodes,), generator=g, dtype=torch.float64)
+    oracle_gain = dlqr(*linearize(task, phi.select(*task.physics_parameters)), Q, R)[:, 0]
+    sets["balance"] = rollouts(task, oracle_gain, 0.0, args.episodes, seed=1)
+    sets["explore"] = rollouts(task, nominal_gain, args.explore_std, args.episodes, seed=2)
+    for name, data in sets.items():
+        s = data["state"]
+        report[f"{name}_states"] = {
+            "transitions": s.shape[0], "survived": float(data["survived"]),
+            "q0.1": dict(zip(names, s.quantile(0.001, 0).tolist())),
+            "q99.9": dict(zip(names, s.quantile(0.999, 0).tolist())),
+        }
+    t_roll = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    source = LatinHypercubeSource(task, seed=0)
+    buffer = ReplayBuffer(storage=LazyTensorStorage(args.n))
+    buffer.extend(source.sample(args.n))
+    t_data = time.perf_counter() - t0
+    model = DynamicsModel(task, hidden=(32, 32), activation="elu")
+    fit = model.fit(buffer, epochs=args.epochs, batch_size=512, lr=3e-3, weight_decay=0.0,
+                    schedule="cosine", seed=0, progress=False)
+    report["fit_holdout_nrmse"] = fit.nrmse
+    test = LatinHypercubeSource(task, seed=1).sample(5000)
+    with torch.no_grad():
+        pred = model(test["state"], test["control"], test["params"]).double()
+    nxt, s0 = test["next", "state"].double(), test["state"].double()
+    rmse = (pred - nxt).pow(2).mean(0).sqrt()
+    report["box_test"] = {"nrmse": dict(zip(names, (rmse / (nxt - s0).std(0)).tolist())),
+                          "rmse": dict(zip(names, rmse.tolist()))}
+    for name, data in sets.items():
+        idx = torch.randperm(data["state"].shape[0], generator=g)[:20000]
+        report[f"{name}_test"] = errors(model, data["state"][idx], data["control"][idx],
+                                        data["phi"][idx], data["next"][idx], names)
+    report["seconds"] = {"rollouts": t_roll, "data": t_data, "fit": fit.seconds,
+                         "fit_per_data": fit.seconds / max(t_data, 1e-9)}
+    print(json.dumps(report, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -44,10 +44,17 @@ class InvertedPendulum(MujocoTask):
     add some).
 
     An episode succeeds as gymnasium defines it: no termination in 1,000 steps (the horizon); a
-    reward-map cell passes when all its episodes do. The LHS box is the survival region in
-    position and angle (``|slider| <= 1`` m, the rail; ``|hinge| <= 0.2`` rad) and
-    ``|slider_vel| <= 3`` m/s, ``|hinge_vel| <= 6`` rad/s in velocity (a provisional bound, not
-    measured against a balancing policy's states).
+    reward-map cell passes when all its episodes do.
+
+    The LHS box was measured (``benchmarks/mujoco_surrogate_accuracy.py``) on the states of an
+    exploring controller, the nominal LQR with N(0, 1) added to its force, whose 99.9%
+    envelope under Φ is ``|slider| <= 0.82``, ``|hinge| <= 0.198``, ``|slider_vel| <= 2.85``,
+    ``|hinge_vel| <= 6.7``; an oracle LQR that holds every episode stays within 0.05 of
+    upright in each. The box is ``|slider| <= 0.9`` m (short of the rail's limit at 1, whose
+    contact a smooth surrogate fits badly), ``|hinge| <= 0.2`` rad (the termination),
+    ``|slider_vel| <= 3`` m/s and ``|hinge_vel| <= 7`` rad/s. On it a surrogate of 20,000
+    transitions errs 2 to 3 times less, on both controllers' states, than on the first guess
+    (the rail ±1, ±3, ±6). :attr:`lqr_state_costs` ``(1, 10, 1, 1)``.
 
     Keyword Args:
         nthread, max_rows: those of :class:`~torchrl_prorl.tasks.mujoco.MujocoTask`.
@@ -77,15 +84,16 @@ class InvertedPendulum(MujocoTask):
     observation_dim = 4
     observation_noise = (None, None, None, None)
     control_noise = "noise_force"
-    state_low = (-1.0, -0.2, -3.0, -6.0)
-    state_high = (1.0, 0.2, 3.0, 6.0)
-    observation_scale = state_high
+    state_low = (-0.9, -0.2, -3.0, -7.0)
+    state_high = (0.9, 0.2, 3.0, 7.0)
+    observation_scale = (1.0, 0.2, 3.0, 7.0)
     threshold = 1.0
     reward_scale = 1.0
     horizon = 1000
     reward_maps = (("polemass", "cartmass"),)
     units = {"polemass": "kg", "cartmass": "kg"}
     positive_parameters = ("polemass", "cartmass")
+    lqr_state_costs = (1.0, 10.0, 1.0, 1.0)
 
     def default_uncertainty(self) -> Uncertainty:
         """RRLS's InvertedPendulum set: ``polemass`` U(1, 31), ``cartmass`` U(1, 11); no noise."""
@@ -106,6 +114,9 @@ class InvertedPendulum(MujocoTask):
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:
         self.check_state(state)
         return state
+
+    def estimate_state(self, observation: torch.Tensor) -> torch.Tensor:
+        return observation
 
     def initial_state(
         self,
