@@ -208,6 +208,11 @@ COLUMNS = [  # (header, metric key, decimals)
     ("success, drift", "drift_{n}/success_rate", 3),
     ("success, abrupt", "abrupt_{n}/success_rate", 3),
     ("certificate lower bound", "certificate/reliability_lower", 3),
+    ("grid success, worst point", "grid/worst_success", 3),
+    ("grid success, average", "grid/average_success", 3),
+    ("grid return, worst point", "grid/worst_return", 1),
+    ("grid return, average", "grid/average_return", 1),
+    ("grid points", "grid/points", 0),
 ]
 
 
@@ -253,7 +258,10 @@ def summarize_rows(rows: list[Row]) -> list[dict]:
 
 NOTE = ("Mean ± standard deviation over seeds; success and returns over 1,000 realizations of Φ on "
         "the exact simulator. Real-simulator transitions count training only (validation spends "
-        "the same ~640,000 for every method).")
+        "the same ~640,000 for every method). The grid columns are RRLS's and M2TD3's protocol: each "
+        "point of a grid spanning Φ's physics parameters (10 values a parameter, fewer where 10^d "
+        "exceeds evaluation.grid_points, 100 by default; a Gaussian's axis spans ±2σ) scored by its "
+        "mean over evaluation.grid_episodes (30) episodes; the worst point and the average over points.")
 
 
 def _table(rows: list[Row]) -> dict[str, list[list[str]]]:

@@ -32,6 +32,8 @@ TINY = [
     "evaluation.gym_episodes=2",
     "evaluation.map_size=3",
     "evaluation.map_episodes_per_cell=1",
+    "evaluation.grid_points=4",
+    "evaluation.grid_episodes=2",
     "threads=1",
 ]
 EVAL_TINY = [o for o in TINY if o.startswith("evaluation.") and "every" not in o] + ["threads=1"]

@@ -16,7 +16,7 @@ TINY = [
     "collector.frames_per_batch=400", "collector.total_frames=800", "loss.ppo_epochs=1",
     "loss.mini_batch_size=200", "evaluation.every=1", "evaluation.episodes=4",
     "evaluation.final_episodes=8", "evaluation.gym_episodes=1", "evaluation.map_size=2",
-    "evaluation.map_episodes_per_cell=1",
+    "evaluation.map_episodes_per_cell=1", "evaluation.grid_points=4", "evaluation.grid_episodes=2",
     "compile=false",  # torch.compile's seconds would dwarf these runs (test_recipes runs it compiled)
 ]
 
@@ -41,10 +41,13 @@ def test_methods_study_tabulates_every_seed_of_every_method(tmp_path):
         assert len(runs) == 2
         success = [json.loads(p.read_text())["static_8/success_rate"] for p in runs]
         assert rows[name]["static_{n}/success_rate"]["mean"] == statistics.fmean(success)
+        worst = [json.loads(p.read_text())["grid/worst_success"] for p in runs]  # the grid protocol's
+        assert rows[name]["grid/worst_success"]["mean"] == statistics.fmean(worst)
     assert rows["PRO-RL"]["transitions/training"]["mean"] == 300
     assert rows["PPO DR"]["transitions/training"]["mean"] == 800
     table = (tmp_path / "methods.md").read_text()
     assert all(f"| {name} | " in table for name in rows)
+    assert "| grid success, worst point | grid success, average |" in table
     assert (tmp_path / "methods_cartpole.png").stat().st_size > 0
     # a second call collects the finished runs instead of rerunning them
     stamp = runs[0].stat().st_mtime_ns

@@ -32,6 +32,8 @@ TINY = [
     "evaluation.gym_episodes=2",
     "evaluation.map_size=2",
     "evaluation.map_episodes_per_cell=1",
+    "evaluation.grid_points=4",  # 2 values a parameter
+    "evaluation.grid_episodes=2",
 ]
 PRORL_TINY = ["compile=false", "data.n=300", "surrogate.epochs=2", "env.num_realizations=4"]
 
@@ -51,6 +53,12 @@ def check_outputs(run_dir: Path, metrics: dict, task: str) -> None:
     # an untrained controller: no 1,000-step episode survives, and the return counts the steps
     assert metrics["static_6/success_rate"] < 1
     assert (run_dir / "returns.png").is_file() and list(run_dir.glob("map_*.png"))
+    # the grid protocol: 2 values a parameter within evaluation.grid_points=4, 2 episodes a point
+    d = {"inverted_pendulum": 2, "inverted_double_pendulum": 4}[task]
+    assert metrics["grid/values"] == 2 and metrics["grid/points"] == 2**d
+    assert metrics["grid/episodes_per_point"] == 2
+    assert 0 <= metrics["grid/worst_success"] <= metrics["grid/average_success"] <= 1
+    assert 0 < metrics["grid/worst_return"] <= metrics["grid/average_return"] < 1000 * 10
     policy = load_policy(run_dir / "policy.pt")
     env = GymEnv(GYM_IDS[task])
     rollout = env.rollout(5, policy, break_when_any_done=False)

@@ -206,6 +206,10 @@ class EvaluationConfig:
     gym_episodes: int = setting(100, _at_least(0))
     map_size: int = setting(21, _at_least(2))
     map_episodes_per_cell: int = setting(4, _at_least(1))
+    # the field's grid protocol (RRLS, M2TD3): 10 values per uncertain physics parameter, fewer
+    # where 10^d exceeds grid_points (evaluation.grid_values); grid_episodes episodes a point
+    grid_points: int = setting(100, _at_least(1))
+    grid_episodes: int = setting(30, _at_least(1))
 
 
 @dataclass

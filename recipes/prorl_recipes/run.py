@@ -25,7 +25,10 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from torchrl_prorl import make_task
 from torchrl_prorl.evaluation import (
+    GridScores,
     default_maps,
+    grid_protocol,
+    grid_values,
     plot_returns,
     plot_reward_map,
     plot_stabilisation,
@@ -208,7 +211,8 @@ class Stopwatch:
 
 
 def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool = True) -> dict[str, float]:
-    """Static, drift and abrupt checks, gymnasium (unless ``gym=False``), maps, plots."""
+    """Static, drift and abrupt checks, gymnasium (unless ``gym=False``), maps, plots, and the
+    grid protocol (:func:`grid_metrics`)."""
     n = cfg.evaluation.final_episodes
     checks = [("static", cfg.evaluation.episodes)] + [(v, n) for v in ("static", "drift", "abrupt")]
     seed = cfg.seed + 2
@@ -226,6 +230,21 @@ def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool =
         )
         metrics[f"map_{x}_{y}/fraction_passing"] = grid.fraction_passing
         plot_reward_map(grid, run_dir / f"map_{x}_{y}.png")
+    values = grid_values(task, max_points=cfg.evaluation.grid_points)
+    scores = grid_protocol(actor, task, values=values, episodes=cfg.evaluation.grid_episodes, seed=seed)
+    metrics.update(grid_metrics(scores))
+    return metrics
+
+
+def grid_metrics(scores: GridScores) -> dict[str, float]:
+    """The grid protocol's figures as ``grid/<name>``: the worst and average point's mean
+    return and success, the grid's size, and the φ of the worst points
+    (``grid/worst_success_at/<parameter>``)."""
+    summary = scores.summary()
+    metrics = {f"grid/{k}": v for k, v in summary.items() if not isinstance(v, dict)}
+    for which in ("worst_return_at", "worst_success_at"):
+        metrics.update({f"grid/{which}/{n}": v for n, v in summary[which].items()})
+    metrics["grid/values"] = len(next(iter(scores.axes.values())))
     return metrics
 
 
@@ -265,7 +284,7 @@ def print_report(metrics: dict[str, float], name: str, run_dir: Path) -> None:
     for c in checks:
         m = lambda key: metrics.get(f"{c}/{key}", float("nan"))  # noqa: E731
         print(f"  {c:<22}{m('success_rate'):>9.3f}{m('return_mean'):>13.1f}{m('return_p5'):>9.1f}{m('return_min'):>9.1f}")
-    for key in sorted(k for k in metrics if k.startswith("map_")):
+    for key in sorted(k for k in metrics if k.startswith("map_") or k.startswith("grid/") and "_at/" not in k):
         print(f"  {key:<40}{metrics[key]:>9.3f}")
     for key in sorted(k for k in metrics if k.startswith(("certificate/reliability", "surrogate/", "transitions", "time/"))):
         print(f"  {key:<40}{metrics[key]:>9.4g}")

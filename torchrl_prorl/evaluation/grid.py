@@ -13,7 +13,7 @@ from torchrl_prorl.evaluation.episodes import Policy, run_episodes
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Fixed, TruncatedNormal, Uncertainty, Uniform
 
-__all__ = ["GridScores", "grid_axes", "grid_protocol"]
+__all__ = ["GridScores", "grid_axes", "grid_protocol", "grid_values"]
 
 #: The span of a truncated Gaussian's grid axis, in stds either side of its mean (clipped to its
 #: interval): ±2σ holds 95% of an untruncated Gaussian's mass, the "set" a Gaussian Φ describes.
@@ -66,6 +66,38 @@ def grid_axes(
     if not axes:
         raise ValueError(f"Φ of {task.name} has no uncertain physics parameter to grid over")
     return axes
+
+
+def grid_values(
+    task: Task, uncertainty: Uncertainty | None = None, *, max_points: int = 100, most: int = 10
+) -> int:
+    """The values per axis of the largest grid over Φ within ``max_points`` points.
+
+    The field's grid has ``most`` (10) values per uncertain physics parameter, ``10 ** d``
+    points; where that exceeds ``max_points`` the grid keeps the largest ``v`` with
+    ``v ** d <= max_points`` (at least 2, each axis's ends).
+
+    Args:
+        task: the task.
+        uncertainty: Φ; defaults to the task's preset.
+
+    Keyword Args:
+        max_points: the most grid points; most: the values per axis where the budget allows.
+
+    Examples:
+        >>> from torchrl_prorl.evaluation import grid_values
+        >>> from torchrl_prorl.tasks import CartPole, Pendulum
+        >>> grid_values(Pendulum()), grid_values(CartPole()), grid_values(Pendulum(), max_points=1000)
+        (4, 3, 10)
+    """
+    for name, value, low in (("max_points", max_points, 1), ("most", most, 2)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
+    d = len(grid_axes(task, uncertainty, values=2))
+    values = most
+    while values > 2 and values**d > max_points:
+        values -= 1
+    return values
 
 
 @dataclass
