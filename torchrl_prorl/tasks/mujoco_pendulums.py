@@ -50,11 +50,11 @@ class InvertedPendulum(MujocoTask):
     exploring controller, the nominal LQR with N(0, 1) added to its force, whose 99.9%
     envelope under Φ is ``|slider| <= 0.82``, ``|hinge| <= 0.198``, ``|slider_vel| <= 2.85``,
     ``|hinge_vel| <= 6.7``; an oracle LQR that holds every episode stays within 0.05 of
-    upright in each. The box is ``|slider| <= 0.9`` m (short of the rail's limit at 1, whose
-    contact a smooth surrogate fits badly), ``|hinge| <= 0.2`` rad (the termination),
-    ``|slider_vel| <= 3`` m/s and ``|hinge_vel| <= 7`` rad/s. On it a surrogate of 20,000
-    transitions errs 2 to 3 times less, on both controllers' states, than on the first guess
-    (the rail ±1, ±3, ±6). :attr:`lqr_state_costs` ``(1, 10, 1, 1)``.
+    upright in each. The box is the rail ``|slider| <= 1`` m, ``|hinge| <= 0.2`` rad (the
+    termination), ``|slider_vel| <= 3`` m/s and ``|hinge_vel| <= 7`` rad/s. The rail stays in:
+    a surrogate fitted short of it (``|slider| <= 0.9``, where it errs 3 times less) never
+    sees the cart stop and the pole fall, and PPO on it learned to drift into the rail.
+    :attr:`lqr_state_costs` ``(1, 10, 1, 1)``.
 
     Keyword Args:
         nthread, max_rows: those of :class:`~torchrl_prorl.tasks.mujoco.MujocoTask`.
@@ -84,8 +84,8 @@ class InvertedPendulum(MujocoTask):
     observation_dim = 4
     observation_noise = (None, None, None, None)
     control_noise = "noise_force"
-    state_low = (-0.9, -0.2, -3.0, -7.0)
-    state_high = (0.9, 0.2, 3.0, 7.0)
+    state_low = (-1.0, -0.2, -3.0, -7.0)
+    state_high = (1.0, 0.2, 3.0, 7.0)
     observation_scale = (1.0, 0.2, 3.0, 7.0)
     threshold = 1.0
     reward_scale = 1.0
