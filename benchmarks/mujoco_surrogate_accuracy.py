@@ -67,7 +67,7 @@ def errors(model, state, control, phi, nxt, names) -> dict[str, dict[str, float]
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="inverted_pendulum")
+    parser.add_argument("--task", default="inverted_pendulum", choices=("inverted_pendulum", "inverted_double_pendulum"))
     parser.add_argument("--n", type=int, default=20000, help="LHS transitions the surrogate fits")
     parser.add_argument("--epochs", type=int, default=200)
     parser.add_argument("--episodes", type=int, default=256, help="episodes of each controller")
@@ -76,11 +76,20 @@ def main() -> None:
     parser.add_argument("--state-high", type=float, nargs="*")
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
+    for name, low in (("n", 10), ("epochs", 1), ("episodes", 1), ("threads", 1)):
+        if getattr(args, name) < low:
+            parser.error(f"--{name} must be >= {low}, got {getattr(args, name)}")
+    if not args.explore_std >= 0:
+        parser.error(f"--explore-std must be >= 0, got {args.explore_std}")
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     task = make_task(args.task, nthread=args.threads)
     if args.state_low or args.state_high:
-        task.state_low, task.state_high = tuple(args.state_low), tuple(args.state_high)
+        low, high = tuple(args.state_low or ()), tuple(args.state_high or ())
+        if len(low) != task.state_dim or len(high) != task.state_dim or not all(a < b for a, b in zip(low, high)):
+            parser.error(f"--state-low and --state-high must be {task.state_dim} values each with low < high "
+                         f"({task.state_names}), got {low} and {high}")
+        task.state_low, task.state_high = low, high
     names = task.state_names
     nominal = task.default_uncertainty().nominal((1,), dtype=torch.float64)
     Q = torch.diag(torch.tensor(task.lqr_state_costs, dtype=torch.float64))

@@ -210,6 +210,7 @@ class InvertedDoublePendulum(MujocoTask):
     units = {"pole_mass": "kg", "pole2_mass": "kg", "hinge_damping": "N·m·s/rad",
              "gravity": "m/s²"}
     positive_parameters = ("pole_mass", "pole2_mass", "gravity")
+    lqr_state_costs = (1.0, 10.0, 10.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0)  # the kept values: none
 
     def default_uncertainty(self) -> Uncertainty:
         """The poles' masses, hinge damping and gravity, with sensor and actuator noise."""
