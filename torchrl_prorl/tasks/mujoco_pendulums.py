@@ -162,10 +162,16 @@ class InvertedDoublePendulum(MujocoTask):
     truncated to ±5σ; control noise N(0, 0.01²) on the [-1, 1] control (the paper's 1% of the
     range) and observation noise N(0, 0.01²) on qpos, N(0, 0.1²) on qvel.
 
-    The LHS box (provisional, not measured against a balancing policy's states): the rail
-    ``|slider| <= 1``, ``|hinge| <= 0.6``, ``|hinge2| <= 0.9`` rad (``tip_y > 1`` needs
-    smaller angles), ``|slider_vel| <= 3``, ``|hinge_vel| <= 6``, ``|hinge2_vel| <= 10``, and
-    the kept values over their ranges.
+    The LHS box: the rail ``|slider| <= 1``, ``|hinge| <= 0.6``, ``|hinge2| <= 0.9`` rad
+    (``tip_y > 1`` needs smaller angles), ``|slider_vel| <= 3``, ``|hinge_vel| <= 6``,
+    ``|hinge2_vel| <= 10``, and the kept values over their ranges. Measured
+    (``benchmarks/mujoco_surrogate_accuracy.py --task inverted_double_pendulum
+    --explore-std 0.3``): an oracle LQR (:attr:`lqr_state_costs`) holds every episode of Φ
+    within 0.48, 0.13, 0.06, 0.78, 0.74, 0.46 (99.9%), inside the box with room in every
+    coordinate; the nominal LQR with N(0, 0.3²) on its control, which falls, reaches the rail,
+    0.74 and 1.0 rad and 7.7, 11, 11 in velocity. Widening the velocities to that envelope
+    (±6, ±9, ±12) cut the surrogate's error on the falling states by up to 1.9× but raised it
+    2 to 4 times near upright, so the box keeps them.
 
     Keyword Args:
         nthread, max_rows: those of :class:`~torchrl_prorl.tasks.mujoco.MujocoTask`.
