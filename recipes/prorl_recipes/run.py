@@ -37,7 +37,8 @@ from torchrl_prorl.evaluation import (
     summarize_checks,
 )
 from torchrl_prorl.policy import save_policy
-from torchrl_prorl.tasks import EXTRA_TASKS, Task
+from torchrl_prorl.tasks import Task
+from torchrl_prorl.tasks.registry import EXTRA_TASKS
 
 log = logging.getLogger("recipes")
 
