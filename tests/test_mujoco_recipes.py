@@ -60,7 +60,7 @@ def check_outputs(run_dir: Path, metrics: dict, task: str) -> None:
     assert 0 <= metrics["grid/worst_success"] <= metrics["grid/average_success"] <= 1
     assert 0 < metrics["grid/worst_return"] <= metrics["grid/average_return"] < 1000 * 10
     policy = load_policy(run_dir / "policy.pt")
-    env = GymEnv(GYM_IDS[task])
+    env = GymEnv(GYM_IDS[task], policy=policy)  # adds what a policy with memory reads
     rollout = env.rollout(5, policy, break_when_any_done=False)
     assert env.action_spec.is_in(rollout["action"][0])
 
