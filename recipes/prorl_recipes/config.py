@@ -216,6 +216,10 @@ class EvaluationConfig:
     # episodes of each point of the drift curve (drift_std 0.05, 0.1, 0.2, 0.4 σ a step, abrupt
     # changes at 1/4 and 3/4 of the horizon: evaluation.drift_curve); 0 skips it
     curve_episodes: int = setting(200, _at_least(0))
+    # the field's grid protocol (RRLS, M2TD3): 10 values per uncertain physics parameter, fewer
+    # where 10^d exceeds grid_points (evaluation.grid_values); grid_episodes episodes a point
+    grid_points: int = setting(100, _at_least(1))
+    grid_episodes: int = setting(30, _at_least(1))
 
 
 @dataclass

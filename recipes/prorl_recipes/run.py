@@ -22,8 +22,11 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl_prorl import make_task
 from torchrl_prorl._io import atomic_write_bytes, write_json
 from torchrl_prorl.evaluation import (
+    GridScores,
     default_maps,
     drift_curve,
+    grid_protocol,
+    grid_values,
     plot_returns,
     plot_reward_map,
     plot_stabilisation,
@@ -33,6 +36,7 @@ from torchrl_prorl.evaluation import (
 )
 from torchrl_prorl.policy import save_policy
 from torchrl_prorl.tasks import Task
+from torchrl_prorl.tasks.registry import EXTRA_TASKS
 
 from .rundir import take_run_dir
 
@@ -73,7 +77,9 @@ def start_run(cfg: DictConfig, run_dir: Path) -> tuple[Task, torch.device]:
     the config, keeps freed memory (:func:`hold_freed_memory`), seeds; returns the task and the
     device. The settings themselves were checked by :func:`~prorl_recipes.config.check_settings`
     before torch was imported."""
-    task = make_task(cfg.task)
+    # a MuJoCo task steps its batch on `threads` threads too (its default: every CPU)
+    mujoco = cfg.task in EXTRA_TASKS and EXTRA_TASKS[cfg.task].extra == "mujoco"
+    task = make_task(cfg.task, **({"nthread": cfg.threads} if mujoco else {}))
     # training episodes may run on past the horizon (they then see where a slow drift ends);
     # shorter ones would never train the steps that validation scores
     max_steps = OmegaConf.select(cfg, "env.max_steps")
@@ -148,7 +154,7 @@ class Stopwatch:
 
 def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool = True) -> dict[str, float]:
     """Static, drift and abrupt checks, the drift curve (``evaluation.curve_episodes`` a point),
-    gymnasium (unless ``gym=False``), maps, plots."""
+    gymnasium (unless ``gym=False``), maps, plots, and the grid protocol (:func:`grid_metrics`)."""
     n = cfg.evaluation.final_episodes
     checks = [("static", cfg.evaluation.episodes)] + [(v, n) for v in ("static", "drift", "abrupt")]
     seed = cfg.seed + 2
@@ -168,6 +174,21 @@ def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool =
         )
         metrics[f"map_{x}_{y}/fraction_passing"] = grid.fraction_passing
         plot_reward_map(grid, run_dir / f"map_{x}_{y}.png")
+    values = grid_values(task, max_points=cfg.evaluation.grid_points)
+    scores = grid_protocol(actor, task, values=values, episodes=cfg.evaluation.grid_episodes, seed=seed)
+    metrics.update(grid_metrics(scores))
+    return metrics
+
+
+def grid_metrics(scores: GridScores) -> dict[str, float]:
+    """The grid protocol's figures as ``grid/<name>``: the worst and average point's mean
+    return and success, the grid's size, and the φ of the worst points
+    (``grid/worst_success_at/<parameter>``)."""
+    summary = scores.summary()
+    metrics = {f"grid/{k}": v for k, v in summary.items() if not isinstance(v, dict)}
+    for which in ("worst_return_at", "worst_success_at"):
+        metrics.update({f"grid/{which}/{n}": v for n, v in summary[which].items()})
+    metrics["grid/values"] = len(next(iter(scores.axes.values())))
     return metrics
 
 
@@ -207,7 +228,7 @@ def print_report(metrics: dict[str, float], name: str, run_dir: Path) -> None:
     for c in checks:
         row = [metrics.get(f"{c}/{key}", float("nan")) for key in ("success_rate", "return_mean", "return_p5", "return_min")]
         print(f"  {c:<22}{row[0]:>9.3f}{row[1]:>13.1f}{row[2]:>9.1f}{row[3]:>9.1f}")
-    for key in sorted(k for k in metrics if k.startswith("map_")):
+    for key in sorted(k for k in metrics if k.startswith("map_") or k.startswith("grid/") and "_at/" not in k):
         print(f"  {key:<40}{metrics[key]:>9.3f}")
     for key in sorted(k for k in metrics if k.startswith(("certificate/reliability", "surrogate/", "transitions", "time/"))):
         print(f"  {key:<40}{metrics[key]:>9.4g}")

@@ -44,10 +44,17 @@ class InvertedPendulum(MujocoTask):
     add some).
 
     An episode succeeds as gymnasium defines it: no termination in 1,000 steps (the horizon); a
-    reward-map cell passes when all its episodes do. The LHS box is the survival region in
-    position and angle (``|slider| <= 1`` m, the rail; ``|hinge| <= 0.2`` rad) and
-    ``|slider_vel| <= 3`` m/s, ``|hinge_vel| <= 6`` rad/s in velocity (a provisional bound, not
-    measured against a balancing policy's states).
+    reward-map cell passes when all its episodes do.
+
+    The LHS box was measured (``benchmarks/mujoco_surrogate_accuracy.py``) on the states of an
+    exploring controller, the nominal LQR with N(0, 1) added to its force, whose 99.9%
+    envelope under Φ is ``|slider| <= 0.82``, ``|hinge| <= 0.198``, ``|slider_vel| <= 2.85``,
+    ``|hinge_vel| <= 6.7``; an oracle LQR that holds every episode stays within 0.05 of
+    upright in each. The box is the rail ``|slider| <= 1`` m, ``|hinge| <= 0.2`` rad (the
+    termination), ``|slider_vel| <= 3`` m/s and ``|hinge_vel| <= 7`` rad/s. The rail stays in:
+    a surrogate fitted short of it (``|slider| <= 0.9``, where it errs 3 times less) never
+    sees the cart stop and the pole fall, and PPO on it learned to drift into the rail.
+    :attr:`lqr_state_costs` ``(1, 10, 1, 1)``.
 
     Keyword Args:
         nthread, max_rows: those of :class:`~torchrl_prorl.tasks.mujoco.MujocoTask`.
@@ -77,15 +84,16 @@ class InvertedPendulum(MujocoTask):
     observation_dim = 4
     observation_noise = (None, None, None, None)
     control_noise = "noise_force"
-    state_low = (-1.0, -0.2, -3.0, -6.0)
-    state_high = (1.0, 0.2, 3.0, 6.0)
-    observation_scale = state_high
+    state_low = (-1.0, -0.2, -3.0, -7.0)
+    state_high = (1.0, 0.2, 3.0, 7.0)
+    observation_scale = (1.0, 0.2, 3.0, 7.0)
     threshold = 1.0
     reward_scale = 1.0
     horizon = 1000
     reward_maps = (("polemass", "cartmass"),)
     units = {"polemass": "kg", "cartmass": "kg"}
     positive_parameters = ("polemass", "cartmass")
+    lqr_state_costs = (1.0, 10.0, 1.0, 1.0)
 
     def default_uncertainty(self) -> Uncertainty:
         """RRLS's InvertedPendulum set: ``polemass`` U(1, 31), ``cartmass`` U(1, 11); no noise."""
@@ -109,6 +117,9 @@ class InvertedPendulum(MujocoTask):
 
     def initial_of_unit(self, u: torch.Tensor) -> torch.Tensor:
         return (u * 2 - 1) * 0.01  # gymnasium's uniform(-0.01, 0.01), in its own arithmetic
+
+    def estimate_state(self, observation: torch.Tensor) -> torch.Tensor:
+        return observation
 
     def success_return(self, horizon: int) -> float:
         return float(horizon)
@@ -143,10 +154,16 @@ class InvertedDoublePendulum(MujocoTask):
     truncated to ±5σ; control noise N(0, 0.01²) on the [-1, 1] control (the paper's 1% of the
     range) and observation noise N(0, 0.01²) on qpos, N(0, 0.1²) on qvel.
 
-    The LHS box (provisional, not measured against a balancing policy's states): the rail
-    ``|slider| <= 1``, ``|hinge| <= 0.6``, ``|hinge2| <= 0.9`` rad (``tip_y > 1`` needs
-    smaller angles), ``|slider_vel| <= 3``, ``|hinge_vel| <= 6``, ``|hinge2_vel| <= 10``, and
-    the kept values over their ranges.
+    The LHS box: the rail ``|slider| <= 1``, ``|hinge| <= 0.6``, ``|hinge2| <= 0.9`` rad
+    (``tip_y > 1`` needs smaller angles), ``|slider_vel| <= 3``, ``|hinge_vel| <= 6``,
+    ``|hinge2_vel| <= 10``, and the kept values over their ranges. Measured
+    (``benchmarks/mujoco_surrogate_accuracy.py --task inverted_double_pendulum
+    --explore-std 0.3``): an oracle LQR (:attr:`lqr_state_costs`) holds every episode of Φ
+    within 0.48, 0.13, 0.06, 0.78, 0.74, 0.46 (99.9%), inside the box with room in every
+    coordinate; the nominal LQR with N(0, 0.3²) on its control, which falls, reaches the rail,
+    0.74 and 1.0 rad and 7.7, 11, 11 in velocity. Widening the velocities to that envelope
+    (±6, ±9, ±12) cut the surrogate's error on the falling states by up to 1.9× but raised it
+    2 to 4 times near upright, so the box keeps them.
 
     Keyword Args:
         nthread, max_rows: those of :class:`~torchrl_prorl.tasks.mujoco.MujocoTask`.
@@ -191,6 +208,7 @@ class InvertedDoublePendulum(MujocoTask):
     units = {"pole_mass": "kg", "pole2_mass": "kg", "hinge_damping": "N·m·s/rad",
              "gravity": "m/s²"}
     positive_parameters = ("pole_mass", "pole2_mass", "gravity")
+    lqr_state_costs = (1.0, 10.0, 10.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0)  # the kept values: none
 
     def default_uncertainty(self) -> Uncertainty:
         """The poles' masses, hinge damping and gravity, with sensor and actuator noise."""
