@@ -67,7 +67,9 @@ def errors(model, state, control, phi, nxt, names) -> dict[str, dict[str, float]
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="inverted_pendulum", choices=("inverted_pendulum", "inverted_double_pendulum"))
+    parser.add_argument(
+        "--task", default="inverted_pendulum", choices=("inverted_pendulum", "inverted_double_pendulum")
+    )
     parser.add_argument("--n", type=int, default=20000, help="LHS transitions the surrogate fits")
     parser.add_argument("--epochs", type=int, default=200)
     parser.add_argument("--episodes", type=int, default=256, help="episodes of each controller")

@@ -50,13 +50,13 @@ from collections.abc import Callable
 import tensordict
 import torch
 import torchrl
+from env_throughput import steps_per_second
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import step_mdp
 
-from env_throughput import steps_per_second
+from torchrl_prorl import DynamicsModel, LatinHypercubeSource, ReliabilityTransform, SurrogateEnv
 from torchrl_prorl._checks import count_arg, out_path_arg, real_arg
 from torchrl_prorl._io import json_line, machine_record
-from torchrl_prorl import DynamicsModel, LatinHypercubeSource, ReliabilityTransform, SurrogateEnv
 from torchrl_prorl.models.dynamics import _CHUNK
 from torchrl_prorl.tasks import TASKS, Task
 from torchrl_prorl.transforms.kde import kde_mode

@@ -36,9 +36,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from prorl_recipes import config  # noqa: E402
-
 import yaml  # noqa: E402
+from prorl_recipes import config  # noqa: E402
 
 RECIPES = Path(__file__).resolve().parent
 STUDIES = {p.stem: yaml.safe_load(p.read_text()) for p in (RECIPES / "conf" / "studies").glob("*.yaml")}
@@ -137,7 +136,10 @@ def ablations_study(tasks, seeds, groups=None) -> list[Run]:
                 name, overrides = _with_policy("PRO-RL", policy), (f"policy={policy}",)
             else:
                 name = f"{group}: {row}"
-            runs += [Run(name, task, "prorl.py", (f"task={task}", *overrides), s, group=group, label=row) for s in seeds]
+            runs += [
+                Run(name, task, "prorl.py", (f"task={task}", *overrides), s, group=group, label=row)
+                for s in seeds
+            ]
     return runs
 
 
@@ -405,7 +407,8 @@ def plot_ablations(rows: list[Row], root: Path) -> list[Path]:
         values = [[_value(run["metrics"], metric) for run in r.runs] for r in members]
         means, spread = zip(*(_mean_std(v) for v in values))
         ax.bar(range(len(members)), means, yerr=spread, capsize=2)
-        ax.set_xticks(range(len(members)), [r.name.split(": ", 1)[-1] for r in members], rotation=30, ha="right", fontsize=7)
+        labels = [r.name.split(": ", 1)[-1] for r in members]
+        ax.set_xticks(range(len(members)), labels, rotation=30, ha="right", fontsize=7)
         ax.set_ylim(0, 1.05)
         ax.set_title(f"{group} ({task})", fontsize=9)
     for ax in axes[:, 0]:

@@ -14,7 +14,6 @@ from pathlib import Path
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-
 from prorl_recipes.config import check_settings
 
 log = logging.getLogger("prorl")

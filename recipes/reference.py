@@ -15,7 +15,6 @@ from pathlib import Path
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-
 from prorl_recipes.config import check_settings
 
 
@@ -23,9 +22,9 @@ from prorl_recipes.config import check_settings
 def main(cfg: DictConfig) -> None:
     check_settings(cfg)  # before torch is imported: a bad setting fails within a second
     import torch
-
     from prorl_recipes.reference import CONTROLLERS
     from prorl_recipes.run import final_validation, print_report, save_config, scalars
+
     from torchrl_prorl import make_task
     from torchrl_prorl._io import write_json
 

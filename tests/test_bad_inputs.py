@@ -123,7 +123,6 @@ def _other_task_dataset(path: Path) -> Path:
 def _settings(recipe: str, override: str | list[str]):
     """``start_run`` on a recipe's config with its override(s), in a fresh directory."""
     from hydra import compose, initialize_config_dir
-
     from prorl_recipes.config import check_settings
     from prorl_recipes.run import start_run
 
@@ -309,7 +308,6 @@ def test_compile_on_a_machine_where_torch_compile_fails_is_refused_at_start(tmp_
     """``compile=true`` is checked with a tiny compiled function before anything is drawn: where
     torch.compile fails (here made to, as with no C++ compiler) the run refuses to start."""
     import torch
-
     from prorl_recipes import config
 
     def broken(fn, **kwargs):

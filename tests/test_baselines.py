@@ -7,13 +7,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import prorl_recipes  # noqa: F401  (registers the recipes' config schemas with Hydra)
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from tensordict import TensorDict
 
-import prorl_recipes  # noqa: F401  (registers the recipes' config schemas with Hydra)
 from torchrl_prorl import load_policy
 from torchrl_prorl.tasks import make_task
 
@@ -127,7 +127,11 @@ def test_nominal_env_holds_the_mean_physics_and_dr_draws_them():
 
 @pytest.mark.parametrize(
     "task, overrides",
-    [("cartpole", ["controller=lqr"]), ("pendulum", ["controller=swing_up"]), ("pendulum", ["controller=swing_up", "oracle=true"])],
+    [
+        ("cartpole", ["controller=lqr"]),
+        ("pendulum", ["controller=swing_up"]),
+        ("pendulum", ["controller=swing_up", "oracle=true"]),
+    ],
 )
 def test_reference_controller_runs_the_validation(tmp_path, task, overrides):
     proc = run("reference.py", tmp_path, f"task={task}", *overrides, *EVAL_TINY)

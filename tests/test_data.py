@@ -18,8 +18,8 @@ from torchrl_prorl.data import (
     load_dataset,
     read_metadata,
     save_dataset,
+    storage,
 )
-from torchrl_prorl.data import storage
 from torchrl_prorl.data.__main__ import main
 from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum
 from torchrl_prorl.uncertainty import Uncertainty

@@ -14,8 +14,8 @@ from torchrl.envs import Compose, EnvBase, RewardSum, StepCounter, TransformedEn
 from torchrl.envs.utils import RandomPolicy, check_env_specs, step_mdp
 
 from torchrl_prorl import CartPole, Fixed, Kind, Pendulum
-from torchrl_prorl.tasks import Acrobot
 from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
+from torchrl_prorl.tasks import Acrobot
 
 TASKS = {"cartpole": CartPole, "pendulum": Pendulum, "acrobot": Acrobot}
 

@@ -9,6 +9,7 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import nn
 
+from torchrl_prorl.controllers import lqr_policy, swing_up_policy
 from torchrl_prorl.evaluation import (
     Episodes,
     clopper_pearson_lower,
@@ -29,7 +30,6 @@ from torchrl_prorl.evaluation import (
     time_to_stabilise,
     validate,
 )
-from torchrl_prorl.controllers import lqr_policy, swing_up_policy
 from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum
 from torchrl_prorl.uncertainty import Fixed, Kind
 

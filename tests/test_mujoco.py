@@ -221,8 +221,9 @@ def test_load_policy_drives_torchrls_gymenv_with_no_adapter(tmp_path):
 
 
 def test_grid_protocol_on_the_pendulum_counts_each_points_episodes():
-    from torchrl_prorl.evaluation import grid_protocol
     from tensordict.nn import TensorDictModule
+
+    from torchrl_prorl.evaluation import grid_protocol
 
     task = InvertedPendulum(nthread=1)
     idle = TensorDictModule(lambda o: torch.zeros(*o.shape[:-1], 1), ["observation"], ["action"])

@@ -13,14 +13,14 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
-
 from prorl_recipes import config
 from prorl_recipes.reference import CONTROLLERS
+
 from torchrl_prorl.data import SOURCES
-from torchrl_prorl.models import dynamics
 from torchrl_prorl.evaluation import DRIFT_STDS
-from torchrl_prorl.sampling import VARIATIONS
+from torchrl_prorl.models import dynamics
 from torchrl_prorl.policy import ACTIVATIONS, POLICIES, SEPARATE_NETWORK_POLICIES
+from torchrl_prorl.sampling import VARIATIONS
 from torchrl_prorl.tasks import TASKS
 from torchrl_prorl.transforms.kde import BANDWIDTH_RULES
 from torchrl_prorl.transforms.reliability import ESTIMATORS, NEXT_STATE_RULES

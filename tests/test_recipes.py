@@ -13,10 +13,12 @@ from pathlib import Path
 import pytest
 import torch
 from omegaconf import OmegaConf
+from prorl_recipes.config import (
+    check_settings,  # (registers the recipes' config schemas with Hydra)
+)
 from torchrl.envs import GymEnv
 from torchrl.envs.utils import step_mdp
 
-from prorl_recipes.config import check_settings  # (registers the recipes' config schemas with Hydra)
 from torchrl_prorl import load_policy
 
 RECIPES = Path(__file__).resolve().parents[1] / "recipes"
@@ -52,7 +54,10 @@ def run_recipe(task: str, run_dir: Path, *overrides: str, compile_default: bool 
     env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
     eager = [] if compile_default else ["compile=false"]
     return subprocess.run(
-        [sys.executable, str(RECIPES / "prorl.py"), f"task={task}", f"hydra.run.dir={run_dir}", *TINY, *eager, *overrides],
+        [
+            sys.executable, str(RECIPES / "prorl.py"), f"task={task}", f"hydra.run.dir={run_dir}",
+            *TINY, *eager, *overrides,
+        ],
         capture_output=True,
         text=True,
         env=env,
@@ -359,7 +364,8 @@ def test_a_setting_that_makes_no_run_fails_before_any_data(tmp_path, override, m
 
 def test_the_settings_are_checked_against_the_task_s_own_values():
     cfg, defaults = _config("prorl", "task=pendulum", "collector.total_frames=3000")
-    with pytest.raises(ValueError, match=r"'collector.total_frames' must be a multiple of 'collector.frames_per_batch' \(12800\).* got 3000"):
+    match = r"'collector.total_frames' must be a multiple of 'collector.frames_per_batch' \(12800\).* got 3000"
+    with pytest.raises(ValueError, match=match):
         check_settings(cfg)
     check_settings(defaults)
 
@@ -499,9 +505,13 @@ def test_the_training_envs_vary_phi_as_env_variation_says(task, variation):
     """PRO-RL's surrogate env and the baselines' exact env both move φ within an episode."""
     from prorl_recipes.baselines import make_exact_env
     from prorl_recipes.prorl import make_train_env
+
     from torchrl_prorl import DynamicsModel, make_task
 
-    settings = [f"task={task}", f"env.variation={variation}", "env.drift_std=0.2", "env.change_step=2", "env.num_envs=4"]
+    settings = [
+        f"task={task}", f"env.variation={variation}", "env.drift_std=0.2", "env.change_step=2",
+        "env.num_envs=4",
+    ]
     prorl, _ = _config("prorl", *settings)
     dr, _ = _config("baseline", *settings, "method=dr")
     check_settings(prorl), check_settings(dr)

@@ -4,8 +4,8 @@ from torchrl_prorl.envs import ProbabilisticEnv, SurrogateEnv, UncertainPhysics,
 from torchrl_prorl.evaluation import score_policy
 from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.policy import load_policy
-from torchrl_prorl.transforms import ReliabilityTransform, RewardShaping
 from torchrl_prorl.tasks import CartPole, Pendulum, Task, make_task
+from torchrl_prorl.transforms import ReliabilityTransform, RewardShaping
 from torchrl_prorl.uncertainty import Fixed, Kind, Parameter, TruncatedNormal, Uncertainty, Uniform
 
 __all__ = [

@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import math
 import numbers
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 
 def check_count(value: object, name: str, minimum: int = 1) -> int:

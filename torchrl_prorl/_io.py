@@ -20,7 +20,7 @@ import torch
 CHECKSUM_KEY = "sha256"
 
 
-def _digest(obj: Any, digest: "hashlib._Hash") -> None:
+def _digest(obj: Any, digest: hashlib._Hash) -> None:
     """Feeds every tensor's bytes, dtype and shape, and every other leaf's repr, in order."""
     if isinstance(obj, dict):
         for key, value in obj.items():

@@ -10,7 +10,7 @@ whose tensordicts carry ``"params"``, and not on gymnasium).
 """
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import torch
 from tensordict import TensorDictBase

@@ -16,7 +16,7 @@ actor on stored frames as it trains a memoryless one: no recurrence, no sequence
 """
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import torch
 from tensordict import TensorDictBase

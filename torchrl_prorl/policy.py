@@ -6,9 +6,10 @@ network), so a saved policy drives ``torchrl.envs.GymEnv(task.gym_id)`` with no 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, NamedTuple
 
 import torch
 from tensordict import TensorDictBase

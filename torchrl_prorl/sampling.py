@@ -6,7 +6,7 @@ order: the envs (:class:`~torchrl_prorl.envs.base.TaskEnv`), the data sources
 """
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import torch
 from tensordict import TensorDict, TensorDictBase

@@ -9,10 +9,10 @@ principles": "Known noise is not learned").
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from functools import cached_property
 from enum import Enum
-from typing import Iterable, Sequence
+from functools import cached_property
 
 import torch
 from scipy import special
@@ -346,12 +346,12 @@ class Uncertainty:
             if name not in self.parameters:
                 raise ValueError(f"unknown parameter {name!r}; Φ has {self.names}")
 
-    def select(self, *kinds: Kind | str) -> "Uncertainty":
+    def select(self, *kinds: Kind | str) -> Uncertainty:
         """The sub-model holding only the parameters of the given kinds, in the same order."""
         wanted = {Kind(k) for k in kinds}
         return Uncertainty(p for p in self.parameters.values() if p.kind in wanted)
 
-    def replace(self, **distributions: Distribution) -> "Uncertainty":
+    def replace(self, **distributions: Distribution) -> Uncertainty:
         """A copy with some parameters' distributions replaced (kinds kept)."""
         self._check_names(distributions)
         return Uncertainty(
@@ -359,7 +359,7 @@ class Uncertainty:
             for n, p in self.parameters.items()
         )
 
-    def fixed_at_nominal(self) -> "Uncertainty":
+    def fixed_at_nominal(self) -> Uncertainty:
         """Φ collapsed to its nominal values: the 'no uncertainty' model of a nominal baseline."""
         return Uncertainty(
             Parameter(n, Fixed(p.distribution.nominal), p.kind) for n, p in self.parameters.items()

@@ -16,7 +16,7 @@ gymnasium step for step, and runs PRO-RL on it end to end at a tiny budget.
 """
 
 # %%
-from typing import Sequence
+from collections.abc import Sequence
 
 import torch
 from torchrl.data import Bounded, TensorSpec

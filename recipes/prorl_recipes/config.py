@@ -13,9 +13,10 @@ from __future__ import annotations
 import functools
 import importlib.util
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
@@ -133,7 +134,9 @@ class SurrogateEnvConfig(EnvConfig):
     num_realizations: int = setting(16, _at_least(1))  # K, realizations of Φ per step
     hold_realizations: bool = setting(False)  # true: K realizations fixed per episode (false: fresh each step, Eq. 6)
     # null: the K realizations from all of Φ (Eq. 6); s: around the episode's φ, s·σ
-    realization_spread: Optional[float] = setting(None, ((lambda v: math.isfinite(v) and v >= 0), "null or finite and >= 0"))
+    realization_spread: float | None = setting(
+        None, ((lambda v: math.isfinite(v) and v >= 0), "null or finite and >= 0")
+    )
 
 
 @dataclass
@@ -337,7 +340,9 @@ class ReferenceConfig(RunConfig):
 @dataclass
 class SACConfig(TrainConfig):
     threads: int = setting(1, _at_least(1))
-    resume: bool = setting(False, ((lambda v: not v), "false (the SAC recipe keeps no checkpoint and does not support resume)"))
+    resume: bool = setting(
+        False, ((lambda v: not v), "false (the SAC recipe keeps no checkpoint and does not support resume)")
+    )
     data: DataConfig = block(DataConfig)
     surrogate: SurrogateConfig = block(SurrogateConfig)
     env: SACEnvConfig = block(SACEnvConfig)
@@ -384,10 +389,10 @@ def _check_fields(cfg: DictConfig, prefix: str = "") -> None:
 
 #: The rules that tie settings together, each a small function of the config that returns what
 #: is wrong (``None`` where the config passes, or lacks the settings it ties).
-CROSS_RULES: list[Callable[[DictConfig], Optional[str]]] = []
+CROSS_RULES: list[Callable[[DictConfig], str | None]] = []
 
 
-def cross_rule(rule: Callable[[DictConfig], Optional[str]]) -> Callable[[DictConfig], Optional[str]]:
+def cross_rule(rule: Callable[[DictConfig], str | None]) -> Callable[[DictConfig], str | None]:
     """Adds ``rule`` to :data:`CROSS_RULES`."""
     CROSS_RULES.append(rule)
     return rule
@@ -398,7 +403,7 @@ def _get(cfg: DictConfig, key: str) -> Any:
 
 
 @cross_rule
-def whole_steps_a_batch(cfg: DictConfig) -> Optional[str]:
+def whole_steps_a_batch(cfg: DictConfig) -> str | None:
     batch, envs = _get(cfg, "collector.frames_per_batch"), _get(cfg, "env.num_envs")
     if batch is not None and batch % envs:
         return (
@@ -409,7 +414,7 @@ def whole_steps_a_batch(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def whole_episodes_a_batch(cfg: DictConfig) -> Optional[str]:
+def whole_episodes_a_batch(cfg: DictConfig) -> str | None:
     batch = _get(cfg, "collector.frames_per_batch")
     if not _get(cfg, "collector.reset_each_batch"):
         return None
@@ -424,7 +429,7 @@ def whole_episodes_a_batch(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def stagger_needs_running_episodes(cfg: DictConfig) -> Optional[str]:
+def stagger_needs_running_episodes(cfg: DictConfig) -> str | None:
     if _get(cfg, "collector.reset_each_batch") and _get(cfg, "collector.stagger"):
         return (
             "config 'collector.stagger' spreads episodes that run on across batches over the "
@@ -435,7 +440,7 @@ def stagger_needs_running_episodes(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def spread_needs_fresh_realizations(cfg: DictConfig) -> Optional[str]:
+def spread_needs_fresh_realizations(cfg: DictConfig) -> str | None:
     if _get(cfg, "env.realization_spread") is not None and _get(cfg, "env.hold_realizations"):
         return (
             "config 'env.realization_spread' draws the realizations around the episode's φ at "
@@ -446,7 +451,7 @@ def spread_needs_fresh_realizations(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def change_within_the_episode(cfg: DictConfig) -> Optional[str]:
+def change_within_the_episode(cfg: DictConfig) -> str | None:
     step, limit = _get(cfg, "env.change_step"), _get(cfg, "env.max_steps")
     if _get(cfg, "env.variation") in ("abrupt", "mixed") and step >= limit:
         return (
@@ -457,7 +462,7 @@ def change_within_the_episode(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def drift_that_moves(cfg: DictConfig) -> Optional[str]:
+def drift_that_moves(cfg: DictConfig) -> str | None:
     if _get(cfg, "env.variation") in ("drift", "mixed") and _get(cfg, "env.drift_std") == 0:
         return (
             f"config 'env.drift_std' must be > 0 with env.variation {cfg.env.variation}: a drift "
@@ -467,7 +472,7 @@ def drift_that_moves(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def mixed_needs_three_envs(cfg: DictConfig) -> Optional[str]:
+def mixed_needs_three_envs(cfg: DictConfig) -> str | None:
     if _get(cfg, "env.variation") == "mixed" and cfg.env.num_envs < 3:
         return (
             "config 'env.num_envs' must be >= 3 with env.variation mixed: its envs split in "
@@ -477,7 +482,7 @@ def mixed_needs_three_envs(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def variation_needs_uncertain_physics(cfg: DictConfig) -> Optional[str]:
+def variation_needs_uncertain_physics(cfg: DictConfig) -> str | None:
     if _get(cfg, "method") == "nominal" and _get(cfg, "env.variation") not in (None, "static"):
         return (
             f"config 'env.variation' is {cfg.env.variation!r} but method nominal fixes every "
@@ -488,7 +493,7 @@ def variation_needs_uncertain_physics(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def whole_batches(cfg: DictConfig) -> Optional[str]:
+def whole_batches(cfg: DictConfig) -> str | None:
     total, batch = _get(cfg, "collector.total_frames"), _get(cfg, "collector.frames_per_batch")
     if total is not None and total % batch:
         return (
@@ -499,7 +504,7 @@ def whole_batches(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def minibatch_within_batch(cfg: DictConfig) -> Optional[str]:
+def minibatch_within_batch(cfg: DictConfig) -> str | None:
     mini, batch = _get(cfg, "loss.mini_batch_size"), _get(cfg, "collector.frames_per_batch")
     if mini is not None and mini > batch:
         return f"config 'loss.mini_batch_size' must be <= 'collector.frames_per_batch' ({batch}), got {mini}"
@@ -507,7 +512,7 @@ def minibatch_within_batch(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def recurrent_minibatch_of_whole_rows(cfg: DictConfig) -> Optional[str]:
+def recurrent_minibatch_of_whole_rows(cfg: DictConfig) -> str | None:
     if _get(cfg, "policy.kind") != "recurrent":
         return None
     mini, steps = cfg.loss.mini_batch_size, cfg.collector.frames_per_batch // cfg.env.num_envs
@@ -521,7 +526,7 @@ def recurrent_minibatch_of_whole_rows(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def shared_trunk_needs_one_input(cfg: DictConfig) -> Optional[str]:
+def shared_trunk_needs_one_input(cfg: DictConfig) -> str | None:
     if not _get(cfg, "network.shared"):
         return None
     kind = _get(cfg, "policy.kind")
@@ -538,7 +543,7 @@ def shared_trunk_needs_one_input(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def final_check_distinct(cfg: DictConfig) -> Optional[str]:
+def final_check_distinct(cfg: DictConfig) -> str | None:
     evaluation = cfg.evaluation
     if evaluation.final_episodes == evaluation.episodes:
         return (
@@ -549,7 +554,7 @@ def final_check_distinct(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def logger_installed(cfg: DictConfig) -> Optional[str]:
+def logger_installed(cfg: DictConfig) -> str | None:
     backend = _get(cfg, "logger.backend")
     if backend in ("tensorboard", "wandb") and importlib.util.find_spec(backend) is None:
         return (
@@ -560,7 +565,7 @@ def logger_installed(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def device_available(cfg: DictConfig) -> Optional[str]:
+def device_available(cfg: DictConfig) -> str | None:
     if _get(cfg, "device") in (None, "cpu"):
         return None
     import torch  # here only: the checks of a CPU run load no torch, and fail within a second
@@ -584,7 +589,7 @@ def device_available(cfg: DictConfig) -> Optional[str]:
 
 
 @cross_rule
-def compile_works(cfg: DictConfig) -> Optional[str]:  # last: it loads torch and compiles
+def compile_works(cfg: DictConfig) -> str | None:  # last: it loads torch and compiles
     if not _get(cfg, "compile"):
         return None
     problem = _compile_problem(cfg.get("device", "cpu"))
@@ -613,7 +618,7 @@ def check_settings(cfg: DictConfig) -> None:
             raise ValueError(problem)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _compile_problem(device: str) -> str | None:
     """Why torch.compile fails on ``device`` here (a missing C++ compiler, say), or ``None``."""
     import torch

@@ -3,8 +3,8 @@ evaluations, logging and atomic checkpoints (PRO-RL and the baselines differ onl
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import torch
 import tqdm

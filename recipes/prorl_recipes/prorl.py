@@ -16,7 +16,6 @@ from torchrl_prorl.data import SOURCES, load_buffer
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.transforms import RewardShaping
 
-
 # -- the pipeline's parts -------------------------------------------------------------------
 
 

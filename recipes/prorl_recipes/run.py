@@ -226,10 +226,14 @@ def print_report(metrics: dict[str, float], name: str, run_dir: Path) -> None:
     checks = sorted({k.split("/")[0] for k in metrics if k.endswith("/success_rate")})
     print(f"  {'check':<22}{'success':>9}{'return mean':>13}{'p5':>9}{'min':>9}")
     for c in checks:
-        row = [metrics.get(f"{c}/{key}", float("nan")) for key in ("success_rate", "return_mean", "return_p5", "return_min")]
+        row = [
+            metrics.get(f"{c}/{key}", float("nan"))
+            for key in ("success_rate", "return_mean", "return_p5", "return_min")
+        ]
         print(f"  {c:<22}{row[0]:>9.3f}{row[1]:>13.1f}{row[2]:>9.1f}{row[3]:>9.1f}")
     for key in sorted(k for k in metrics if k.startswith("map_") or k.startswith("grid/") and "_at/" not in k):
         print(f"  {key:<40}{metrics[key]:>9.3f}")
-    for key in sorted(k for k in metrics if k.startswith(("certificate/reliability", "surrogate/", "transitions", "time/"))):
+    counts = ("certificate/reliability", "surrogate/", "transitions", "time/")
+    for key in sorted(k for k in metrics if k.startswith(counts)):
         print(f"  {key:<40}{metrics[key]:>9.4g}")
 

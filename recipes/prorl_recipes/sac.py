@@ -14,8 +14,8 @@ refused unless ``overwrite=true``. Settings: ``recipes/conf/sac.yaml``.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import torch
 import tqdm

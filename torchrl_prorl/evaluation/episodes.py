@@ -8,8 +8,9 @@ whose ``k``-th step (counted from 1) reaches a failure state has length ``k`` an
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase

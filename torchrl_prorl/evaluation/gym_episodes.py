@@ -1,7 +1,8 @@
 """Episodes of a policy on gymnasium's own env under Φ, and the score of any gymnasium policy."""
 from __future__ import annotations
 
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np

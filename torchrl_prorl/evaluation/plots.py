@@ -9,8 +9,8 @@ from pathlib import Path
 
 import torch
 
-from torchrl_prorl.evaluation.maps import RewardMap
 from torchrl_prorl.evaluation.episodes import Episodes
+from torchrl_prorl.evaluation.maps import RewardMap
 from torchrl_prorl.evaluation.summary import time_to_stabilise
 from torchrl_prorl.tasks import Task
 

@@ -3,7 +3,8 @@ on gymnasium, and the reliability certificate, as one flat dict of metrics."""
 from __future__ import annotations
 
 import logging
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from torchrl_prorl._checks import check_count, check_real
 from torchrl_prorl.evaluation.episodes import Episodes, Policy, run_episodes

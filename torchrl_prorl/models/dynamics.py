@@ -3,12 +3,11 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import torch
 from tensordict import TensorDictBase
 from torch import nn
-from torchrl.data import ReplayBuffer
 from torchrl.modules import MLP
 
 from torchrl_prorl import keys

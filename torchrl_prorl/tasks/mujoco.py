@@ -11,9 +11,10 @@ extra (``pip install "torchrl_prorl[mujoco]"``).
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -79,10 +80,10 @@ class ModelParameter:
         >>> from torchrl_prorl.tasks.mujoco import ModelParameter
         >>> ModelParameter("polemass", "body_mass", ("pole",), scale_inertia=False).field
         'body_mass'
-        >>> ModelParameter("g", "mass", ("pole",))
+        >>> ModelParameter("g", "mass", ("pole",))  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        ValueError: field of model parameter 'g' must be one of ['body_mass', 'geom_friction', 'dof_damping', 'gravity', 'actuator_gear'], got 'mass'
+        ValueError: field of model parameter 'g' must be one of ['body_mass', ..., 'actuator_gear'], got 'mass'
     """
 
     name: str
@@ -114,7 +115,7 @@ class ModelParameter:
         return finite & (value >= 0)
 
 
-def _ids(model: "mujoco.MjModel", kind: str, names: Sequence[str], what: str) -> list[int]:
+def _ids(model: mujoco.MjModel, kind: str, names: Sequence[str], what: str) -> list[int]:
     obj = getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}")
     count = {"body": model.nbody, "geom": model.ngeom, "joint": model.njnt, "actuator": model.nu}
     known = [mujoco.mj_id2name(model, obj, i) for i in range(count[kind])]
@@ -164,7 +165,7 @@ class BatchPhysics:
 
     def __init__(
         self,
-        model: "mujoco.MjModel",
+        model: mujoco.MjModel,
         parameters: Sequence[ModelParameter],
         frame_skip: int,
         data_fields: Sequence[tuple[str, tuple[int, ...]]],
@@ -380,7 +381,7 @@ class MujocoTask(Task):
         self.control_high = tuple(float(x) for x in self.model.actuator_ctrlrange[:, 1])
 
     @cached_property
-    def model(self) -> "mujoco.MjModel":
+    def model(self) -> mujoco.MjModel:
         """The nominal model (a copy: the task's own)."""
         if self.xml_file is not None:
             return mujoco.MjModel.from_xml_path(self.xml_file)

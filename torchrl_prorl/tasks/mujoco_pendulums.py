@@ -2,7 +2,7 @@
 ``InvertedDoublePendulum-v5``, declared on :class:`~torchrl_prorl.tasks.mujoco.MujocoTask`."""
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import torch
 
