@@ -11,6 +11,8 @@ import prorl_recipes.config  # noqa: F401  (registers the recipes' schemas with 
 import torch
 from hydra import compose, initialize_config_dir
 
+from torchrl_prorl.tasks.registry import TASK_PATHS
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -47,7 +49,9 @@ def _readme_tables() -> dict[str, list[list[str]]]:
     """The README's results tables by task: the table after each bold task name, as cells."""
     text = (ROOT / "README.md").read_text().split("## Results", 1)[1].split("\n## ", 1)[0]
     found = re.findall(r"^\*\*(\w+)\*\*[\s\S]*?\n\n((?:\|.*\|\n)+)", text, re.MULTILINE)
-    return {task.lower(): [[c.strip() for c in line.strip("|").split(" | ")]
+    # a bold name is the task's, capitalised without its underscores ("InvertedPendulum")
+    names = {name.replace("_", ""): name for name in TASK_PATHS}
+    return {names[task.lower()]: [[c.strip() for c in line.strip("|").split(" | ")]
                            for line in table.splitlines() if not line.startswith("|---")]
             for task, table in found}
 
@@ -58,7 +62,7 @@ def test_the_results_tables_carry_the_figures_of_the_docs_results():
 
     keys = {header: key for key, (header, _) in results_tables.HEADERS.items()}
     tables = _readme_tables()
-    assert set(tables) == {"pendulum", "cartpole", "acrobot"}
+    assert set(tables) == {"pendulum", "cartpole", "acrobot", "inverted_pendulum"}
     studies = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
     for task, lines in tables.items():
         header, rows = lines[0], [cells[0] for cells in lines[1:]]
