@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 from tensordict import TensorDict
-from torchrl.envs import GymEnv, TransformedEnv
+from torchrl.envs import ExplorationType, GymEnv, TransformedEnv, set_exploration_type
 from torchrl.modules import set_recurrent_mode
 
 from torchrl_prorl import load_policy
@@ -217,9 +217,9 @@ def test_the_by_hand_loop_carrying_what_the_policy_declares_gives_the_rollout():
         ),
         ({"is_init": torch.zeros(2, 1)}, ValueError, r"'is_init' must be a bool tensor .*got a torch.float32 tensor"),
         (
-            {"observation": torch.zeros(2, 3, dtype=torch.float64)},
+            {"observation": torch.zeros(2, 3, dtype=torch.int64)},
             TypeError,
-            r"'observation' must be torch.float32, .*got torch.float64",
+            r"'observation' must be a floating-point tensor .*got torch.int64",
         ),
         (
             {RECURRENT_KEY: torch.zeros(2, 1, 8)},
@@ -233,7 +233,7 @@ def test_the_by_hand_loop_carrying_what_the_policy_declares_gives_the_rollout():
         ),
         ({"history": torch.full((2, 1, 4), float("inf"))}, ValueError, r"carried \['history'\] must be finite"),
     ],
-    ids=["is-init-shape", "is-init-float", "observation-float64", "state-shape", "state-nan", "window-inf"],
+    ids=["is-init-shape", "is-init-float", "observation-int", "state-shape", "state-nan", "window-inf"],
 )
 def test_bad_carried_input_of_a_recurrent_policy_names_it(change, error, match):
     torch.manual_seed(0)
@@ -246,3 +246,16 @@ def test_bad_carried_input_of_a_recurrent_policy_names_it(change, error, match):
     td.update(change) if "is_init" not in change else td.set("is_init", change["is_init"])
     with pytest.raises(error, match=match):
         actor(td)
+
+
+@pytest.mark.parametrize("kind", ["history", "recurrent", "osi"])
+def test_a_float64_observation_acts_as_its_float32_value(kind):
+    """gymnasium's MuJoCo envs observe in float64: the policy acts on it in its own dtype."""
+    torch.manual_seed(0)
+    actor, _ = make_actor_critic(Pendulum(), policy=kind, hidden=(16,))
+    obs = torch.randn(2, 3)
+    td = TensorDict(observation=obs, is_init=torch.ones(2, 1, dtype=torch.bool), batch_size=[2])
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        single = actor(td.clone())["action"]
+        double = actor(td.clone().set("observation", obs.double()))["action"]
+    assert double.dtype == torch.float32 and torch.equal(single, double)

@@ -152,10 +152,12 @@ class HistoryStart(_Window):
             )
         else:
             history = torch.where(is_init.unsqueeze(-1), torch.zeros_like(history), history)
-        if observation is not None and observation.dtype != history.dtype:
+        # a float64 observation (gymnasium's MuJoCo envs) enters the window and the networks in
+        # their own dtype; an integer one is no measurement of a continuous state
+        if observation is not None and not observation.is_floating_point():
             raise TypeError(
-                f"{keys.OBSERVATION!r} must be {history.dtype}, the dtype of the policy's window, "
-                f"got {observation.dtype}"
+                f"{keys.OBSERVATION!r} must be a floating-point tensor (it enters the policy's "
+                f"{history.dtype} window), got {observation.dtype}"
             )
         tensordict.set(HISTORY_KEY, history)
         return tensordict

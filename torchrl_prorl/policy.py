@@ -134,7 +134,8 @@ class _EstimateFeatures(nn.Module):
         self.observation = _Scale(observation_scale, task_name)
 
     def forward(self, observation: torch.Tensor, estimate: torch.Tensor) -> torch.Tensor:
-        return torch.cat([self.observation(observation), estimate.to(observation.dtype)], -1)
+        scaled = self.observation(observation)  # in the network's dtype
+        return torch.cat([scaled, estimate.to(scaled.dtype)], -1)
 
 
 def log_params(*params: torch.Tensor) -> torch.Tensor:
