@@ -242,15 +242,8 @@ def run_drift_curve(
         seed: the seed of every point.
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import run_drift_curve
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_right = TensorDictModule(
-        ...     lambda obs: torch.tensor([0, 1]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
         >>> list(run_drift_curve(push_right, CartPole(), episodes=4, drift_stds=[0.1, 0.4]))
         ['drift_std_0.1', 'drift_std_0.4', 'abrupt_at_50', 'abrupt_at_150']
     """
@@ -281,39 +274,25 @@ def drift_curve(
     task: Task,
     uncertainty: Uncertainty | None = None,
     *,
-    episodes: int = 200,
-    drift_stds: Sequence[float] = DRIFT_STDS,
-    change_steps: Sequence[int] | None = None,
-    horizon: int | None = None,
-    seed: int = 0,
     confidence: float = 0.95,
+    **settings: Any,
 ) -> dict[str, float]:
     """Success and returns against the rate at which φ changes: the metrics of
     :func:`run_drift_curve`'s points.
 
     :func:`summarize` of each point, its keys prefixed with the point's (e.g.
     ``drift_std_0.1/success_rate``, ``drift_std_0.4/return_p5``, ``abrupt_at_50/success_rate``),
-    and ``drift_curve/transitions``, the simulator steps of all the points. The arguments are
-    :func:`run_drift_curve`'s, and ``confidence`` that of the success bounds.
+    and ``drift_curve/transitions``, the simulator steps of all the points. The ``settings`` are
+    :func:`run_drift_curve`'s keyword arguments, and ``confidence`` that of the success bounds.
 
     Examples:
-        >>> import torch
-        >>> from tensordict.nn import TensorDictModule
         >>> from torchrl_prorl.evaluation import drift_curve
         >>> from torchrl_prorl.tasks import CartPole
-        >>> push_left = TensorDictModule(
-        ...     lambda obs: torch.tensor([1, 0]).expand(*obs.shape[:-1], 2),
-        ...     in_keys=["observation"],
-        ...     out_keys=["action"],
-        ... )
         >>> metrics = drift_curve(push_left, CartPole(), episodes=4, drift_stds=[0.2])
         >>> metrics["drift_std_0.2/success_rate"], metrics["abrupt_at_150/episodes"]
         (0.0, 4)
     """
-    results = run_drift_curve(
-        policy, task, uncertainty, episodes=episodes, drift_stds=drift_stds,
-        change_steps=change_steps, horizon=horizon, seed=seed,
-    )
+    results = run_drift_curve(policy, task, uncertainty, **settings)
     metrics: dict[str, float] = {}
     for prefix, result in results.items():
         summary = summarize(result, task, confidence=confidence)
