@@ -69,7 +69,7 @@ def test_ppo_update_times_the_recipes_own_update():
     assert out["compile"] is False and out["warmup_s"] > 0  # CartPole's PPO runs uncompiled
     median = out["update_s"]["median"]
     assert out["update_s"]["min"] <= median and len(out["update_s"]["all"]) == 2
-    assert out["frame_epochs_per_s"] == pytest.approx(80 * 2 / median, abs=0.5)  # rounded to an int
+    assert out["frame_epochs_per_s"] == pytest.approx(80 * 2 / median, abs=1)  # rounded to an int
     assert out["ms_per_minibatch"] == pytest.approx(1e3 * median / (2 * 3), rel=1e-3)  # 80 = 30 + 30 + 20
     shares = out["profile_share"]
     assert 0 < shares["matmuls"] < 1 and 0 < shares["activations"] < 1

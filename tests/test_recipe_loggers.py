@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
-PRORL = Path(__file__).resolve().parents[1] / "recipes" / "prorl"
+PRORL = Path(__file__).resolve().parents[1] / "recipes" / "prorl.py"
 
 
 def _run(run_dir: Path, backend: str, tiny: list[str], **env: str) -> None:
     proc = subprocess.run(
-        [sys.executable, str(PRORL / "cartpole.py"), f"hydra.run.dir={run_dir}", *tiny, f"logger.backend={backend}"],
+        [sys.executable, str(PRORL), "task=cartpole", f"hydra.run.dir={run_dir}", *tiny, f"logger.backend={backend}"],
         capture_output=True, text=True, env={**os.environ, "PYTHONWARNINGS": "ignore", **env}, timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
