@@ -23,12 +23,13 @@ Run: ``python benchmarks/mujoco_surrogate_accuracy.py [--task inverted_pendulum]
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import torch
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 
+from torchrl_prorl._checks import count_arg, real_arg
+from torchrl_prorl._io import json_line
 from torchrl_prorl.controllers import dlqr, linearize
 from torchrl_prorl.data import LatinHypercubeSource
 from torchrl_prorl.models import DynamicsModel
@@ -70,19 +71,14 @@ def main() -> None:
     parser.add_argument(
         "--task", default="inverted_pendulum", choices=("inverted_pendulum", "inverted_double_pendulum")
     )
-    parser.add_argument("--n", type=int, default=20000, help="LHS transitions the surrogate fits")
-    parser.add_argument("--epochs", type=int, default=200)
-    parser.add_argument("--episodes", type=int, default=256, help="episodes of each controller")
-    parser.add_argument("--explore-std", type=float, default=1.0)
+    parser.add_argument("--n", type=count_arg(10), default=20000, help="LHS transitions the surrogate fits")
+    parser.add_argument("--epochs", type=count_arg(), default=200)
+    parser.add_argument("--episodes", type=count_arg(), default=256, help="episodes of each controller")
+    parser.add_argument("--explore-std", type=real_arg(), default=1.0)
     parser.add_argument("--state-low", type=float, nargs="*", help="the LHS box (default: the task's)")
     parser.add_argument("--state-high", type=float, nargs="*")
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--threads", type=count_arg(), default=1)
     args = parser.parse_args()
-    for name, low in (("n", 10), ("epochs", 1), ("episodes", 1), ("threads", 1)):
-        if getattr(args, name) < low:
-            parser.error(f"--{name} must be >= {low}, got {getattr(args, name)}")
-    if not args.explore_std >= 0:
-        parser.error(f"--explore-std must be >= 0, got {args.explore_std}")
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     task = make_task(args.task, nthread=args.threads)
@@ -137,7 +133,7 @@ def main() -> None:
                                         data["phi"][idx], data["next"][idx], names)
     report["seconds"] = {"rollouts": t_roll, "data": t_data, "fit": fit.seconds,
                          "fit_per_data": fit.seconds / max(t_data, 1e-9)}
-    print(json.dumps(report, indent=1))
+    print(json_line(report))  # null, never NaN or Infinity
 
 
 if __name__ == "__main__":

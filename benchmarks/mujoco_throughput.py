@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 import statistics
 import time
 from pathlib import Path
@@ -35,6 +34,8 @@ import torch
 from mujoco import rollout
 from mujoco.batch import Batch
 
+from torchrl_prorl._checks import count_arg, out_path_arg
+from torchrl_prorl._io import json_line
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.tasks import make_task
 
@@ -53,12 +54,12 @@ def _median_time(fn, steps: int, repeats: int) -> float:
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="inverted_pendulum")
-    parser.add_argument("--rows", type=int, default=4096)
-    parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--steps", type=int, default=20)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--realizations", type=int, default=4)
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/mujoco_throughput.json"))
+    parser.add_argument("--rows", type=count_arg(), default=4096)
+    parser.add_argument("--threads", type=count_arg(), default=2)
+    parser.add_argument("--steps", type=count_arg(), default=20)
+    parser.add_argument("--repeats", type=count_arg(), default=3)
+    parser.add_argument("--realizations", type=count_arg(), default=4)
+    parser.add_argument("--out", type=out_path_arg, default=Path("benchmarks/mujoco_throughput.json"))
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     n = args.rows
@@ -123,9 +124,7 @@ def main(argv=None) -> dict:
         / (seconds["batch"] * (1 + args.realizations)),
         "rollout_over_batch": seconds["rollout"] / seconds["batch"],
     }
-    text = json.dumps(result, indent=2)
-    print(text)
-    args.out.write_text(text + "\n")
+    print(json_line(result, args.out))  # null, never NaN or Infinity
     return result
 
 
