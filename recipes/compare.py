@@ -489,11 +489,13 @@ def main(argv: list[str] | None = None) -> int:
     table = markdown(rows_list, title, columns)
     (root / f"{stem}.md").write_text(table)
     (root / f"{stem}.rst").write_text(restructuredtext(rows_list, title, columns))
-    (root / f"{stem}.json").write_text(json.dumps(
+    from torchrl_prorl._io import write_json  # here only: the study itself imports no torch
+
+    write_json(  # a metric a run lacks is null, never NaN
         {"rows": summarize_rows(rows_list, columns),
          "runs": [{"row": k[0], "task": k[1], "seed": k[2], "metrics": v["metrics"], "eval_history": v["history"]}
                   for k, v in results.items()]},
-        indent=1))
+        root / f"{stem}.json", indent=1)
     plots = plot_methods(rows_list, root, args.seeds) if args.study == "methods" else plot_ablations(rows_list, root)
     print(table)
     print("wrote", *(root / f"{stem}.{ext}" for ext in ("md", "rst", "json")), *plots)

@@ -21,6 +21,8 @@ import apigen  # noqa: E402
 import compare  # noqa: E402
 import results_tables  # noqa: E402
 
+from torchrl_prorl._io import json_text  # noqa: E402
+
 ENTRIES = apigen.entries()
 
 
@@ -105,7 +107,7 @@ def test_results_tables_render_the_tables_compare_py_writes():
     ]
     del rows[1].runs[2]["metrics"]["time/total_s"]  # a run without a metric: two seeds count
     del rows[2].runs[0]["metrics"]["certificate/reliability_lower"]  # no run has it: a dash
-    study = json.loads(json.dumps({"rows": compare.summarize_rows(rows)}))  # as the file holds it
+    study = json.loads(json_text({"rows": compare.summarize_rows(rows)}))  # as the file holds it
     rendered = [line for task, lines in results_tables.tables(study).items()
                 for line in results_tables.list_table(task, lines)]
     written = compare.restructuredtext(rows, "T").splitlines()

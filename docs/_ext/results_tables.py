@@ -49,7 +49,7 @@ def cell(summary: dict | None, decimals: int, seeds: int) -> str:
     if summary is None or summary.get("mean") is None:
         return "\N{EM DASH}"
     values = summary.get("values")
-    counted = sum(not math.isnan(v) for v in values) if values is not None else seeds
+    counted = sum(v is not None and not math.isnan(v) for v in values) if values is not None else seeds
     text = f"{summary['mean']:,.{decimals}f}"
     if counted > 1:
         text += f" ± {summary['std']:,.{decimals}f}"
