@@ -33,11 +33,11 @@ def main(cfg: DictConfig) -> None:
 
     # 1-2. the real-simulator data and the surrogate fitted to it (none on the exact physics,
     # whose K realizations a step are real-simulator transitions too: what the surrogate costs)
-    model, surrogate_stats = None, {}
+    model, surrogate_stats, data_steps = None, {}, 0
     if not exact:
         log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
         with clock("data"):
-            buffer = make_dataset(cfg, task, run_dir)
+            buffer, data_steps = make_dataset(cfg, task, run_dir)
         log.info("stage 2/4: surrogate training (%d epochs)", cfg.surrogate.epochs)
         with clock("fit"):
             model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
@@ -58,8 +58,9 @@ def main(cfg: DictConfig) -> None:
     extra = {
         **surrogate_stats,
         "transitions/lhs": 0.0 if exact else float(cfg.data.n),
-        # the exact env steps every env's own state and K realizations
-        "transitions/training": float(frames * (1 + cfg.env.num_realizations)) if exact else float(cfg.data.n),
+        # the exact env steps every env's own state and K realizations; the surrogate's data
+        # took data.n steps, and data.source=visited also those of the rollouts it does not keep
+        "transitions/training": float(frames * (1 + cfg.env.num_realizations)) if exact else float(data_steps),
         "train/frames": float(frames),
     }
     metrics = finish_run(cfg, task, actor, run_dir, t_start, extra, clock)

@@ -34,7 +34,7 @@ def main(cfg: DictConfig) -> None:
     # 1-2. the real-simulator data and the surrogate fitted to it (PRO-RL's stages)
     log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
     with clock("data"):
-        buffer = make_dataset(cfg, task, run_dir)
+        buffer, data_steps = make_dataset(cfg, task, run_dir)
     log.info("stage 2/4: surrogate training (%d epochs)", cfg.surrogate.epochs)
     with clock("fit"):
         model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
@@ -49,7 +49,8 @@ def main(cfg: DictConfig) -> None:
 
     # 6. validation on the exact simulator and on gymnasium
     log.info("stage 4/4: validation")
-    extra = {**surrogate_stats, "transitions/lhs": float(cfg.data.n), **counts}
+    extra = {**surrogate_stats, "transitions/lhs": float(cfg.data.n),
+             "transitions/training": float(data_steps), **counts}
     metrics = finish_run(cfg, task, actor, run_dir, t_start, extra, clock)
     print_report(metrics, f"SAC {cfg.task}", run_dir)
 

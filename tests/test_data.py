@@ -1,6 +1,8 @@
-"""Tests of torchrl_prorl.data: the Latin-hypercube and random-rollout transition sources."""
+"""Tests of torchrl_prorl.data: the Latin-hypercube, random-rollout and visited-state transition
+sources."""
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 
@@ -14,6 +16,7 @@ from torchrl_prorl.data import (
     DatasetError,
     LatinHypercubeSource,
     RandomRolloutSource,
+    VisitedStateSource,
     load_buffer,
     load_dataset,
     read_metadata,
@@ -21,11 +24,17 @@ from torchrl_prorl.data import (
     storage,
 )
 from torchrl_prorl.data.__main__ import main
-from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum
-from torchrl_prorl.uncertainty import Uncertainty
+from torchrl_prorl.evaluation import run_episodes
+from torchrl_prorl.policy import make_actor_critic
+from torchrl_prorl.tasks import Acrobot, CartPole, Pendulum, make_task
+from torchrl_prorl.uncertainty import Fixed, Uncertainty
 
 TASKS = [CartPole(), Pendulum(), Acrobot()]
 IDS = [t.name for t in TASKS]
+_NO_MUJOCO = pytest.mark.skipif(importlib.util.find_spec("mujoco") is None,
+                                reason="the MuJoCo tasks need the [mujoco] extra")
+# the visited-state source on every task family: the torch physics and MuJoCo's
+VISITED_TASKS = [*IDS, pytest.param("inverted_pendulum", marks=_NO_MUJOCO)]
 
 
 def _is_permutation(index: torch.Tensor, n: int) -> bool:
@@ -62,6 +71,13 @@ def test_mapped_marginals_fill_equal_probability_strata(task, n):
     for i in range(task.state_dim):
         bounds = low[i] + levels * (high[i] - low[i])
         assert _is_permutation(_strata(td["state"][:, i], bounds), n), task.state_names[i]
+    _assert_action_phi_noise_stratified(td, task)
+
+
+def _assert_action_phi_noise_stratified(td: TensorDictBase, task) -> None:
+    """Each of the action, φ and control-noise marginals puts one of the n points a stratum."""
+    n = td.shape[0]
+    levels = torch.arange(n + 1, dtype=torch.float64) / n
     phi = task.default_uncertainty()
     for name in task.physics_parameters:
         bounds = phi[name].distribution.icdf(levels)
@@ -365,3 +381,102 @@ def test_a_dataset_of_other_settings_is_refused_naming_the_setting(tmp_path):
     assert len(load_dataset(tmp_path / "ds", expect={"n": 37, "seed": 7})) == 37
     with pytest.raises(DatasetError, match="holds a dataset with n=37, expected n=200"):
         load_dataset(tmp_path / "ds", expect={"n": 200, "seed": 0})
+
+
+# -- the visited-state source ---------------------------------------------------------------
+
+
+def _count_steps(task, monkeypatch) -> list[int]:
+    """Records the rows of every call of ``task.step``: the real-simulator transitions."""
+    rows, step = [], task.step
+    monkeypatch.setattr(task, "step", lambda s, u, p: rows.append(s.shape[0]) or step(s, u, p))
+    return rows
+
+
+@pytest.mark.parametrize("name", VISITED_TASKS)
+@pytest.mark.parametrize("keep", [True, False])
+def test_visited_transitions_are_exact_steps_from_visited_states(name, keep, monkeypatch):
+    task = make_task(name, **({"nthread": 1} if name == "inverted_pendulum" else {}))
+    source = VisitedStateSource(task, seed=0, explore_steps=150, num_envs=8, keep_explore=keep)
+    assert source.explore_rows == 152  # whole batches of 8
+    steps = _count_steps(task, monkeypatch)
+    td = source.sample(400)
+    assert sum(steps) == source.real_transitions(400) == (400 if keep else 552)
+    monkeypatch.undo()
+    assert _layout(td) == _layout(LatinHypercubeSource(task, seed=0).sample(8))
+    next_state = task.step(td["state"], td["control"], td["params"])
+    assert torch.equal(td["next", "state"], next_state)
+    assert torch.equal(td["next", "terminated"], task.terminated(next_state))
+    if keep:  # the rollouts first, then the Latin-hypercube points at the states they visited
+        rollouts, points = td[:152], td[152:]
+        visited = rollouts["state"]
+        match = (points["state"][:, None] == visited[None]).all(-1)
+        assert match.any(-1).all()
+        uses = match.float().argmax(-1).bincount(minlength=152)  # each state 248 / 152 times
+        assert uses.min() >= 1 and uses.max() <= 2
+        steps = rollouts.reshape(19, 8)  # 19 steps of 8 episodes, within every task's horizon
+        ended = steps["next", "terminated"][:-1, :, 0]
+        assert (steps[1:]["state"] == steps[:-1]["next", "state"]).all(-1)[~ended].all()
+
+
+@pytest.mark.parametrize("task", TASKS, ids=IDS)
+def test_visited_actions_phi_and_control_noise_are_a_latin_hypercube(task):
+    source = VisitedStateSource(task, seed=3, explore_steps=64, num_envs=8, keep_explore=False,
+                                dtype=torch.float64)
+    _assert_action_phi_noise_stratified(source.sample(300), task)
+
+
+def test_visited_rollouts_start_from_p0_and_restart_at_termination():
+    task, B = CartPole(), 16
+    td = VisitedStateSource(task, seed=0, explore_steps=B * 60, num_envs=B).sample(B * 70)
+    rollouts = td[: B * 60].reshape(60, B)
+    assert (rollouts[0]["state"].abs() <= 0.05).all()  # p0
+    done = rollouts["next", "terminated"][:-1, :, 0]
+    assert done.any() and not done.all()
+    assert (rollouts[1:]["state"] == rollouts[:-1]["next", "state"]).all(-1)[~done].all()
+    assert (rollouts[1:][done]["state"].abs() <= 0.05).all()
+    same_phi = rollouts[1:]["params", "masscart"] == rollouts[:-1]["params", "masscart"]
+    assert same_phi[~done].all() and not same_phi[done].any()
+
+
+@pytest.mark.parametrize("kind", ["mlp", "history", "recurrent"])
+def test_a_visited_policy_acts_as_it_does_on_the_exact_env(kind):
+    """Without observation and control noise the rollouts' actions are the policy's own on
+    the exact env (its memory carried as TorchRL carries it), given the same states and φ."""
+    task, B, T = Pendulum(), 4, 12
+    quiet = task.default_uncertainty().replace(
+        noise_torque=Fixed(0.0), noise_theta=Fixed(0.0), noise_theta_dot=Fixed(0.0))
+    policy, _ = make_actor_critic(task, policy=kind, hidden=(16,), deterministic=True)
+    source = VisitedStateSource(task, quiet, seed=0, explore_policy=policy, explore_steps=B * T,
+                                num_envs=B)
+    rollouts = source.sample(B * T + 1)[: B * T].reshape(T, B)
+    episodes = run_episodes(policy, task, quiet, episodes=B, horizon=T, params=rollouts[0]["params"],
+                            initial_state=rollouts[0]["state"], record=("state", "action"))
+    torch.testing.assert_close(episodes.trajectory["action"], rollouts["action"].transpose(0, 1))
+    torch.testing.assert_close(episodes.states, rollouts["next", "state"].transpose(0, 1))
+
+
+def test_visited_policy_noise_is_gaussian_and_clipped():
+    task = Pendulum()
+    policy, _ = make_actor_critic(task, hidden=(8,), deterministic=True)
+    quiet = VisitedStateSource(task, seed=0, explore_policy=policy, explore_steps=800, num_envs=8)
+    noisy = VisitedStateSource(task, seed=0, explore_policy=policy, explore_std=1.0,
+                               explore_steps=800, num_envs=8)
+    actions = [s.sample(801)[:800]["action"] for s in (quiet, noisy)]
+    spread = (actions[1] - actions[0]).std()  # the noise, less what the clipping cuts off
+    assert 0.5 < spread < 1.0 and actions[1].abs().max() <= task.control_high[0]
+    assert (actions[1].abs() == task.control_high[0]).any()
+
+
+def test_visited_same_seed_reproduces_and_records_its_settings(tmp_path):
+    source = VisitedStateSource(Pendulum(), seed=2, explore_steps=64, num_envs=8)
+    first = source.sample(100)
+    assert (VisitedStateSource(Pendulum(), seed=2, explore_steps=64, num_envs=8).sample(100) == first).all()
+    assert not torch.equal(source.sample(100)["state"], first["state"])
+    source.make_buffer(100, tmp_path / "ds")
+    meta = read_metadata(tmp_path / "ds")
+    assert (meta["source"], meta["explore_policy"], meta["explore_steps"], meta["keep_explore"]) == (
+        "visited", "random", 64, True)
+    with pytest.raises(DatasetError, match="holds a dataset with explore_steps=64, expected explore_steps=128"):
+        load_dataset(tmp_path / "ds", expect=VisitedStateSource(Pendulum(), explore_steps=128).settings())
+

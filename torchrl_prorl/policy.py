@@ -642,7 +642,9 @@ def save_policy(path: str | os.PathLike, actor: nn.Module, task: Task, **network
     return atomic_torch_save(payload, path)
 
 
-def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDictModuleBase:
+def load_policy(
+    path: str | os.PathLike, *, kind: str | None = None, task: str | None = None
+) -> TensorDictModuleBase:
     """Loads the deterministic policy saved by a recipe run (its ``policy.pt``).
 
     The policy reads ``"observation"`` and writes ``"action"`` in exactly the format of
@@ -658,6 +660,8 @@ def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDi
     Keyword Args:
         kind: if given, the policy kind (one of :data:`POLICIES`) the caller expects; a file of
             another kind raises.
+        task: if given, the name of the task the caller acts in (``"pendulum"``); a policy
+            trained on another task raises.
 
     Examples:
         >>> import tempfile, os
@@ -673,6 +677,10 @@ def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDi
         Traceback (most recent call last):
         ...
         ValueError: ...policy.pt' holds a 'mlp' policy, expected kind='history'
+        >>> load_policy(path, task="pendulum")
+        Traceback (most recent call last):
+        ...
+        ValueError: ...policy.pt' holds a policy of task 'cartpole', expected task='pendulum'
     """
     if kind is not None and kind not in POLICIES:
         raise ValueError(f"kind must be one of {POLICIES} or None, got {kind!r}")
@@ -686,6 +694,10 @@ def load_policy(path: str | os.PathLike, *, kind: str | None = None) -> TensorDi
     saved = network.get("policy", "mlp")
     if kind is not None and saved != kind:
         raise ValueError(f"{str(path)!r} holds a {saved!r} policy, expected kind={kind!r}")
+    if task is not None and payload["task"] != task:
+        raise ValueError(
+            f"{str(path)!r} holds a policy of task {payload['task']!r}, expected task={task!r}"
+        )
     actor, _ = make_actor_critic(make_task(payload["task"]), deterministic=True, **network)
     try:
         actor.load_state_dict(payload["state_dict"])

@@ -38,7 +38,7 @@ def _registered_tasks() -> tuple[str, ...]:
 # that a bad setting fails before torch and torchrl are imported; tests/test_recipe_config.py
 # holds each to its table. The tasks are the registry's own.
 TASKS = _registered_tasks()
-SOURCES = ("lhs", "random")
+SOURCES = ("lhs", "random", "visited")
 SURROGATE_ACTIVATIONS = ("elu", "tanh", "relu", "silu")
 SCHEDULES = ("constant", "cosine")
 ACTIVATIONS = ("tanh", "relu", "elu")
@@ -77,6 +77,7 @@ def _one_of(choices) -> Rule:
 
 
 _FINITE: Rule = (lambda v: math.isfinite(v)), "finite"
+_FINITE_AT_LEAST_0: Rule = (lambda v: math.isfinite(v) and v >= 0), "finite and >= 0"
 _WIDTHS: Rule = (lambda v: len(v) >= 1 and all(w >= 1 for w in v)), "a non-empty list of layer widths >= 1"
 
 
@@ -99,8 +100,14 @@ def block(schema: type) -> Any:
 
 @dataclass
 class DataConfig:
-    n: int = setting(20000, _at_least(4))  # real-simulator transitions (2 held out, 2 to train at least)
-    source: str = setting("lhs", _one_of(SOURCES))  # random: random-policy rollouts, the paper's contrast
+    n: int = setting(20000, _at_least(4))  # the data's transitions, all real (2 held out, 2 to train at least)
+    # lhs: the paper's box; random: random-policy rollouts, its contrast; visited: LHS actions and
+    # φ at the states exploring rollouts visit (VisitedStateSource; the explore_* settings)
+    source: str = setting("lhs", _one_of(SOURCES))
+    explore_policy: str | None = setting(None)  # visited: random (uniform actions) or a policy.pt path
+    explore_std: float = setting(0.0, _FINITE_AT_LEAST_0)  # visited: N(0, std²) on the policy's action
+    explore_steps: int = setting(2000, _at_least(1))  # visited: the rollouts' real steps (whole batches of 16 envs)
+    keep_explore: bool = setting(True)  # visited: the data hold the rollouts' steps, then n - explore_steps LHS points
 
 
 @dataclass
@@ -400,6 +407,53 @@ def cross_rule(rule: Callable[[DictConfig], str | None]) -> Callable[[DictConfig
 
 def _get(cfg: DictConfig, key: str) -> Any:
     return OmegaConf.select(cfg, key)
+
+
+#: The settings of data.source=visited's exploring rollouts.
+EXPLORE_SETTINGS = ("explore_policy", "explore_std", "explore_steps", "keep_explore")
+
+
+@cross_rule
+def explore_needs_visited(cfg: DictConfig) -> str | None:
+    source = _get(cfg, "data.source")
+    if source in (None, "visited"):
+        return None
+    defaults = {f.name: f.default for f in fields(DataConfig)}
+    for name in EXPLORE_SETTINGS:  # a setting given at its default goes unnoticed, and is unused
+        if cfg.data[name] != defaults[name]:
+            return (
+                f"config 'data.{name}' sets the exploring rollouts of data.source=visited, but "
+                f"data.source is {source!r}: set data.source=visited, or leave data.{name} out "
+                f"(got {cfg.data[name]!r})"
+            )
+    return None
+
+
+@cross_rule
+def visited_needs_explore_policy(cfg: DictConfig) -> str | None:
+    if _get(cfg, "data.source") == "visited" and cfg.data.explore_policy is None:
+        return (
+            "config 'data.explore_policy' must be 'random' (uniform actions) or the path of a "
+            "policy.pt with data.source=visited: the source explores with it, got null"
+        )
+    return None
+
+
+@cross_rule
+def visited_source_fits(cfg: DictConfig) -> str | None:
+    if _get(cfg, "data.source") != "visited" or cfg.data.explore_policy is None:
+        return None
+    # here only: the checks of the other sources load no torch. The library's own checks: a
+    # missing or unloadable policy file, a policy of another task, noise where none applies,
+    # an n the rollouts' kept steps leave no Latin-hypercube point in
+    from prorl_recipes.prorl import make_source
+    from torchrl_prorl import make_task
+
+    try:
+        make_source(cfg, make_task(cfg.task)).real_transitions(cfg.data.n)
+    except (FileNotFoundError, ValueError, TypeError) as err:
+        return f"config data.source=visited cannot draw its data with these data settings: {err}"
+    return None
 
 
 @cross_rule

@@ -1,4 +1,4 @@
-"""The PRO-RL recipe's stages: the LHS data, the surrogate and the training env.
+"""The PRO-RL recipe's stages: the real-simulator data, the surrogate and the training env.
 
 ``recipes/prorl.py`` composes them with :mod:`.ppo`'s loop; the stages of data and surrogate
 are shared with the SAC recipe (``recipes/sac.py``).
@@ -8,25 +8,46 @@ from __future__ import annotations
 from pathlib import Path
 
 from omegaconf import DictConfig
+from torchrl.data import ReplayBuffer
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
 from torchrl_prorl import DynamicsModel, ReliabilityTransform, SurrogateEnv
 from torchrl_prorl._io import read_json, write_json
-from torchrl_prorl.data import SOURCES, load_buffer
+from torchrl_prorl.data import SOURCES, TransitionSource, load_buffer
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.transforms import RewardShaping
 
 # -- the pipeline's parts -------------------------------------------------------------------
 
 
-def make_dataset(cfg: DictConfig, task, run_dir: Path):
-    """Stage 1: the real-simulator transitions, saved in the run directory (reused on resume)."""
+def make_source(cfg: DictConfig, task) -> TransitionSource:
+    """Stage 1's transition source: ``data.source``, with the exploring rollouts' settings
+    where it is ``visited``."""
+    if cfg.data.source != "visited":
+        return SOURCES[cfg.data.source](task, seed=cfg.seed)
+    policy = cfg.data.explore_policy
+    return SOURCES["visited"](
+        task,
+        seed=cfg.seed,
+        explore_policy=None if policy == "random" else policy,
+        explore_std=cfg.data.explore_std,
+        explore_steps=cfg.data.explore_steps,
+        keep_explore=cfg.data.keep_explore,
+    )
+
+
+def make_dataset(cfg: DictConfig, task, run_dir: Path) -> tuple[ReplayBuffer, int]:
+    """Stage 1: the real-simulator transitions, saved in the run directory (reused on resume),
+    and the real-simulator steps they took (``data.n``, and the exploring rollouts' steps that
+    ``data.source=visited`` does not keep)."""
     path = run_dir / "data"
-    source = SOURCES[cfg.data.source](task, seed=cfg.seed)
+    source = make_source(cfg, task)
+    steps = source.real_transitions(cfg.data.n)
     if cfg.resume and path.exists():  # the run's own data: another dataset put there refits nothing
-        expect = {"n": cfg.data.n, "source": source.kind, "seed": cfg.seed, "uncertainty": repr(source.uncertainty)}
-        return load_buffer(path, task=task.name, expect=expect)
-    return source.make_buffer(cfg.data.n, path, overwrite=True, progress=True)
+        expect = {"n": cfg.data.n, "source": source.kind, "seed": cfg.seed,
+                  "uncertainty": repr(source.uncertainty), **source.settings()}
+        return load_buffer(path, task=task.name, expect=expect), steps
+    return source.make_buffer(cfg.data.n, path, overwrite=True, progress=True), steps
 
 
 def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tuple[DynamicsModel, dict]:

@@ -11,9 +11,10 @@ from torchrl_prorl.data.storage import (
     read_metadata,
     save_dataset,
 )
+from torchrl_prorl.data.visited import VisitedStateSource
 
 #: The transition sources by name (the recipes' ``data.source``).
-SOURCES = {"lhs": LatinHypercubeSource, "random": RandomRolloutSource}
+SOURCES = {"lhs": LatinHypercubeSource, "random": RandomRolloutSource, "visited": VisitedStateSource}
 
 __all__ = [
     "FORMAT_VERSION",
@@ -23,6 +24,7 @@ __all__ = [
     "LatinHypercubeSource",
     "RandomRolloutSource",
     "TransitionSource",
+    "VisitedStateSource",
     "load_buffer",
     "load_dataset",
     "make_transitions",

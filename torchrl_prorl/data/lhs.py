@@ -89,10 +89,15 @@ class LatinHypercubeSource(TransitionSource):
         """
         return torch.from_numpy(self.sampler.random(n))
 
-    def transitions(self, u: torch.Tensor, *, progress: bool = False) -> TensorDict:
+    def transitions(
+        self, u: torch.Tensor, *, state: torch.Tensor | None = None, progress: bool = False
+    ) -> TensorDict:
         """Maps unit-cube points ``u`` ``[n, len(columns)]`` to transitions of the exact physics.
 
         Keyword Args:
+            state: the states ``[n, state_dim]`` the points step from, in place of their state
+                columns, which go unused (the other columns of a Latin hypercube are one too);
+                ``None``: the state columns scaled to the LHS box.
             progress: show a progress bar over the chunks when the output is a terminal.
         """
         if u.ndim != 2 or u.shape[1] != len(self.columns):
@@ -100,18 +105,26 @@ class LatinHypercubeSource(TransitionSource):
                 f"u must have shape [n, {len(self.columns)}] (columns {self.columns}), "
                 f"got {tuple(u.shape)}"
             )
+        if state is not None:
+            self.task.check_state(state)
+            if state.shape != (u.shape[0], self.task.state_dim):
+                raise ValueError(f"state must be one state per point, [{u.shape[0]}, "
+                                 f"{self.task.state_dim}], got {tuple(state.shape)}")
         chunks = []
         with progress_bar(total=u.shape[0], desc=f"LHS {self.task.name}", unit="step",
                           progress=progress) as bar:
-            for chunk in u.double().split(self.chunk_size):
-                chunks.append(self._transitions(chunk))
-                bar.update(chunk.shape[0])
+            for start in range(0, u.shape[0], self.chunk_size):
+                rows = slice(start, start + self.chunk_size)
+                chunks.append(self._transitions(u[rows].double(), None if state is None else state[rows]))
+                bar.update(u[rows].shape[0])
         return torch.cat(chunks) if len(chunks) > 1 else chunks[0]
 
-    def _transitions(self, u: torch.Tensor) -> TensorDict:
+    def _transitions(self, u: torch.Tensor, state: torch.Tensor | None) -> TensorDict:
         d, k = self.task.state_dim, self._action_dim
-        low, high = self.task.state_box(torch.float64)
-        state = (low + u[:, :d] * (high - low)).to(self.dtype)
+        if state is None:
+            low, high = self.task.state_box(torch.float64)
+            state = low + u[:, :d] * (high - low)
+        state = state.to(self.dtype)
         if self._num_actions is not None:
             index = (u[:, d] * self._num_actions).long().clamp_max(self._num_actions - 1)
             action = torch.nn.functional.one_hot(index, self._num_actions)

@@ -73,6 +73,11 @@ class RandomRolloutSource(TransitionSource):
         u = torch.rand(*shape, len(low), generator=self.rng, dtype=self.dtype)
         return low + u * (high - low)
 
+    def _action(self, state: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        """The action of each env's step from ``state`` at episode step ``t`` ``[num_envs]``
+        (0: an episode's first); here uniform."""
+        return self._random_action(state.shape[:-1])
+
     def _sample(self, n: int, progress: bool) -> TensorDict:
         B = (self.num_envs,)
         phi = self.phi_sampler
@@ -83,7 +88,7 @@ class RandomRolloutSource(TransitionSource):
         with progress_bar(total=n, desc=f"random rollouts {self.task.name}", unit="step",
                           progress=progress) as bar:
             while collected < n:
-                action = self._random_action(B)
+                action = self._action(state, t)
                 noise = phi.draw_control_noise(B)
                 td = make_transitions(self.task, state, action, self.task.control(action, noise),
                                       params)

@@ -138,8 +138,19 @@ class TransitionSource(ABC):
         self._draws += 1
         return td
 
+    def real_transitions(self, n: int) -> int:
+        """The real-simulator steps that :meth:`sample` of ``n`` transitions takes: ``n`` here,
+        more for a source that also steps the simulator for data it does not keep."""
+        return n
+
+    def settings(self) -> dict[str, Any]:
+        """The source's own settings that its data depend on, beyond task, seed, dtype and Φ
+        (JSON values, in :meth:`metadata`); none here."""
+        return {}
+
     def metadata(self) -> dict[str, Any]:
-        """Where the last sample came from: source kind, task, seed, dtype, Φ, and ``draw``.
+        """Where the last sample came from: source kind, task, seed, dtype, Φ, ``draw`` and
+        :meth:`settings`.
 
         ``draw`` counts the samples drawn before it since seeding (0: a fresh source with the
         same seed reproduces it); ``None`` before the first sample.
@@ -151,6 +162,7 @@ class TransitionSource(ABC):
             "draw": self._draws - 1 if self._draws else None,
             "dtype": str(self.dtype).removeprefix("torch."),
             "uncertainty": repr(self.uncertainty),
+            **self.settings(),
         }
 
     def make_buffer(
