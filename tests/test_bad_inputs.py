@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from hydra.errors import ConfigCompositionException
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 
@@ -27,7 +28,7 @@ from torchrl_prorl import (
     load_policy,
     make_task,
 )
-from torchrl_prorl.data import DatasetError, load_buffer
+from torchrl_prorl.data import DatasetError, VisitedStateSource, load_buffer
 from torchrl_prorl.policy import make_actor_critic, save_policy
 from torchrl_prorl.tasks import CartPole, Pendulum
 from torchrl_prorl.training import load_checkpoint, save_checkpoint
@@ -120,18 +121,33 @@ def _other_task_dataset(path: Path) -> Path:
     return path
 
 
-def _settings(recipe: str, override: str | list[str]):
-    """``start_run`` on a recipe's config with its override(s), in a fresh directory."""
+def _settings(recipe: str, override):
+    """``start_run`` on a recipe's config with its override(s) (or those a function of the
+    test's directory gives, for settings that name a file it writes), in a fresh directory."""
     from hydra import compose, initialize_config_dir
     from prorl_recipes.config import check_settings
     from prorl_recipes.run import start_run
 
     name, task = recipe.split("/")
-    with initialize_config_dir(str(RECIPES / "conf"), version_base="1.3"):
-        overrides = [override] if isinstance(override, str) else list(override)
-        cfg = compose(name, overrides=[f"task={task}", *overrides])
-    # what an entry point does: the settings checked, then the run started
-    return lambda tmp: (check_settings(cfg), start_run(cfg, tmp / "run"))
+
+    def start(tmp: Path):
+        given = override(tmp) if callable(override) else override
+        with initialize_config_dir(str(RECIPES / "conf"), version_base="1.3"):
+            overrides = [given] if isinstance(given, str) else list(given)
+            cfg = compose(name, overrides=[f"task={task}", *overrides])
+        # what an entry point does: the settings checked, then the run started
+        check_settings(cfg)
+        start_run(cfg, tmp / "run")
+
+    return start
+
+
+_VISITED = ["data.source=visited", "data.explore_steps=500"]
+
+
+def _explore_with(save):
+    """The overrides of data.source=visited exploring with the policy file ``save`` writes."""
+    return lambda tmp: [*_VISITED, f"data.explore_policy={save(tmp / 'explore.pt')}"]
 
 
 # (id, call of tmp_path, error type, text the message must contain)
@@ -227,6 +243,18 @@ CASES = [
     ("policy-other-task", lambda t: load_policy(_policy_file(t / "p.pt"))(TensorDict(observation=torch.zeros(2, 3), batch_size=[2])), ValueError, "(2, 3)"),
     ("checkpoint-truncated", lambda t: load_checkpoint(_truncated(lambda p: save_checkpoint(p, {"w": torch.ones(99)}), t / "c.pt")), ValueError, "c.pt"),
     ("dataset-other-task", lambda t: load_buffer(_other_task_dataset(t / "d"), task="pendulum"), DatasetError, "'cartpole'"),
+    # -- the visited-state source (issue 44) -------------------------------------------------
+    ("explore-steps-zero", lambda t: VisitedStateSource(PENDULUM, explore_steps=0), ValueError, "explore_steps must be an int >= 1, got 0"),
+    ("explore-steps-float", lambda t: VisitedStateSource(PENDULUM, explore_steps=2.5), ValueError, "explore_steps must be an int >= 1, got 2.5"),
+    ("explore-std-nan", lambda t: VisitedStateSource(PENDULUM, explore_std=NAN), ValueError, "explore_std must be a finite number >= 0.0, got nan"),
+    ("explore-std-negative", lambda t: VisitedStateSource(PENDULUM, explore_std=-0.5), ValueError, "explore_std must be a finite number >= 0.0, got -0.5"),
+    ("explore-std-random-actions", lambda t: VisitedStateSource(PENDULUM, explore_std=0.5), ValueError, "random actions take no noise: it must be 0, got 0.5"),
+    ("explore-std-one-hot", lambda t: VisitedStateSource(CARTPOLE, explore_policy=_policy_file(t / "p.pt"), explore_std=0.5), ValueError, "cartpole's actions are one-hot choices"),
+    ("explore-policy-missing", lambda t: VisitedStateSource(PENDULUM, explore_policy=t / "none.pt"), FileNotFoundError, "none.pt"),
+    ("explore-policy-other-task", lambda t: VisitedStateSource(PENDULUM, explore_policy=_policy_file(t / "p.pt")), ValueError, "holds a policy of task 'cartpole', expected task='pendulum'"),
+    ("explore-policy-other-observation", lambda t: VisitedStateSource(PENDULUM, explore_policy=load_policy(_policy_file(t / "p.pt"))), ValueError, "must read 'observation' [*batch, 3] of pendulum"),
+    ("explore-policy-not-a-module", lambda t: VisitedStateSource(PENDULUM, explore_policy=lambda td: td), TypeError, "got function"),
+    ("explore-keeps-all-of-n", lambda t: VisitedStateSource(PENDULUM, explore_steps=64, num_envs=8).sample(64), ValueError, "n (the number of transitions) must be > the 64 exploring steps"),
 ]
 
 # (id, recipe config, override, error type, text the message must contain)
@@ -278,6 +306,30 @@ SETTINGS = [
      "'env.max_steps' (51200) with 'collector.reset_each_batch' true"),
     ("stagger-whole-episodes", "baseline/pendulum", ["method=epopt", "collector.stagger=true"], ValueError,
      "'collector.stagger' spreads episodes that run on across batches"),
+    # -- data.source=visited (issue 44) ------------------------------------------------------
+    ("visited-without-explore-policy", "prorl/pendulum", "data.source=visited", ValueError,
+     "config 'data.explore_policy' must be 'random' (uniform actions) or the path of a policy.pt with data.source=visited"),
+    ("explore-policy-missing", "prorl/pendulum", [*_VISITED, "data.explore_policy=no/such/policy.pt"], ValueError,
+     "no policy file at 'no/such/policy.pt'"),
+    ("explore-policy-unloadable", "prorl/pendulum", _explore_with(lambda p: _write(p, b"not a policy")), ValueError,
+     "explore.pt' is truncated, corrupt or unreadable"),
+    ("explore-policy-other-task", "prorl/pendulum", _explore_with(_policy_file), ValueError,
+     "holds a policy of task 'cartpole', expected task='pendulum'"),
+    ("explore-std-of-random-actions", "prorl/pendulum", [*_VISITED, "data.explore_policy=random", "data.explore_std=0.3"],
+     ValueError, "random actions take no noise: it must be 0, got 0.3"),
+    ("explore-std-negative", "prorl/pendulum", [*_VISITED, "data.explore_std=-0.1"], ValueError,
+     "config 'data.explore_std' must be finite and >= 0, got -0.1"),
+    ("explore-std-nan", "prorl/pendulum", "data.explore_std=nan", ValueError, "config 'data.explore_std' must be finite and >= 0, got nan"),
+    ("explore-steps-zero", "prorl/pendulum", [*_VISITED, "data.explore_steps=0"], ValueError,
+     "config 'data.explore_steps' must be >= 1, got 0"),
+    ("explore-steps-not-an-int", "prorl/pendulum", "data.explore_steps=2.5", ConfigCompositionException,
+     "data.explore_steps=2.5"),
+    ("explore-steps-fill-n", "prorl/pendulum", [*_VISITED, "data.explore_policy=random", "data.explore_steps=2000"],
+     ValueError, "n (the number of transitions) must be > the 2000 exploring steps the data keep"),
+    ("explore-std-without-visited", "prorl/pendulum", "data.explore_std=0.5", ValueError,
+     "config 'data.explore_std' sets the exploring rollouts of data.source=visited, but data.source is 'lhs'"),
+    ("explore-policy-without-visited", "sac/pendulum", "data.explore_policy=random", ValueError,
+     "config 'data.explore_policy' sets the exploring rollouts of data.source=visited, but data.source is 'lhs'"),
 ]
 
 

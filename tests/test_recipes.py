@@ -19,7 +19,8 @@ from prorl_recipes.config import (
 from torchrl.envs import GymEnv
 from torchrl.envs.utils import step_mdp
 
-from torchrl_prorl import load_policy
+from torchrl_prorl import load_policy, make_task
+from torchrl_prorl.data import DatasetError, read_metadata
 
 RECIPES = Path(__file__).resolve().parents[1] / "recipes"
 CONF = RECIPES / "conf"
@@ -257,6 +258,43 @@ def test_resume_on_a_foreign_dataset_is_refused_naming_the_setting(tmp_path):
     proc = run_recipe("cartpole", run_dir, "resume=true")
     assert proc.returncode != 0
     assert "holds a dataset with n=37, expected n=400" in proc.stderr
+
+
+def test_visited_data_count_the_rollouts_and_explore_with_a_run_policy(tmp_path, tiny_prorl):
+    """data.source=visited: the rollouts' steps the data do not keep are in transitions/training;
+    a run's own policy.pt explores the next run's data."""
+    common = ["compile=false", "data.source=visited", "data.explore_steps=96"]
+    proc = run_recipe("pendulum", tmp_path / "random", *tiny_prorl, *common, "data.explore_policy=random",
+                      "data.keep_explore=false")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = json.loads((tmp_path / "random" / "metrics.json").read_text())
+    assert metrics["transitions/lhs"] == 400 and metrics["transitions/training"] == 400 + 96
+    policy = tmp_path / "random" / "policy.pt"
+    proc = run_recipe("pendulum", tmp_path / "policy", *tiny_prorl, *common, f"data.explore_policy={policy}",
+                      "data.explore_std=0.2")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    metrics = json.loads((tmp_path / "policy" / "metrics.json").read_text())
+    assert metrics["transitions/lhs"] == metrics["transitions/training"] == 400  # the data keep the rollouts
+    meta = read_metadata(tmp_path / "policy" / "data")
+    assert (meta["explore_policy"], meta["explore_std"], meta["explore_steps"]) == (str(policy), 0.2, 96)
+
+
+def test_resume_refuses_visited_data_of_other_explore_settings(tmp_path):
+    from hydra import compose, initialize_config_dir
+    from prorl_recipes.prorl import make_dataset
+
+    given = ["task=pendulum", "data.n=300", "data.source=visited", "data.explore_policy=random"]
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        cfg = compose("prorl", overrides=[*given, "data.explore_steps=64"])
+        resumed = compose("prorl", overrides=[*given, "data.explore_steps=64", "resume=true"])
+        other = compose("prorl", overrides=[*given, "data.explore_steps=128", "resume=true"])
+    task = make_task("pendulum")
+    buffer, steps = make_dataset(cfg, task, tmp_path)
+    assert len(buffer) == steps == 300
+    reused, _ = make_dataset(resumed, task, tmp_path)
+    assert (reused[:] == buffer[:]).all()
+    with pytest.raises(DatasetError, match="holds a dataset with explore_steps=64, expected explore_steps=128"):
+        make_dataset(other, task, tmp_path)
 
 
 @pytest.mark.parametrize("task, policy", [("cartpole", "mlp"), ("pendulum", "history")])
