@@ -12,13 +12,19 @@ of the model linearised at upright):
 
 and prints the envelope (0.1% and 99.9% quantiles) of the states each visits, next to the
 task's LHS box. Then it fits the recipes' surrogate (``DynamicsModel``, hidden [32, 32], ELU,
-cosine schedule) on ``--n`` LHS transitions of the box (``--state-low``/``--state-high``
-replace it) and reports its error on a fresh LHS sample of the box and on each controller's
-transitions: the RMSE of each coordinate's predicted next state, over the std of that
-coordinate's one-step change in the same set (``nrmse``), and the RMSE itself (``rmse``), so
-that boxes compare on the same states.
+cosine schedule) on data of ``--n`` real-simulator transitions and reports its error on a fresh
+LHS sample of the box and on each controller's transitions: the RMSE of each coordinate's
+predicted next state, over the std of that coordinate's one-step change in the same set
+(``nrmse``), and the RMSE itself (``rmse``), so that data sources compare on the same states.
 
-Run: ``python benchmarks/mujoco_surrogate_accuracy.py [--task inverted_pendulum] [--n 20000]``
+The data (``--source``) are LHS transitions of the box (``lhs``; ``--state-low``/``--state-high``
+replace it), or ``visited`` (``VisitedStateSource``): ``--explore-steps`` steps of exploring
+rollouts, by uniform random actions or the ``explore`` controller above (``--explore-policy``),
+and LHS actions and φ at the states they visit, the rollouts' own transitions kept in the data
+unless ``--no-keep-explore`` (then the LHS points are ``--n`` less the rollouts' steps).
+
+Run: ``python benchmarks/mujoco_surrogate_accuracy.py [--task inverted_pendulum] [--n 20000]
+[--source visited --explore-policy random]``
 """
 from __future__ import annotations
 
@@ -30,8 +36,8 @@ from torchrl.data import LazyTensorStorage, ReplayBuffer
 
 from torchrl_prorl._checks import count_arg, real_arg
 from torchrl_prorl._io import json_line
-from torchrl_prorl.controllers import dlqr, linearize
-from torchrl_prorl.data import LatinHypercubeSource
+from torchrl_prorl.controllers import dlqr, linearize, lqr_policy
+from torchrl_prorl.data import LatinHypercubeSource, VisitedStateSource
 from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.tasks import make_task
 
@@ -71,7 +77,13 @@ def main() -> None:
     parser.add_argument(
         "--task", default="inverted_pendulum", choices=("inverted_pendulum", "inverted_double_pendulum")
     )
-    parser.add_argument("--n", type=count_arg(10), default=20000, help="LHS transitions the surrogate fits")
+    parser.add_argument("--n", type=count_arg(10), default=20000,
+                        help="real-simulator transitions of the data the surrogate fits")
+    parser.add_argument("--source", choices=("lhs", "visited"), default="lhs")
+    parser.add_argument("--explore-policy", choices=("random", "lqr"), default="random",
+                        help="visited: uniform random actions, or the nominal LQR + N(0, --explore-std²)")
+    parser.add_argument("--explore-steps", type=count_arg(), default=2000, help="visited: the rollouts' steps")
+    parser.add_argument("--keep-explore", action=argparse.BooleanOptionalAction, default=True)
     parser.add_argument("--epochs", type=count_arg(), default=200)
     parser.add_argument("--episodes", type=count_arg(), default=256, help="episodes of each controller")
     parser.add_argument("--explore-std", type=real_arg(), default=1.0)
@@ -112,10 +124,21 @@ def main() -> None:
     t_roll = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    source = LatinHypercubeSource(task, seed=0)
-    buffer = ReplayBuffer(storage=LazyTensorStorage(args.n))
-    buffer.extend(source.sample(args.n))
+    if args.source == "lhs":
+        source, size = LatinHypercubeSource(task, seed=0), args.n
+    else:
+        lqr = args.explore_policy == "lqr"
+        source = VisitedStateSource(task, seed=0, explore_policy=lqr_policy(task) if lqr else None,
+                                    explore_std=args.explore_std if lqr else 0.0,
+                                    explore_steps=args.explore_steps, keep_explore=args.keep_explore)
+        size = args.n if args.keep_explore else args.n - source.explore_rows
+        if size < 10:
+            parser.error(f"--n ({args.n}) must exceed the rollouts' {source.explore_rows} steps by 10")
+    buffer = ReplayBuffer(storage=LazyTensorStorage(size))
+    buffer.extend(source.sample(size))
     t_data = time.perf_counter() - t0
+    report["data"] = {"source": source.kind, "transitions": size,
+                      "real_transitions": source.real_transitions(size), **source.settings()}
     model = DynamicsModel(task, hidden=(32, 32), activation="elu")
     fit = model.fit(buffer, epochs=args.epochs, batch_size=512, lr=3e-3, weight_decay=0.0,
                     schedule="cosine", seed=0, progress=False)

@@ -26,7 +26,8 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--task", choices=sorted(TASKS), required=True)
     parser.add_argument("--source", choices=sorted(SOURCES), default="lhs",
-                        help="Latin hypercube (default) or random-policy rollouts")
+                        help="Latin hypercube (default), random-policy rollouts, or LHS actions "
+                             "and φ at the states random rollouts visit")
     parser.add_argument("--n", type=int, default=20000, help="number of transitions")
     parser.add_argument("--out", type=Path, default=None,
                         help="dataset directory (default: ./data/<task>_<source>)")
@@ -78,7 +79,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     lines = [
         f"dataset     {args.out}  ({meta['source']}, task {meta['task']}, seed {meta['seed']}, "
         f"{meta['dtype']}, format v{meta['format_version']})",
-        f"N           {meta['n']} transitions = {meta['n']} exact-simulator steps",
+        f"N           {meta['n']} transitions = {source.real_transitions(args.n)} exact-simulator "
+        "steps",
         f"dims        state {task.state_dim}, action {list(loaded['action'].shape[1:])} "
         f"{loaded['action'].dtype}, control 1, params {len(task.physics_parameters)}",
         *_column_table(loaded, task),
