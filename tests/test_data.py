@@ -458,14 +458,22 @@ def test_a_visited_policy_acts_as_it_does_on_the_exact_env(kind):
 
 def test_visited_policy_noise_is_gaussian_and_clipped():
     task = Pendulum()
+    quiet = task.default_uncertainty().replace(noise_theta=Fixed(0.0), noise_theta_dot=Fixed(0.0))
     policy, _ = make_actor_critic(task, hidden=(8,), deterministic=True)
-    quiet = VisitedStateSource(task, seed=0, explore_policy=policy, explore_steps=800, num_envs=8)
-    noisy = VisitedStateSource(task, seed=0, explore_policy=policy, explore_std=1.0,
-                               explore_steps=800, num_envs=8)
-    actions = [s.sample(801)[:800]["action"] for s in (quiet, noisy)]
-    spread = (actions[1] - actions[0]).std()  # the noise, less what the clipping cuts off
-    assert 0.5 < spread < 1.0 and actions[1].abs().max() <= task.control_high[0]
-    assert (actions[1].abs() == task.control_high[0]).any()
+    for std in (0.1, 3.0):
+        source = VisitedStateSource(task, quiet, seed=0, explore_policy=policy, explore_std=std,
+                                    explore_steps=2000, num_envs=8)
+        rollouts = source.sample(2001)[:2000]
+        with torch.no_grad():
+            chosen = policy(TensorDict(observation=task.observe(rollouts["state"]), batch_size=[2000]))
+        added = rollouts["action"] - chosen["action"]
+        inside = rollouts["action"].abs() < task.control_high[0]
+        assert (rollouts["action"].abs() <= task.control_high[0]).all()
+        if std == 0.1:  # rarely clipped: the noise itself
+            assert inside.float().mean() > 0.95
+            assert abs(added[inside].mean()) < 0.01 and 0.09 < added[inside].std() < 0.11
+        else:  # clipped to the bounds as often as N(0, 3²) leaves them
+            assert 0.2 < (~inside).float().mean() < 0.8
 
 
 def test_visited_same_seed_reproduces_and_records_its_settings(tmp_path):

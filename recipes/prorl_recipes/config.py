@@ -661,9 +661,11 @@ def check_settings(cfg: DictConfig) -> None:
     Each key must be a field of the config's schema and each value must satisfy the field's
     rule; then every rule of :data:`CROSS_RULES` must pass: the settings agree with each other
     (whole batches, whole episodes where each batch starts new ones, minibatches within a
-    batch, a final validation distinct from the periodic one) and with the machine (an
-    installed logger, an available device, a working ``torch.compile`` where ``compile`` is
-    true). The recipes' entry points call it once, before torch is imported.
+    batch, a final validation distinct from the periodic one, explore settings only with
+    ``data.source=visited``) and with the machine (an installed logger, an available device, a
+    working ``torch.compile`` where ``compile`` is true, an exploring policy file that loads for
+    the task). The recipes' entry points call it once, before torch is imported (which only the
+    machine's checks and ``data.source=visited`` import).
     """
     _check_fields(cfg)
     for rule in CROSS_RULES:
