@@ -115,7 +115,8 @@ class LatinHypercubeSource(TransitionSource):
                           progress=progress) as bar:
             for start in range(0, u.shape[0], self.chunk_size):
                 rows = slice(start, start + self.chunk_size)
-                chunks.append(self._transitions(u[rows].double(), None if state is None else state[rows]))
+                at = None if state is None else state[rows]
+                chunks.append(self._transitions(u[rows].double(), at))
                 bar.update(u[rows].shape[0])
         return torch.cat(chunks) if len(chunks) > 1 else chunks[0]
 

@@ -42,9 +42,9 @@ class VisitedStateSource(RandomRolloutSource):
     policy is uniform random actions (``explore_policy=None``) or a given policy: its
     deterministic action on the observation of the state (the task's measurement model, noise
     drawn from Φ) plus N(0, ``explore_std``²) noise in the action's units, clipped to the action
-    bounds. A policy with memory gets ``"is_init"`` (True at an episode's first step) and, at the root, what it
-    wrote under ``"next"`` on the previous step, as TorchRL's recurrent modules expect; its
-    memory records the action it chose, not the noise added to it.
+    bounds. A policy with memory gets ``"is_init"`` (True at an episode's first step) and, at
+    the root, what it wrote under ``"next"`` on the previous step, as TorchRL's recurrent
+    modules expect; its memory records the action it chose, not the noise added to it.
 
     Phase 2 draws ``m`` states from the visited ones (the states phase 1 stepped from, each used
     ⌊m / explore_rows⌋ or ⌈m / explore_rows⌉ times, in random order) and pairs them with the
@@ -144,7 +144,9 @@ class VisitedStateSource(RandomRolloutSource):
             self._policy_dtype = self.dtype if first is None else first.dtype
             self._probe()
 
-    def _observe(self, state: torch.Tensor, t: torch.Tensor, noise: TensorDictBase | None) -> TensorDict:
+    def _observe(
+        self, state: torch.Tensor, t: torch.Tensor, noise: TensorDictBase | None
+    ) -> TensorDict:
         td = TensorDict(
             observation=self.task.observe(state, noise).to(self._policy_dtype),
             is_init=(t == 0).unsqueeze(-1),
