@@ -9,27 +9,21 @@ every training frame is a real-simulator transition.
 from __future__ import annotations
 
 import logging
-import time
-from pathlib import Path
 
-import hydra
-from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-from prorl_recipes.config import check_settings
+from prorl_recipes.config import recipe_main
 
 log = logging.getLogger("baselines")
 
 
-@hydra.main(config_path="conf", config_name="baseline", version_base="1.3")
+@recipe_main("baseline")
 def main(cfg: DictConfig) -> None:
-    check_settings(cfg)  # before torch is imported: a bad setting fails within a second
     from prorl_recipes.baselines import epopt_selection, make_exact_env
     from prorl_recipes.ppo import make_models, train_ppo, training_frames
-    from prorl_recipes.run import Stopwatch, finish_run, print_report, start_run
+    from prorl_recipes.run import finish_run, print_report, start_run
 
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    task, device = start_run(cfg, run_dir)
-    t_start, clock = time.perf_counter(), Stopwatch()
+    run = start_run(cfg)
+    task, device, run_dir = run.task, run.device, run.dir
     name = f"PPO baseline '{cfg.method}' {cfg.task}"
 
     # 1-3. no data and no surrogate: the training env is the exact simulator under Φ (nominal:
@@ -40,14 +34,14 @@ def main(cfg: DictConfig) -> None:
     # 4-5. the actor-critic and the PPO loop (EPOpt: on the worst episodes of each batch)
     models = make_models(cfg, task, device)
     select = epopt_selection(cfg)
-    actor = train_ppo(cfg, task, train_env, models, run_dir, device, name=cfg.method, clock=clock, select=select)
+    actor = train_ppo(cfg, task, train_env, models, run_dir, device, name=cfg.method, clock=run.clock, select=select)
     if actor is None:  # checkpoint.stop_after stopped the run early
         return print_report({}, name, run_dir)
 
     # 6. validation on the exact simulator and on gymnasium
     frames = float(training_frames(cfg))
     extra = {"transitions/training": frames, "train/frames": frames}
-    metrics = finish_run(cfg, task, actor, run_dir, t_start, extra, clock)
+    metrics = finish_run(cfg, run, actor, extra)
     print_report(metrics, name, run_dir)
 
 

@@ -8,39 +8,26 @@ The settings are ``conf/prorl.yaml`` (their defaults: ``prorl_recipes.config.Pro
 from __future__ import annotations
 
 import logging
-import time
-from pathlib import Path
 
-import hydra
-from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-from prorl_recipes.config import check_settings
+from prorl_recipes.config import recipe_main
 
 log = logging.getLogger("prorl")
 
 
-@hydra.main(config_path="conf", config_name="prorl", version_base="1.3")
+@recipe_main("prorl")
 def main(cfg: DictConfig) -> None:
-    check_settings(cfg)  # before torch is imported: a bad setting fails within a second
     from prorl_recipes.ppo import make_models, train_ppo, training_frames
-    from prorl_recipes.prorl import make_dataset, make_surrogate, make_train_env
-    from prorl_recipes.run import Stopwatch, finish_run, print_report, start_run
+    from prorl_recipes.prorl import fit_surrogate, make_train_env
+    from prorl_recipes.run import finish_run, print_report, start_run
 
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    task, device = start_run(cfg, run_dir)
-    t_start, clock = time.perf_counter(), Stopwatch()
+    run = start_run(cfg)
+    task, device, run_dir = run.task, run.device, run.dir
     exact = cfg.env.simulator == "exact"
 
     # 1-2. the real-simulator data and the surrogate fitted to it (none on the exact physics,
     # whose K realizations a step are real-simulator transitions too: what the surrogate costs)
-    model, surrogate_stats = None, {}
-    if not exact:
-        log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
-        with clock("data"):
-            buffer = make_dataset(cfg, task, run_dir)
-        log.info("stage 2/4: surrogate training (%d epochs)", cfg.surrogate.epochs)
-        with clock("fit"):
-            model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
+    model, surrogate_stats = (None, {}) if exact else fit_surrogate(cfg, run)
 
     # 3. the training env: the surrogate (or the exact physics) under the reliability reward
     log.info("stage 3/4: PPO on the %s, K=%d", "exact simulator" if exact else "surrogate", cfg.env.num_realizations)
@@ -48,7 +35,7 @@ def main(cfg: DictConfig) -> None:
 
     # 4-5. the actor-critic and the PPO loop
     models = make_models(cfg, task, device)
-    actor = train_ppo(cfg, task, train_env, models, run_dir, device, name="PRO-RL", clock=clock)
+    actor = train_ppo(cfg, task, train_env, models, run_dir, device, name="PRO-RL", clock=run.clock)
     if actor is None:  # checkpoint.stop_after stopped the run early
         return print_report({}, f"PRO-RL {cfg.task}", run_dir)
 
@@ -62,7 +49,7 @@ def main(cfg: DictConfig) -> None:
         "transitions/training": float(frames * (1 + cfg.env.num_realizations)) if exact else float(cfg.data.n),
         "train/frames": float(frames),
     }
-    metrics = finish_run(cfg, task, actor, run_dir, t_start, extra, clock)
+    metrics = finish_run(cfg, run, actor, extra)
     print_report(metrics, f"PRO-RL {cfg.task}", run_dir)
 
 

@@ -12,15 +12,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-from prorl_recipes.config import check_settings
+from prorl_recipes.config import recipe_main
 
 
-@hydra.main(config_path="conf", config_name="reference", version_base="1.3")
+@recipe_main("reference")
 def main(cfg: DictConfig) -> None:
-    check_settings(cfg)  # before torch is imported: a bad setting fails within a second
     import torch
     from prorl_recipes.reference import CONTROLLERS
     from prorl_recipes.run import final_validation, print_report, save_config, scalars

@@ -9,35 +9,24 @@ recipe is :mod:`prorl_recipes.sac`'s, and it keeps no checkpoint (``resume=true`
 from __future__ import annotations
 
 import logging
-import time
-from pathlib import Path
 
-import hydra
-from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-from prorl_recipes.config import check_settings
+from prorl_recipes.config import recipe_main
 
 log = logging.getLogger("sac")
 
 
-@hydra.main(config_path="conf", config_name="sac", version_base="1.3")
+@recipe_main("sac")
 def main(cfg: DictConfig) -> None:
-    check_settings(cfg)  # before torch is imported: a bad setting fails within a second
-    from prorl_recipes.prorl import make_dataset, make_surrogate, make_train_env
-    from prorl_recipes.run import Stopwatch, finish_run, print_report, start_run
+    from prorl_recipes.prorl import fit_surrogate, make_train_env
+    from prorl_recipes.run import finish_run, print_report, start_run
     from prorl_recipes.sac import make_sac, train_sac
 
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    task, device = start_run(cfg, run_dir)
-    t_start, clock = time.perf_counter(), Stopwatch()
+    run = start_run(cfg)
+    task, device, run_dir = run.task, run.device, run.dir
 
     # 1-2. the real-simulator data and the surrogate fitted to it (PRO-RL's stages)
-    log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
-    with clock("data"):
-        buffer = make_dataset(cfg, task, run_dir)
-    log.info("stage 2/4: surrogate training (%d epochs)", cfg.surrogate.epochs)
-    with clock("fit"):
-        model, surrogate_stats = make_surrogate(cfg, task, buffer, run_dir, device)
+    model, surrogate_stats = fit_surrogate(cfg, run)
 
     # 3. the training env: the surrogate under the reliability reward (PRO-RL's)
     log.info("stage 3/4: SAC on the surrogate, K=%d realizations per step", cfg.env.num_realizations)
@@ -50,7 +39,7 @@ def main(cfg: DictConfig) -> None:
     # 6. validation on the exact simulator and on gymnasium
     log.info("stage 4/4: validation")
     extra = {**surrogate_stats, "transitions/lhs": float(cfg.data.n), **counts}
-    metrics = finish_run(cfg, task, actor, run_dir, t_start, extra, clock)
+    metrics = finish_run(cfg, run, actor, extra)
     print_report(metrics, f"SAC {cfg.task}", run_dir)
 
 

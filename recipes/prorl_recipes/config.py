@@ -4,7 +4,8 @@ OmegaConf checks every value's type and refuses a key the schema lacks when Hydr
 config, before the recipe starts; the YAML files under ``recipes/conf/`` hold only the values that
 differ from these defaults. :func:`check_settings` then checks each field's range (the rule its
 schema field declares) and the rules of :data:`CROSS_RULES`, which tie settings together, before
-any data is drawn. This module imports neither torch nor the library, so that a recipe refuses a
+any data is drawn; :func:`recipe_main`, the decorator of the recipes' entry points, runs it on
+the composed config. This module imports neither torch nor the library, so that a recipe refuses a
 bad setting within a couple of seconds; the task names come from the library's registry file,
 read without importing the package.
 """
@@ -18,6 +19,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import hydra
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
@@ -609,7 +611,8 @@ def check_settings(cfg: DictConfig) -> None:
     (whole batches, whole episodes where each batch starts new ones, minibatches within a
     batch, a final validation distinct from the periodic one) and with the machine (an
     installed logger, an available device, a working ``torch.compile`` where ``compile`` is
-    true). The recipes' entry points call it once, before torch is imported.
+    true). The recipes' entry points call it once, before torch is imported
+    (:func:`recipe_main`).
     """
     _check_fields(cfg)
     for rule in CROSS_RULES:
@@ -629,3 +632,19 @@ def _compile_problem(device: str) -> str | None:
         first = str(err).strip().splitlines()
         return f"{type(err).__name__}: {first[0]}" if first else type(err).__name__
     return None
+
+
+def recipe_main(config_name: str) -> Callable[[Callable[[DictConfig], None]], Callable[[], None]]:
+    """The decorator of a recipe's entry point: Hydra's ``main`` on ``conf/<config_name>.yaml``
+    beside the script, then :func:`check_settings`, then the recipe's function, which imports
+    torch only then (a bad setting fails within a second)."""
+
+    def decorate(recipe: Callable[[DictConfig], None]) -> Callable[[], None]:
+        @functools.wraps(recipe)  # Hydra unwraps it: the script's folder and name stay its own
+        def checked(cfg: DictConfig) -> None:
+            check_settings(cfg)
+            return recipe(cfg)
+
+        return hydra.main(config_path="conf", config_name=config_name, version_base="1.3")(checked)
+
+    return decorate

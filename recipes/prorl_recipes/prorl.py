@@ -1,10 +1,11 @@
 """The PRO-RL recipe's stages: the LHS data, the surrogate and the training env.
 
 ``recipes/prorl.py`` composes them with :mod:`.ppo`'s loop; the stages of data and surrogate
-are shared with the SAC recipe (``recipes/sac.py``).
+(:func:`fit_surrogate`) are shared with the SAC recipe (``recipes/sac.py``).
 """
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -15,6 +16,10 @@ from torchrl_prorl._io import read_json, write_json
 from torchrl_prorl.data import SOURCES, load_buffer
 from torchrl_prorl.envs import ProbabilisticEnv
 from torchrl_prorl.transforms import RewardShaping
+
+from .run import Run
+
+log = logging.getLogger("recipes")
 
 # -- the pipeline's parts -------------------------------------------------------------------
 
@@ -51,6 +56,18 @@ def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tupl
     stats = {f"surrogate/nrmse_{n}": float(v) for n, v in report.nrmse.items()}
     write_json(stats, run_dir / "surrogate.json", indent=1)
     return model.to(device), stats
+
+
+def fit_surrogate(cfg: DictConfig, run: Run) -> tuple[DynamicsModel, dict]:
+    """Stages 1 and 2, each timed in ``run.clock``: the real-simulator data
+    (:func:`make_dataset`) and the surrogate fitted to it (:func:`make_surrogate`); returns
+    the surrogate on ``run.device`` and its report."""
+    log.info("stage 1/4: %d real-simulator transitions (%s)", cfg.data.n, cfg.data.source)
+    with run.clock("data"):
+        buffer = make_dataset(cfg, run.task, run.dir)
+    log.info("stage 2/4: surrogate training (%d epochs)", cfg.surrogate.epochs)
+    with run.clock("fit"):
+        return make_surrogate(cfg, run.task, buffer, run.dir, run.device)
 
 
 def variation_settings(cfg: DictConfig) -> dict:

@@ -14,9 +14,10 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from torchrl_prorl import make_task
@@ -72,11 +73,22 @@ def hold_freed_memory() -> bool:
     return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX)) and bool(mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD))
 
 
-def start_run(cfg: DictConfig, run_dir: Path) -> tuple[Task, torch.device]:
-    """Checks the config against its task and the run directory, locks and prepares it, saves
-    the config, keeps freed memory (:func:`hold_freed_memory`), seeds; returns the task and the
-    device. The settings themselves were checked by :func:`~prorl_recipes.config.check_settings`
-    before torch was imported."""
+class Run(NamedTuple):
+    """What :func:`start_run` returns: the run's task, device, directory and stage clock."""
+
+    task: Task
+    device: torch.device
+    dir: Path
+    clock: Stopwatch
+
+
+def start_run(cfg: DictConfig, run_dir: Path | None = None) -> Run:
+    """Checks the config against its task and the run directory (``run_dir``, by default the
+    output directory of Hydra's job), locks and prepares it, saves the config, keeps freed
+    memory (:func:`hold_freed_memory`), seeds and starts the run's clock. The settings
+    themselves were checked by :func:`~prorl_recipes.config.check_settings` before torch was
+    imported."""
+    run_dir = Path(HydraConfig.get().runtime.output_dir) if run_dir is None else run_dir
     # a MuJoCo task steps its batch on `threads` threads too (its default: every CPU)
     mujoco = cfg.task in EXTRA_TASKS and EXTRA_TASKS[cfg.task].extra == "mujoco"
     task = make_task(cfg.task, **({"nthread": cfg.threads} if mujoco else {}))
@@ -95,7 +107,7 @@ def start_run(cfg: DictConfig, run_dir: Path) -> tuple[Task, torch.device]:
     hold_freed_memory()
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
-    return task, torch.device(cfg.device)
+    return Run(task, torch.device(cfg.device), run_dir, Stopwatch())
 
 
 def continue_clock(seconds: float) -> None:
@@ -192,18 +204,16 @@ def grid_metrics(scores: GridScores) -> dict[str, float]:
     return metrics
 
 
-def finish_run(
-    cfg: DictConfig, task: Task, actor, run_dir: Path, t_start: float, extra: dict[str, float],
-    clock: Stopwatch,
-) -> dict[str, float]:
+def finish_run(cfg: DictConfig, run: Run, actor, extra: dict[str, float]) -> dict[str, float]:
     """Saves the policy, validates it, writes ``metrics.json``; returns the metrics.
 
-    ``extra`` adds the recipe's own figures: its real-simulator transitions, its frames.
-    ``clock``'s stage times (this invocation's) go in as ``time/<stage>_s``. The
-    times of a resumed run include those of the invocations it continues.
+    ``extra`` adds the recipe's own figures: its real-simulator transitions, its frames. The
+    stage times of ``run.clock`` (this invocation's) go in as ``time/<stage>_s``; the times
+    since :func:`start_run` (``time/train_s``, ``time/total_s``) of a resumed run include those
+    of the invocations it continues.
     """
-    resumed = _RUN.get("resumed_s", 0.0)  # the invocations before a resume
-    train_time = resumed + time.perf_counter() - t_start
+    task, run_dir, clock = run.task, run.dir, run.clock
+    train_time = elapsed_s()
     log.info("validation on the exact simulator and on gymnasium")
     save_policy(run_dir / "policy.pt", actor, task, **network_settings(cfg))
     with clock("validation"):
@@ -211,7 +221,7 @@ def finish_run(
     metrics.update(extra)
     metrics.update(clock.metrics())
     metrics["time/train_s"] = train_time
-    metrics["time/total_s"] = resumed + time.perf_counter() - t_start
+    metrics["time/total_s"] = elapsed_s()
     metrics = scalars("", metrics)
     write_json(metrics, run_dir / "metrics.json", indent=1, sort_keys=True)
     return metrics
