@@ -19,26 +19,6 @@ from torchrl_prorl.tasks import make_task
 
 RECIPES = Path(__file__).resolve().parents[1] / "recipes"
 
-TINY = [
-    "env.num_envs=2",
-    "collector.frames_per_batch=400",
-    "collector.total_frames=1200",
-    "loss.ppo_epochs=1",
-    "loss.mini_batch_size=100",
-    "epopt.warmup=1",
-    "evaluation.every=1",
-    "evaluation.episodes=8",
-    "evaluation.final_episodes=16",
-    "evaluation.gym_episodes=2",
-    "evaluation.map_size=3",
-    "evaluation.map_episodes_per_cell=1",
-    "evaluation.grid_points=4",
-    "evaluation.grid_episodes=2",
-    "threads=1",
-]
-EVAL_TINY = [o for o in TINY if o.startswith("evaluation.") and "every" not in o] + ["threads=1"]
-
-
 def run(script: str, run_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
     return subprocess.run(
@@ -49,8 +29,8 @@ def run(script: str, run_dir: Path, *overrides: str) -> subprocess.CompletedProc
 
 @pytest.mark.parametrize("task", ["cartpole", "pendulum"])
 @pytest.mark.parametrize("method", ["nominal", "dr", "epopt"])
-def test_baseline_smoke_run(tmp_path, task, method):
-    proc = run("baseline.py", tmp_path, f"task={task}", f"method={method}", *TINY)
+def test_baseline_smoke_run(tmp_path, task, method, tiny_baseline):
+    proc = run("baseline.py", tmp_path, f"task={task}", f"method={method}", *tiny_baseline)
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["transitions/training"] == 1200  # its budget of real-simulator frames
@@ -104,10 +84,10 @@ def test_baselines_share_every_ppo_setting_with_prorl(task):
     assert prorl.env.num_envs == baseline.env.num_envs and prorl.env.max_steps == baseline.env.max_steps
 
 
-def test_baseline_rejects_an_unknown_method_and_key(tmp_path):
-    proc = run("baseline.py", tmp_path / "a", "method=ppo", *TINY)
+def test_baseline_rejects_an_unknown_method_and_key(tmp_path, tiny_baseline):
+    proc = run("baseline.py", tmp_path / "a", "method=ppo", *tiny_baseline)
     assert proc.returncode != 0 and "Could not find 'method/ppo'" in proc.stderr
-    proc = run("baseline.py", tmp_path / "b", "+data.n=3", *TINY)
+    proc = run("baseline.py", tmp_path / "b", "+data.n=3", *tiny_baseline)
     assert proc.returncode != 0 and "data" in proc.stderr
     assert not (tmp_path / "b" / "checkpoint.pt").exists()
 
@@ -134,12 +114,12 @@ def test_nominal_env_holds_the_mean_physics_and_dr_draws_them():
         ("pendulum", ["controller=swing_up", "oracle=true"]),
     ],
 )
-def test_reference_controller_runs_the_validation(tmp_path, task, overrides):
-    proc = run("reference.py", tmp_path, f"task={task}", *overrides, *EVAL_TINY)
+def test_reference_controller_runs_the_validation(tmp_path, task, overrides, tiny_validation):
+    proc = run("reference.py", tmp_path, f"task={task}", *overrides, *tiny_validation)
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["transitions/training"] == 0
     assert ("gym_2/success_rate" in metrics) == ("oracle=true" not in overrides)
     assert "reference" in proc.stdout
-    proc = run("reference.py", tmp_path, f"task={task}", *overrides, *EVAL_TINY)
+    proc = run("reference.py", tmp_path, f"task={task}", *overrides, *tiny_validation)
     assert proc.returncode != 0 and "already holds a run" in proc.stderr

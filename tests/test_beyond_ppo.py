@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 from torchrl.envs import GymEnv
 
@@ -14,43 +15,22 @@ from torchrl_prorl import load_policy
 
 RECIPES = Path(__file__).resolve().parents[1] / "recipes"
 
-TINY = [
-    "data.n=400",
-    "surrogate.epochs=1",
-    "surrogate.batch_size=64",
-    "env.num_envs=2",
-    "env.num_realizations=8",
-    "network.hidden=[32,32]",
-    "collector.frames_per_batch=100",
-    "collector.total_frames=400",
-    "collector.init_random_frames=100",
-    "optim.batch_size=64",
-    "optim.updates_per_batch=5",
-    "evaluation.every=2",
-    "evaluation.episodes=8",
-    "evaluation.final_episodes=16",
-    "evaluation.gym_episodes=2",
-    "evaluation.map_size=3",
-    "evaluation.map_episodes_per_cell=1",
-    "threads=1",
-    "logger.backend=csv",
-]
+
+@pytest.fixture
+def run_sac(tiny_sac):
+    """``recipes/sac.py`` in a subprocess at the tiny budget, then ``overrides``."""
+
+    def run(run_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
+        env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1", "OMP_NUM_THREADS": "1"}
+        return subprocess.run(
+            [sys.executable, str(RECIPES / "sac.py"), f"hydra.run.dir={run_dir}", *tiny_sac, *overrides],
+            capture_output=True, text=True, env=env, timeout=300,
+        )
+
+    return run
 
 
-def run_sac(run_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
-    env["OMP_NUM_THREADS"] = "1"
-    script = str(RECIPES / "sac.py")
-    return subprocess.run(
-        [sys.executable, script, f"hydra.run.dir={run_dir}", *TINY, *overrides],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-    )
-
-
-def test_sac_smoke_run_writes_its_outputs(tmp_path):
+def test_sac_smoke_run_writes_its_outputs(tmp_path, run_sac):
     run_dir = tmp_path / "sac"
     proc = run_sac(run_dir)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -75,14 +55,14 @@ def test_sac_smoke_run_writes_its_outputs(tmp_path):
     assert all(env.action_spec.is_in(a) for a in rollout["action"])
 
 
-def test_sac_unknown_key_fails_before_any_work(tmp_path):
+def test_sac_unknown_key_fails_before_any_work(tmp_path, run_sac):
     proc = run_sac(tmp_path / "a", "+optim.lrr=3")
     assert proc.returncode != 0
     assert "optim.lrr" in proc.stderr
     assert not (tmp_path / "a" / "data").exists()
 
 
-def test_sac_refuses_resume_and_another_runs_directory(tmp_path):
+def test_sac_refuses_resume_and_another_runs_directory(tmp_path, run_sac):
     proc = run_sac(tmp_path / "r", "resume=true")
     assert proc.returncode != 0
     assert "does not support resume" in proc.stderr

@@ -24,54 +24,44 @@ from torchrl_prorl import load_policy
 RECIPES = Path(__file__).resolve().parents[1] / "recipes"
 CONF = RECIPES / "conf"
 
-TINY = [
-    "data.n=400",
-    "surrogate.epochs=1",
-    "surrogate.batch_size=64",
-    "env.num_envs=2",
-    "env.num_realizations=8",
-    "collector.frames_per_batch=400",
-    "collector.total_frames=1600",
-    "loss.ppo_epochs=1",
-    "loss.mini_batch_size=200",
-    "evaluation.every=2",
-    "evaluation.episodes=8",
-    "evaluation.final_episodes=16",
-    "evaluation.gym_episodes=2",
-    "evaluation.map_size=3",
-    "evaluation.map_episodes_per_cell=1",
-    "evaluation.grid_points=4",
-    "evaluation.grid_episodes=2",
-    "checkpoint.every=2",
-    "threads=1",
-    "logger.backend=csv",
-]
+@pytest.fixture
+def tiny(tiny_prorl) -> list[str]:
+    """The PRO-RL run at its tiny budget over four iterations, with a checkpoint every two."""
+    return [*tiny_prorl, "collector.total_frames=1600", "checkpoint.every=2", "logger.backend=csv"]
 
 
-def run_recipe(task: str, run_dir: Path, *overrides: str, compile_default: bool = False) -> subprocess.CompletedProcess:
-    """The recipe at TINY budgets; uncompiled (torch.compile's seconds of compilation would
-    dwarf a tiny run) unless ``compile_default`` keeps the recipe's own ``compile`` setting."""
-    env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
-    eager = [] if compile_default else ["compile=false"]
-    return subprocess.run(
-        [
-            sys.executable, str(RECIPES / "prorl.py"), f"task={task}", f"hydra.run.dir={run_dir}",
-            *TINY, *eager, *overrides,
-        ],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
-    )
+@pytest.fixture
+def run_recipe(tiny):
+    """``recipes/prorl.py`` in a subprocess at the ``tiny`` budget, then ``overrides``;
+    uncompiled (torch.compile's seconds of compilation would dwarf a tiny run) unless
+    ``compile_default`` keeps the recipe's own ``compile`` setting."""
+
+    def run(task: str, run_dir: Path, *overrides: str, compile_default: bool = False) -> subprocess.CompletedProcess:
+        env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
+        eager = [] if compile_default else ["compile=false"]
+        return subprocess.run(
+            [
+                sys.executable, str(RECIPES / "prorl.py"), f"task={task}", f"hydra.run.dir={run_dir}",
+                *tiny, *eager, *overrides,
+            ],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=600,
+        )
+
+    return run
 
 
 @pytest.mark.parametrize("task, gym_id", [("cartpole", "CartPole-v1"), ("pendulum", "Pendulum-v1")])
-def test_recipe_smoke_run_writes_its_outputs(tmp_path, task, gym_id):
+def test_recipe_smoke_run_writes_its_outputs(tmp_path, task, gym_id, run_recipe):
     run_dir = tmp_path / task
     proc = run_recipe(task, run_dir, compile_default=True)
     assert proc.returncode == 0, proc.stderr[-3000:]
     for name in ("policy.pt", "metrics.json", "config.yaml", "checkpoint.pt", "returns.png", "surrogate.pt"):
         assert (run_dir / name).is_file(), name
+    # Hydra's job is the script's (recipe_main's wrapper unwraps to it): its log is prorl.log
+    assert (run_dir / "prorl.log").is_file()
     # the recipe's own default: Pendulum's PPO losses compiled, CartPole's not
     assert OmegaConf.load(run_dir / "config.yaml").compile is (task == "pendulum")
     assert list(run_dir.glob("map_*.png")), "no reward-map plot"
@@ -88,7 +78,7 @@ def test_recipe_smoke_run_writes_its_outputs(tmp_path, task, gym_id):
     assert spec.is_in(rollout["action"][0])
 
 
-def test_history_policy_recipe_writes_a_policy_that_drives_gymenv(tmp_path):
+def test_history_policy_recipe_writes_a_policy_that_drives_gymenv(tmp_path, run_recipe):
     run_dir = tmp_path / "run"
     proc = run_recipe("pendulum", run_dir, "policy=history", "policy.window=3", "env.realization_spread=0.1")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -100,7 +90,7 @@ def test_history_policy_recipe_writes_a_policy_that_drives_gymenv(tmp_path):
     assert not (tmp_path / "bad" / "data").exists()  # refused before any data is drawn
 
 
-def test_the_exact_simulator_run_trains_without_data_or_surrogate_and_counts_its_steps(tmp_path):
+def test_the_exact_simulator_run_trains_without_data_or_surrogate_and_counts_its_steps(tmp_path, run_recipe):
     run_dir = tmp_path / "run"
     proc = run_recipe("pendulum", run_dir, "env.simulator=exact", "policy=mlp")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -115,7 +105,7 @@ def test_the_exact_simulator_run_trains_without_data_or_surrogate_and_counts_its
     assert "config 'env.simulator' must be one of ['surrogate', 'exact'], got 'gym'" in proc.stderr
 
 
-def test_unknown_key_and_wrong_type_fail_before_any_work(tmp_path):
+def test_unknown_key_and_wrong_type_fail_before_any_work(tmp_path, run_recipe):
     proc = run_recipe("cartpole", tmp_path / "a", "+data.nn=3")
     assert proc.returncode != 0
     assert "data.nn" in proc.stderr
@@ -126,7 +116,7 @@ def test_unknown_key_and_wrong_type_fail_before_any_work(tmp_path):
     assert not (tmp_path / "b" / "data").exists()
 
 
-def test_output_directory_of_another_run_is_not_overwritten(tmp_path):
+def test_output_directory_of_another_run_is_not_overwritten(tmp_path, run_recipe):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     (run_dir / "metrics.json").write_text("{}")
@@ -140,7 +130,7 @@ def _snapshot(run_dir: Path) -> dict[str, bytes]:
     return {str(p.relative_to(run_dir)): p.read_bytes() for p in sorted(run_dir.rglob("*")) if p.is_file()}
 
 
-def test_a_refused_command_leaves_the_run_it_was_refused_from_as_it_was(tmp_path):
+def test_a_refused_command_leaves_the_run_it_was_refused_from_as_it_was(tmp_path, run_recipe):
     """R15: today Hydra has rewritten .hydra/*.yaml and appended to prorl.log (its job log) by the time
     the recipe refuses the command."""
     from prorl_recipes.rundir import lock_run_dir
@@ -169,7 +159,7 @@ def test_a_refused_command_leaves_the_run_it_was_refused_from_as_it_was(tmp_path
         lock.close()
 
 
-def test_overwrite_clears_every_output_of_the_run_it_replaces(tmp_path):
+def test_overwrite_clears_every_output_of_the_run_it_replaces(tmp_path, run_recipe):
     """R35: today another run's plots, <task>.log and logs/ stay beside the new outputs."""
     run_dir = tmp_path / "run"
     (run_dir / "logs" / "prorl_pendulum").mkdir(parents=True)
@@ -185,21 +175,21 @@ def test_overwrite_clears_every_output_of_the_run_it_replaces(tmp_path):
     assert json.loads((run_dir / "metrics.json").read_text())["transitions/lhs"] == 400
 
 
-def test_a_constant_reward_is_warned_of(tmp_path):
+def test_a_constant_reward_is_warned_of(tmp_path, run_recipe):
     # a threshold no step reaches: a reliability of 0 everywhere, which today trains on silently
     proc = run_recipe("cartpole", tmp_path / "run", "reliability.threshold=1000.0", "collector.total_frames=800")
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "every reward of batch 1 is 0: PPO learns nothing from it" in proc.stdout + proc.stderr
 
 
-def test_resume_without_checkpoint_says_so_and_starts_nothing(tmp_path):
+def test_resume_without_checkpoint_says_so_and_starts_nothing(tmp_path, run_recipe):
     proc = run_recipe("cartpole", tmp_path / "none", "resume=true")
     assert proc.returncode != 0
     assert "no checkpoint" in proc.stderr
     assert not (tmp_path / "none" / "data").exists()
 
 
-def test_corrupt_checkpoint_on_resume_says_so(tmp_path, hostile_pickle):
+def test_corrupt_checkpoint_on_resume_says_so(tmp_path, hostile_pickle, run_recipe):
     run_dir = tmp_path / "run"
     proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -215,7 +205,7 @@ def test_corrupt_checkpoint_on_resume_says_so(tmp_path, hostile_pickle):
     assert not marker.exists()
 
 
-def test_resume_on_a_truncated_history_or_config_names_the_file(tmp_path):
+def test_resume_on_a_truncated_history_or_config_names_the_file(tmp_path, run_recipe):
     run_dir = tmp_path / "run"
     proc = run_recipe("cartpole", run_dir, "checkpoint.stop_after=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -232,7 +222,7 @@ def test_resume_on_a_truncated_history_or_config_names_the_file(tmp_path):
     assert f"the run's config '{run_dir / 'config.yaml'}' is missing, truncated or unreadable" in proc.stderr
 
 
-def test_resume_on_a_checkpoint_of_another_policy_kind_names_it(tmp_path):
+def test_resume_on_a_checkpoint_of_another_policy_kind_names_it(tmp_path, run_recipe):
     """Today: torch's raw state_dict error (missing and unexpected keys)."""
     mlp, history = tmp_path / "mlp", tmp_path / "history"
     for run_dir, kind in ((mlp, "mlp"), (history, "history")):
@@ -244,7 +234,7 @@ def test_resume_on_a_checkpoint_of_another_policy_kind_names_it(tmp_path):
     assert "was written by a run with network={" in proc.stderr and "'policy': 'history'" in proc.stderr
 
 
-def test_resume_on_a_foreign_dataset_is_refused_naming_the_setting(tmp_path):
+def test_resume_on_a_foreign_dataset_is_refused_naming_the_setting(tmp_path, run_recipe):
     """R28: today the run refits on the 37 foreign rows, exits 0, and reports 400 transitions."""
     from torchrl_prorl import LatinHypercubeSource
     from torchrl_prorl.tasks import CartPole
@@ -260,7 +250,7 @@ def test_resume_on_a_foreign_dataset_is_refused_naming_the_setting(tmp_path):
 
 
 @pytest.mark.parametrize("task, policy", [("cartpole", "mlp"), ("pendulum", "history")])
-def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy):
+def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy, run_recipe):
     """Episodes run on across batches: the checkpoint's carry (states, φ, windows) resumes them."""
     straight, split = tmp_path / "straight", tmp_path / "split"
     kind = f"policy={policy}"
@@ -288,10 +278,10 @@ def test_interrupted_run_resumes_to_the_same_final_policy(tmp_path, task, policy
     assert metrics["time/total_s"] >= metrics["time/train_s"]
 
 
-def test_a_run_killed_between_checkpoints_logs_each_iteration_once(tmp_path):
+def test_a_run_killed_between_checkpoints_logs_each_iteration_once(tmp_path, run_recipe, tiny):
     """Iterations after the last checkpoint run again on resume; the log holds each once."""
     run_dir, budget = tmp_path / "run", ["collector.total_frames=8000"]  # 20 iterations
-    command = [sys.executable, str(RECIPES / "prorl.py"), f"hydra.run.dir={run_dir}", *TINY, *budget]
+    command = [sys.executable, str(RECIPES / "prorl.py"), f"hydra.run.dir={run_dir}", *tiny, *budget]
     proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env={**os.environ, "PYTHONWARNINGS": "ignore"})
     deadline = time.monotonic() + 300
@@ -354,7 +344,7 @@ def _config(name: str, *overrides: str):
         ("evaluation.final_episodes=8", r"'evaluation.final_episodes' must differ .*\(8\).* got 8"),
     ],
 )
-def test_a_setting_that_makes_no_run_fails_before_any_data(tmp_path, override, match):
+def test_a_setting_that_makes_no_run_fails_before_any_data(tmp_path, override, match, run_recipe):
     # today these exit 0 (task, frames) or fail after data and surrogate training
     proc = run_recipe("cartpole", tmp_path / "run", override)
     assert proc.returncode != 0
@@ -408,7 +398,7 @@ def test_training_episodes_run_past_the_horizon_that_validation_scores(common, t
     from torchrl_prorl.controllers import lqr_policy
 
     cfg, _ = _config("prorl", "env.max_steps=260", "env.num_envs=4", "env.num_realizations=2")
-    task, _ = common.start_run(cfg, tmp_path / "run")  # accepted: above the horizon
+    task = common.start_run(cfg, tmp_path / "run").task  # accepted: above the horizon
     env = make_train_env(cfg, task, None, "cpu")  # the exact physics: no surrogate to fit
     with torch.no_grad():
         td = env.rollout(300, lqr_policy(task), break_when_any_done=False)
@@ -438,12 +428,12 @@ def test_a_second_run_in_the_same_directory_is_refused_while_the_first_holds_it(
     lock_run_dir(tmp_path).close()  # released with its holder
 
 
-def test_two_runs_started_in_one_directory_do_not_mix(tmp_path):
+def test_two_runs_started_in_one_directory_do_not_mix(tmp_path, run_recipe, tiny):
     # today both exit 0, leaving one run's config and data beside the other's policy
     run_dir = tmp_path / "run"
     env = {**os.environ, "PYTHONWARNINGS": "ignore", "HYDRA_FULL_ERROR": "1"}
     first = subprocess.Popen(
-        [sys.executable, str(RECIPES / "prorl.py"), f"hydra.run.dir={run_dir}", *TINY, "surrogate.epochs=40"],
+        [sys.executable, str(RECIPES / "prorl.py"), f"hydra.run.dir={run_dir}", *tiny, "surrogate.epochs=40"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )
     try:
@@ -536,7 +526,7 @@ def test_the_training_envs_vary_phi_as_env_variation_says(task, variation):
 
 
 @pytest.mark.parametrize("task", ["cartpole", "acrobot"])
-def test_a_tiny_run_trained_under_changing_phi_reports_its_drift_curve(tmp_path, task):
+def test_a_tiny_run_trained_under_changing_phi_reports_its_drift_curve(tmp_path, task, run_recipe):
     proc = run_recipe(task, tmp_path, "env.variation=mixed", "env.num_envs=4", "env.change_step=20",
                       "evaluation.curve_episodes=4")
     assert proc.returncode == 0, proc.stderr[-3000:]
