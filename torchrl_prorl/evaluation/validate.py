@@ -99,6 +99,17 @@ def run_checks(
     return results
 
 
+def _summaries(results: Mapping[str, Episodes], task: Task, confidence: float) -> dict[str, float]:
+    """:func:`summarize` of each result, its keys prefixed with the result's; logs each success
+    rate."""
+    metrics: dict[str, float] = {}
+    for prefix, result in results.items():
+        summary = summarize(result, task, confidence=confidence)
+        logger.info("%s: success rate %.4f", prefix, summary["success_rate"])
+        metrics.update({f"{prefix}/{k}": v for k, v in summary.items()})
+    return metrics
+
+
 def summarize_checks(
     results: Mapping[str, Episodes], task: Task, *, confidence: float = 0.95
 ) -> dict[str, float]:
@@ -137,11 +148,7 @@ def summarize_checks(
         raise ValueError(
             f"results must include a static check for the certificate, got {list(results)}"
         )
-    metrics: dict[str, float] = {}
-    for prefix, result in results.items():
-        summary = summarize(result, task, confidence=confidence)
-        logger.info("%s: success rate %.4f", prefix, summary["success_rate"])
-        metrics.update({f"{prefix}/{k}": v for k, v in summary.items()})
+    metrics = _summaries(results, task, confidence)
     best = max(static, key=lambda prefix: results[prefix].episodes)
     successes = round(metrics[f"{best}/success_rate"] * metrics[f"{best}/episodes"])
     metrics["certificate/episodes"] = metrics[f"{best}/episodes"]
@@ -293,10 +300,6 @@ def drift_curve(
         (0.0, 4)
     """
     results = run_drift_curve(policy, task, uncertainty, **settings)
-    metrics: dict[str, float] = {}
-    for prefix, result in results.items():
-        summary = summarize(result, task, confidence=confidence)
-        logger.info("%s: success rate %.4f", prefix, summary["success_rate"])
-        metrics.update({f"{prefix}/{k}": v for k, v in summary.items()})
+    metrics = _summaries(results, task, confidence)
     metrics["drift_curve/transitions"] = sum(r.transitions for r in results.values())
     return metrics
