@@ -250,17 +250,17 @@ def test_resume_on_a_foreign_dataset_is_refused_naming_the_setting(tmp_path, run
     assert "holds a dataset with n=37, expected n=400" in proc.stderr
 
 
-def test_visited_data_count_the_rollouts_and_explore_with_a_run_policy(tmp_path, tiny_prorl):
+def test_visited_data_count_the_rollouts_and_explore_with_a_run_policy(tmp_path, run_recipe):
     """data.source=visited: the rollouts' steps the data do not keep are in transitions/training;
     a run's own policy.pt explores the next run's data."""
-    common = ["compile=false", "data.source=visited", "data.explore_steps=96"]
-    proc = run_recipe("pendulum", tmp_path / "random", *tiny_prorl, *common, "data.explore_policy=random",
+    common = ["data.source=visited", "data.explore_steps=96"]
+    proc = run_recipe("pendulum", tmp_path / "random", *common, "data.explore_policy=random",
                       "data.keep_explore=false")
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = json.loads((tmp_path / "random" / "metrics.json").read_text())
     assert metrics["transitions/lhs"] == 400 and metrics["transitions/training"] == 400 + 96
     policy = tmp_path / "random" / "policy.pt"
-    proc = run_recipe("pendulum", tmp_path / "policy", *tiny_prorl, *common, f"data.explore_policy={policy}",
+    proc = run_recipe("pendulum", tmp_path / "policy", *common, f"data.explore_policy={policy}",
                       "data.explore_std=0.2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = json.loads((tmp_path / "policy" / "metrics.json").read_text())
