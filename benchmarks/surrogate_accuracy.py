@@ -70,7 +70,7 @@ def trajectory_error(model: DynamicsModel, n: int, steps: int, seed: int) -> dic
     alive = torch.ones(n, dtype=torch.bool)
     out = {k: {} for k in runs}
     for t in range(1, steps + 1):
-        noise = phi.sample((n,), generator=generator)[task.control_noise]
+        noise = phi.sample((n,), generator=generator)[task.control_noise].unsqueeze(-1)
         control = task.control(controller(task, exact), noise)
         closed = task.control(controller(task, runs["closed_loop"]), noise)
         runs["open_loop"] = model(runs["open_loop"], control, params)

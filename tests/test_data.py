@@ -74,7 +74,7 @@ def test_mapped_marginals_fill_equal_probability_strata(task, n):
         k = td["action"].shape[-1]
         counts = torch.bincount(choices, minlength=k)
         assert ((counts >= n // k - 1) & (counts <= -(-n // k) + 1)).all(), counts
-        noise = td["control"][:, 0] - task.control(td["action"], torch.zeros(n, dtype=td["control"].dtype))[:, 0]
+        noise = td["control"][:, 0] - task.control(td["action"], torch.zeros(n, 1, dtype=td["control"].dtype))[:, 0]
     else:
         bounds = task.control_low[0] + levels * (task.control_high[0] - task.control_low[0])
         assert _is_permutation(_strata(td["action"][:, 0], bounds), n)

@@ -227,7 +227,7 @@ def test_realizations_have_shape_batch_k_and_start_as_copies_of_the_state(task, 
         assert nxt["realizations", key].shape == (*batch, K, size)
         assert nxt["realizations", key].dtype == torch.float32
     states = nxt["realizations", "state"]
-    control = t.control(td["action"], torch.zeros(batch)).unsqueeze(-2)
+    control = t.control(td["action"], torch.zeros(*batch, 1)).unsqueeze(-2)
     torch.testing.assert_close(nxt["realizations", "reward"], t.reward(states, control))
     torch.testing.assert_close(nxt["realizations", "observation"], t.observe_clean(states))
     assert torch.equal(nxt["realizations", "terminated"], t.terminated(states))
@@ -334,7 +334,7 @@ def test_control_noise_has_its_std(task):
     td["action"] = fixed_action(env)
     nxt = env.step(td)["next", "state"][:, 1]  # a velocity, linear in the control from rest
     params = env.uncertainty.nominal((1,), dtype=torch.float64)
-    u0 = t.control(fixed_action(env)[:1], torch.zeros(1, dtype=torch.float64))
+    u0 = t.control(fixed_action(env)[:1], torch.zeros(1, 1, dtype=torch.float64))
     gain = (t.step(zero["state"][:1], u0 + 1, params) - t.step(zero["state"][:1], u0, params))[0, 1]
     std = env.uncertainty[t.control_noise].distribution.std
     torch.testing.assert_close((nxt.std() / gain.abs()).item(), std, **NOISE_TOLERANCE)
@@ -358,7 +358,7 @@ def test_params_in_the_reset_tensordict_set_phi(task, batch):
         torch.testing.assert_close(td["params", name], given[name].float())
     td["action"] = env.action_spec.rand()
     nxt = env.step(td)["next"]
-    control = t.control(td["action"], torch.zeros(batch))
+    control = t.control(td["action"], torch.zeros(*batch, 1))
     torch.testing.assert_close(nxt["state"], t.step(td["state"], control, given.float()))
     torch.testing.assert_close(nxt["params"], td["params"])
 
@@ -693,6 +693,6 @@ def test_the_realizations_follow_the_moving_phi():
     state = td["state"][:, :, None].expand(-1, -1, 3, -1)
     action = td["action"][:, :, None].expand(-1, -1, 3, -1)
     params = td["next", "params"][:, :, None].expand(4, 5, 3)
-    exact, _ = task.transition(state, task.control(action, torch.zeros(4, 5, 3)), params)
+    exact, _ = task.transition(state, task.control(action, torch.zeros(4, 5, 3, 1)), params)
     assert torch.allclose(td["next", "realizations", "state"], exact, atol=1e-6)
     assert torch.allclose(td["next", "state"], exact[:, :, 0], atol=1e-6)

@@ -39,7 +39,7 @@ def _points(task, seed):
         action = torch.nn.functional.one_hot(torch.randint(n, (N,), generator=g), n)
     else:
         action = (torch.rand(N, 1, generator=g, dtype=torch.float64) * 2 - 1) * task.max_torque
-    control = task.control(action, phi[task.control_noise])
+    control = task.control(action, phi[task.control_noise].unsqueeze(-1))
     return state, phi, control
 
 

@@ -134,7 +134,7 @@ def _measured(task, obs):
 
 def _clean_control(task, action):
     # sampled from the action space: within the control limits
-    return float(task.control(task.action_from_gym(action), torch.zeros((), dtype=torch.float64)))
+    return float(task.control(task.action_from_gym(action), torch.zeros(1, dtype=torch.float64)))
 
 
 @pytest.mark.parametrize("task", TASKS[:2], ids=ids)
@@ -362,7 +362,7 @@ def test_a_batched_step_is_each_envs_own_step(task, variation):
         torch_actions = torch.stack([task.action_from_gym(a[t]) for a in actions])
         observations, controls, steps = step_batch(batched, torch_actions)
         np.testing.assert_allclose(observations, np.stack([e[0] for e in expected]), rtol=1e-6)
-        assert controls.tolist() == [e[4]["control"] for e in expected]
+        assert controls[:, 0].tolist() == [e[4]["control"] for e in expected]
         assert [s[2:4] for s in steps] == [e[2:4] for e in expected]
         for one, other in zip(alone, batched):
             np.testing.assert_array_equal(one.unwrapped.state, other.unwrapped.state)

@@ -71,7 +71,7 @@ def test_the_transition_is_one_model_call_per_step_and_per_realization_set(model
     td["action"] = env.action_spec.rand()
     out = env.step(td)["next"]
     assert shapes == [(3, task.state_dim), (3, 4, task.state_dim)]
-    control = task.control(td["action"], torch.zeros(3))
+    control = task.control(td["action"], torch.zeros(3, 1))
     with torch.no_grad():
         expected = forward(td["state"], control, td["params"])
         expected_k = forward(

@@ -63,7 +63,7 @@ def random_inputs(task, shape, dtype, seed=0):
     params = phi.sample(shape, generator=g, dtype=dtype)
     torch.manual_seed(seed)
     action = task.action_spec(shape).rand()
-    return state, action, params, params[task.control_noise]
+    return state, action, params, params[task.control_noise].unsqueeze(-1).expand(*shape, task.control_dim)
 
 
 # -- shapes and dtypes ----------------------------------------------------------------------
@@ -239,7 +239,7 @@ def test_p0_is_reproducible_with_a_generator(task):
 def test_cartpole_control_is_plus_minus_force_plus_noise(dtype):
     task = CartPole()
     action = torch.tensor([[1, 0], [0, 1], [0, 1]]).to(dtype)
-    noise = torch.tensor([0.0, 0.0, 0.25], dtype=torch.float64)
+    noise = torch.tensor([[0.0], [0.0], [0.25]], dtype=torch.float64)
     control = task.control(action, noise)
     assert control.dtype == torch.float64
     torch.testing.assert_close(
@@ -251,12 +251,12 @@ def test_cartpole_control_is_plus_minus_force_plus_noise(dtype):
 def test_pendulum_control_clips_the_action_then_adds_noise():
     task = Pendulum()
     action = torch.tensor([[-5.0], [-2.0], [0.5], [3.0]])
-    noise = torch.tensor([0.0, 0.1, 0.1, -0.1])
+    noise = torch.tensor([[0.0], [0.1], [0.1], [-0.1]])
     torch.testing.assert_close(
         task.control(action, noise)[:, 0], torch.tensor([-2.0, -1.9, 0.6, 1.9])
     )
     torch.testing.assert_close(
-        Pendulum(max_torque=1.0).control(action, torch.zeros(4))[:, 0],
+        Pendulum(max_torque=1.0).control(action, torch.zeros(4, 1))[:, 0],
         torch.tensor([-1.0, -1.0, 0.5, 1.0]),
     )
 
@@ -277,7 +277,7 @@ def test_pendulum_step_clips_torque_and_speed_and_wraps_the_angle():
 def test_cartpole_push_accelerates_the_cart_in_its_direction():
     task = CartPole()
     phi = task.default_uncertainty().nominal((2,))
-    control = task.control(torch.tensor([[1, 0], [0, 1]]), torch.zeros(2))
+    control = task.control(torch.tensor([[1, 0], [0, 1]]), torch.zeros(2, 1))
     nxt = task.step(torch.zeros(2, 4), control, phi)
     assert nxt[0, 1] < 0 < nxt[1, 1]  # x_dot
     assert nxt[0, 3] > 0 > nxt[1, 3]  # the pole falls the other way
@@ -420,7 +420,7 @@ def test_a_control_without_its_trailing_dim_is_rejected(task):
 )
 def test_a_bad_action_is_rejected_saying_what_is_expected(task, action, match):
     with pytest.raises((TypeError, ValueError), match=match):
-        task.control(action, torch.zeros(3))
+        task.control(action, torch.zeros(3, 1))
 
 
 # -- physically invalid or non-finite input (issue 13) ----------------------------------------
@@ -470,7 +470,7 @@ def test_params_must_be_finite_and_positive():
 def test_an_action_that_is_no_valid_choice_is_rejected(task, action, match):
     # today's main applies these: NaN torque gives a NaN state, [1, 1] or NaN pushes left
     with pytest.raises(ValueError, match=match):
-        task.control(action, torch.zeros(1))
+        task.control(action, torch.zeros(1, 1))
 
 
 @pytest.mark.parametrize("task", [CartPole(), Pendulum()], ids=["cartpole", "pendulum"])
@@ -584,10 +584,10 @@ def test_acrobot_observation_state_estimate_and_actions():
     assert torch.allclose(obs[:, [0, 2]], expected.cos()) and torch.allclose(obs[:, [1, 3]], expected.sin())
     assert torch.equal(obs[:, 4:], state[:, 2:])
     assert torch.allclose(task.estimate_state(obs), state)
-    torque = task.control(task.action_for(torch.tensor([[-3.0], [0.2], [0.7]])), torch.zeros(3))
+    torque = task.control(task.action_for(torch.tensor([[-3.0], [0.2], [0.7]])), torch.zeros(3, 1))
     assert torque.squeeze(-1).tolist() == [-1.0, 0.0, 1.0]
     with pytest.raises(ValueError, match="one-hot"):
-        task.control(torch.tensor([[1, 1, 0]]), torch.zeros(1))
+        task.control(torch.tensor([[1, 1, 0]]), torch.zeros(1, 1))
 
 
 def test_reward_defaults_to_the_outcome_and_a_task_with_neither_is_refused():

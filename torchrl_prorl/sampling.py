@@ -59,7 +59,7 @@ class PhiSampler:
         >>> sampler = PhiSampler(Pendulum(), variation="drift", seed=0)
         >>> phi = sampler.draw_params((3,))
         >>> sorted(phi.keys()), sampler.draw_control_noise((3,)).shape
-        (['g', 'l', 'm'], torch.Size([3]))
+        (['g', 'l', 'm'], torch.Size([3, 1]))
         >>> moved = sampler.vary(phi, torch.zeros(3, 1, dtype=torch.int64))
         >>> bool((moved["m"] != phi["m"]).all())
         True
@@ -126,9 +126,12 @@ class PhiSampler:
         return self._draw(self.dynamics, shape)
 
     def draw_control_noise(self, shape: Sequence[int]) -> torch.Tensor:
-        """Draws the noise added to the applied control, a tensor of ``shape``."""
+        """Draws the noise added to the applied control, ``[*shape, task.control_dim]``: the
+        control-noise parameter's distribution drawn independently for each actuator (with one
+        actuator, the draws of a tensor of ``shape``)."""
         noise = self.control[self.task.control_noise].distribution  # one tensor: no TensorDict
-        return noise.sample(torch.Size(shape), self.rng, self.dtype, self.device)
+        shape = torch.Size((*shape, self.task.control_dim))
+        return noise.sample(shape, self.rng, self.dtype, self.device)
 
     def draw_observation_noise(self, shape: Sequence[int]) -> TensorDict:
         """Draws the measurement noise of every observed state coordinate."""

@@ -87,7 +87,7 @@ class MountainCarContinuous(Task):
 
     def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         self.check_action(action)
-        return action.to(noise.dtype).clamp(-1.0, 1.0) + noise.unsqueeze(-1)
+        return self.add_noise(action.to(noise.dtype).clamp(-1.0, 1.0), noise)
 
     def step(self, state: torch.Tensor, control: torch.Tensor, params) -> torch.Tensor:
         self.check_state(state)

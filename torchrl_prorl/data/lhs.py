@@ -21,9 +21,11 @@ class LatinHypercubeSource(TransitionSource):
     The unit cube has one column per state coordinate (scaled to the task's LHS box
     ``state_low``/``state_high``), one per action coordinate (a discrete task's action is
     ``floor(num_actions · u)``, a continuous one is scaled to ``control_low``/``control_high``),
-    one per physics parameter and one for the control noise (both mapped through the inverse
-    CDF of their distribution in Φ). Every one-dimensional marginal therefore puts exactly one
-    of the N points in each of N equal-probability strata. The exact physics run ONE step from
+    one per physics parameter and one per actuator for the control noise (each mapped through
+    the inverse CDF of its distribution in Φ: the noise of each actuator is its own column,
+    ``noise_i``, as it is an independent draw in the envs, so its marginal is stratified too).
+    Every one-dimensional marginal therefore puts exactly one of the N points in each of N
+    equal-probability strata. The exact physics run ONE step from
     each point, batched in chunks. Observation noise is not part of the data: it is a known
     measurement model, not something the dynamics network learns.
 
@@ -75,11 +77,14 @@ class LatinHypercubeSource(TransitionSource):
         action_names = ("action",) if self._action_dim == 1 else tuple(
             f"action_{i}" for i in range(self._action_dim)
         )
-        phi = self.phi_sampler
-        self._phi = Uncertainty(
-            [*phi.dynamics.parameters.values(), *phi.control.parameters.values()]
+        self._phi = self.phi_sampler.dynamics
+        self._noise = self.phi_sampler.control[task.control_noise].distribution
+        noise_names = (task.control_noise,) if task.control_dim == 1 else tuple(
+            f"{task.control_noise}_{i}" for i in range(task.control_dim)
         )
-        self.columns: tuple[str, ...] = (*task.state_names, *action_names, *self._phi.names)
+        self.columns: tuple[str, ...] = (
+            *task.state_names, *action_names, *self._phi.names, *noise_names
+        )
         self.sampler = qmc.LatinHypercube(len(self.columns), scramble=self.scramble, rng=self.seed)
 
     def points(self, n: int) -> torch.Tensor:
@@ -119,8 +124,9 @@ class LatinHypercubeSource(TransitionSource):
             low, high = (torch.tensor(b, dtype=torch.float64)
                          for b in (self.task.control_low, self.task.control_high))
             action = (low + u[:, d : d + k] * (high - low)).to(self.dtype)
-        phi = self._phi.icdf(u[:, d + k :]).to(self.dtype)
-        control = self.task.control(action, phi[self.task.control_noise])
+        p = d + k + len(self._phi)
+        phi = self._phi.icdf(u[:, d + k : p]).to(self.dtype)
+        control = self.task.control(action, self._noise.icdf(u[:, p:]).to(self.dtype))
         return make_transitions(self.task, state, action, control, phi)
 
     def _sample(self, n: int, progress: bool) -> TensorDict:

@@ -33,7 +33,7 @@ def make_transitions(
         task: the task.
         state: the states ``[N, state_dim]``.
         action: the actions ``[N, *action_shape]``.
-        control: the applied controls ``[N, 1]``, control noise included.
+        control: the applied controls ``[N, control_dim]``, control noise included.
         params: each physics parameter of the task, ``[N]``.
 
     Examples:
@@ -43,7 +43,7 @@ def make_transitions(
         >>> task = CartPole()
         >>> action = torch.tensor([[0, 1], [1, 0]])
         >>> td = make_transitions(task, torch.zeros(2, 4), action,
-        ...     task.control(action, torch.zeros(2)), task.default_uncertainty().nominal((2,)))
+        ...     task.control(action, torch.zeros(2, 1)), task.default_uncertainty().nominal((2,)))
         >>> td["next", "state"].shape, td["next", "terminated"].any().item()
         (torch.Size([2, 4]), False)
     """

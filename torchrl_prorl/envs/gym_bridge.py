@@ -70,7 +70,7 @@ def apply_physics(env: gym.Env, task: Task, params: Mapping[str, float]) -> None
     task.apply_gym_physics(env.unwrapped, {n: float(params[n]) for n in task.physics_parameters})
 
 
-def apply_control(env: gym.Env, task: Task, control: float) -> Any:
+def apply_control(env: gym.Env, task: Task, control: float | Sequence[float]) -> Any:
     """The gymnasium action that applies the (noisy) ``control`` of ``task`` to ``env``.
 
     The task's :meth:`~torchrl_prorl.tasks.base.Task.gym_action` builds it (CartPole pushes with
@@ -80,7 +80,8 @@ def apply_control(env: gym.Env, task: Task, control: float) -> Any:
     Args:
         env: gymnasium's env for ``task.gym_id``.
         task: the task.
-        control: the applied control ``u``, e.g. ``task.control(action, noise)``.
+        control: the applied control ``u``, e.g. ``task.control(action, noise)``: a float for
+            a task of one actuator, else a sequence of ``task.control_dim`` floats.
 
     Examples:
         >>> import gymnasium as gym
@@ -90,7 +91,14 @@ def apply_control(env: gym.Env, task: Task, control: float) -> Any:
         (0, 9.9)
     """
     _check_bridge(env, task)
-    return task.gym_action(env.unwrapped, float(control))
+    return task.gym_action(env.unwrapped, _gym_control(control))
+
+
+def _gym_control(control: Any) -> float | np.ndarray:
+    """A control as :meth:`~torchrl_prorl.tasks.base.Task.gym_action` takes it: a float for one
+    actuator, else a float64 array."""
+    values = np.asarray(control, dtype=np.float64).reshape(-1)
+    return float(values[0]) if values.size == 1 else values
 
 
 class _NoiseBlocks:
@@ -124,7 +132,8 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     ``info`` holds ``"params"`` (the φ of the step, or of the episode at reset: a dict of
     floats), ``"state"`` (the true state, float64) and, after a step, ``"control"`` (the applied
-    control, noise included, before gymnasium's clipping).
+    control, noise included, before gymnasium's clipping: a float for a task of one actuator,
+    else a float64 array of ``task.control_dim``).
 
     Args:
         env: gymnasium's env for ``task.gym_id``, e.g. ``gym.make(task.gym_id)``.
@@ -215,6 +224,7 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
         )
         self._params: TensorDict | None = None
         self._t = 0
+        self._step_info: dict[str, Any] | None = None  # gymnasium's last step's (None: a reset)
         self._new_noise()
 
     def reset(
@@ -230,7 +240,7 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self._set_params(self.phi_sampler.draw_params(()))
         else:
             self._set_params(self._given_params(params))
-        self._t = 0
+        self._t, self._step_info = 0, None
         if state is not None:
             self.task.set_gym_state(self.unwrapped, self._given_state(state))
         return self._observation(), self._info(info)
@@ -239,7 +249,7 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
         observation, control, [(_, reward, terminated, truncated, info)] = step_batch(
             [self], self.task.action_from_gym(action).unsqueeze(0)
         )
-        return observation[0], reward, terminated, truncated, self._info(info, float(control[0]))
+        return observation[0], reward, terminated, truncated, self._info(info, _gym_control(control[0]))
 
     def _new_noise(self) -> None:
         draws, task = self.phi_sampler, self.task
@@ -261,7 +271,7 @@ class UncertainPhysics(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _info(self, info: dict[str, Any], control: float | None = None) -> dict[str, Any]:
         info = {**info, "params": dict(self._params_dict),
-                "state": self.task.gym_state(self.unwrapped)}
+                "state": self.task.gym_state(self.unwrapped, self._step_info)}
         if control is not None:
             info["control"] = control
         return info
@@ -320,7 +330,7 @@ def step_batch(
 
     Returns:
         The observations ``[len(envs), observation_dim]`` (float32), the applied controls
-        ``[len(envs)]`` (float64, noise included, before gymnasium's clipping) and each env's
+        ``[len(envs), control_dim]`` (float64, noise included, before gymnasium's clipping) and each env's
         inner ``step`` result ``(observation, reward, terminated, truncated, info)`` (its
         observation and info are gymnasium's, without the noise model).
 
@@ -333,7 +343,7 @@ def step_batch(
         ...     _ = env.reset(seed=0)
         >>> observations, controls, steps = step_batch(envs, torch.zeros(2, 1))
         >>> observations.shape, controls.shape, len(steps)
-        ((2, 3), torch.Size([2]), 2)
+        ((2, 3), torch.Size([2, 1]), 2)
     """
     if len(envs) != len(actions):
         raise ValueError(f"step_batch needs one action per env, got {len(actions)} for {len(envs)}")
@@ -344,18 +354,19 @@ def step_batch(
         if env.phi_sampler.variation != "static":  # a static φ holds for the whole episode
             env._set_params(env.phi_sampler.vary(env._params, torch.tensor([env._t])))
     noise = torch.stack([env._control_noise.next() for env in envs])
-    controls = task.control(actions, noise)[:, 0]
+    controls = task.control(actions, noise)
     steps = []
-    for env, control in zip(envs, controls.tolist()):
-        steps.append(env.env.step(task.gym_action(env.unwrapped, control)))
+    for env, control in zip(envs, controls):
+        steps.append(env.env.step(task.gym_action(env.unwrapped, _gym_control(control))))
+        env._step_info = steps[-1][-1]
         env._t += 1
     return _observe(envs), controls, steps
 
 
-def _true_states(envs: Sequence[gym.Env]) -> torch.Tensor:
+def _true_states(envs: Sequence[UncertainPhysics]) -> torch.Tensor:
     """The true states ``[len(envs), state_dim]`` (float64) of gymnasium's unwrapped envs."""
     return torch.from_numpy(
-        np.stack([envs[0].task.gym_state(env.unwrapped) for env in envs])
+        np.stack([envs[0].task.gym_state(env.unwrapped, env._step_info) for env in envs])
     )
 
 

@@ -121,8 +121,8 @@ def _gym_episodes(
             observation = observation.copy()  # the step recorded last keeps its own
             observation[alive.numpy()] = stepped
             state = task.wrap(_true_states(bridges))
-            applied = torch.zeros(episodes, 1, dtype=torch.float64)
-            applied[alive, 0] = control
+            applied = torch.zeros(episodes, task.control_dim, dtype=torch.float64)
+            applied[alive] = control
             done = torch.zeros(episodes, dtype=torch.bool)
             ended = [terminated or truncated for *_, terminated, truncated, _ in steps]
             done[alive] = torch.tensor(ended)

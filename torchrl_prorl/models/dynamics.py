@@ -45,11 +45,11 @@ def _state_features(task: Task, state: torch.Tensor) -> list[torch.Tensor]:
     return [state[..., others], torch.cos(theta), torch.sin(theta)]
 
 
-def _control_feature(control: torch.Tensor, batch: torch.Size) -> torch.Tensor:
-    if not isinstance(control, torch.Tensor) or control.shape[-1:] != (1,):
+def _control_feature(control: torch.Tensor, batch: torch.Size, dim: int) -> torch.Tensor:
+    if not isinstance(control, torch.Tensor) or control.shape[-1:] != (dim,):
         got = tuple(control.shape) if isinstance(control, torch.Tensor) else type(control).__name__
-        raise ValueError(f"control must have shape [*batch, 1], got {got}")
-    return control.expand(*batch, 1)
+        raise ValueError(f"control must have shape [*batch, {dim}], got {got}")
+    return control.expand(*batch, dim)
 
 
 class DynamicsModel(nn.Module):
@@ -147,7 +147,9 @@ class DynamicsModel(nn.Module):
     def input_names(self) -> list[str]:
         prefix = "log_" if self.log_params else ""
         params = [prefix + n for n in self.task.physics_parameters]
-        return [*_state_feature_names(self.task), "control", *params]
+        k = self.task.control_dim
+        controls = ["control"] if k == 1 else [f"control_{i}" for i in range(k)]
+        return [*_state_feature_names(self.task), *controls, *params]
 
     @property
     def output_names(self) -> list[str]:
@@ -173,7 +175,7 @@ class DynamicsModel(nn.Module):
         return torch.cat(
             [
                 *_state_features(self.task, state),
-                _control_feature(control, batch).to(state),
+                _control_feature(control, batch, self.task.control_dim).to(state),
                 phi.expand(*batch, phi.shape[-1]),
             ],
             -1,
@@ -206,7 +208,7 @@ class DynamicsModel(nn.Module):
 
         Args:
             state: ``[*batch, state_dim]``.
-            control: the applied control ``[*batch, 1]``.
+            control: the applied control ``[*batch, task.control_dim]``.
             params: every physics parameter, each broadcastable to ``[*batch]``.
         """
         change = self._regress(self._features(state, control, params), state)

@@ -52,7 +52,7 @@ class Acrobot(Task):
         >>> from torchrl_prorl.tasks import Acrobot
         >>> task = Acrobot()
         >>> phi = task.default_uncertainty().nominal((3,))
-        >>> push = task.control(torch.eye(3, dtype=torch.int64), torch.zeros(3))
+        >>> push = task.control(torch.eye(3, dtype=torch.int64), torch.zeros(3, 1))
         >>> push.squeeze(-1).tolist()
         [-1.0, 0.0, 1.0]
         >>> task.step(torch.zeros(3, 4), push, phi)[[0, 2], 3]  # the joint's velocity after a push
@@ -109,7 +109,7 @@ class Acrobot(Task):
     def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         self.check_action(action)
         torques = torch.tensor(_TORQUES, dtype=noise.dtype, device=noise.device)
-        return (action.to(noise.dtype) * torques).sum(-1, keepdim=True) + noise.unsqueeze(-1)
+        return self.add_noise((action.to(noise.dtype) * torques).sum(-1, keepdim=True), noise)
 
     def _derivatives(
         self, s: torch.Tensor, torque: torch.Tensor, params: Params

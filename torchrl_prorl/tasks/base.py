@@ -92,7 +92,8 @@ class Task(ABC):
             gravity): Φ must keep them positive and so must parameters given to an env.
         observation_noise: per state coordinate, the Φ parameter of its measurement noise
             (``None`` where the coordinate is observed exactly).
-        control_noise: the Φ parameter added to the applied control.
+        control_noise: the Φ parameter added to the applied control: one independent draw of
+            its distribution per actuator (``[*batch, control_dim]``).
         state_low, state_high: the box of states the Latin hypercube covers.
         observation_scale: a typical magnitude of each observation coordinate (networks divide
             by it).
@@ -133,7 +134,7 @@ class Task(ABC):
         (True, 4, 1.0)
         >>> s = task.initial_state((3,), generator=torch.Generator().manual_seed(0))
         >>> phi = task.default_uncertainty().nominal((3,))
-        >>> u = task.control(torch.tensor([[0, 1]] * 3), torch.zeros(3))
+        >>> u = task.control(torch.tensor([[0, 1]] * 3), torch.zeros(3, 1))
         >>> task.step(s, u, phi).shape, task.reward(s, u).squeeze(-1).tolist()
         (torch.Size([3, 4]), [1.0, 1.0, 1.0])
     """
@@ -179,7 +180,18 @@ class Task(ABC):
 
     @abstractmethod
     def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
-        """The control ``[*batch, 1]`` an action applies, with control noise ``[*batch]`` added."""
+        """The control ``[*batch, control_dim]`` an action applies, with the control noise
+        ``[*batch, control_dim]`` (one draw per actuator) added by :meth:`add_noise`."""
+
+    def add_noise(self, control: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        """``control + noise``, once ``noise`` is checked to be ``[*batch, control_dim]``: a
+        noise of another trailing shape would broadcast into a control of the wrong shape."""
+        if not isinstance(noise, torch.Tensor) or noise.shape[-1:] != (self.control_dim,):
+            raise ValueError(
+                f"control noise of {self.name} must be a tensor of shape "
+                f"[*batch, {self.control_dim}] (one draw per actuator), got {_describe(noise)}"
+            )
+        return control + noise
 
     @abstractmethod
     def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
@@ -286,17 +298,20 @@ class Task(ABC):
         its step is :meth:`step` under ``params``."""
         raise self._lacks("apply_gym_physics", "gymnasium bridge")
 
-    def gym_state(self, env: Any) -> Any:
-        """The task state (float64 numpy) of gymnasium's unwrapped ``env``; by default its
-        ``state`` attribute, as gymnasium's classic-control envs hold it."""
+    def gym_state(self, env: Any, info: Mapping[str, Any] | None = None) -> Any:
+        """The task state (float64 numpy) of gymnasium's unwrapped ``env``, whose last step
+        returned ``info`` (``None`` after a reset); by default its ``state`` attribute, as
+        gymnasium's classic-control envs hold it. A task whose state keeps a value gymnasium
+        reports only in the step's info (a MuJoCo task's forward velocity) reads it there."""
         return np.asarray(env.state, dtype=np.float64)
 
     def set_gym_state(self, env: Any, state: Any) -> None:
         """Sets gymnasium's unwrapped ``env`` to the task state ``state`` (float64 numpy)."""
         env.state = state
 
-    def gym_action(self, env: Any, control: float) -> Any:
-        """The action of gymnasium's unwrapped ``env`` that applies ``control``."""
+    def gym_action(self, env: Any, control: Any) -> Any:
+        """The action of gymnasium's unwrapped ``env`` that applies ``control`` (a float for a
+        task of one actuator, else a float64 array of :attr:`control_dim`)."""
         raise self._lacks("gym_action", "gymnasium bridge")
 
     def gym_action_space(self) -> Any:

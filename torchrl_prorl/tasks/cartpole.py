@@ -54,7 +54,7 @@ class CartPole(Task):
         >>> task = CartPole()
         >>> phi = task.default_uncertainty().nominal((3,))
         >>> s = torch.zeros(3, 4)
-        >>> u = task.control(torch.tensor([[1, 0], [0, 1], [0, 1]]), torch.zeros(3))
+        >>> u = task.control(torch.tensor([[1, 0], [0, 1], [0, 1]]), torch.zeros(3, 1))
         >>> task.step(s, u, phi)[:, 1]  # x_dot after one push
         tensor([-0.1951,  0.1951,  0.1951])
     """
@@ -115,7 +115,7 @@ class CartPole(Task):
         self.check_action(action)
         # ±force_mag exactly (right * 2F - F, in place), then the noise, which may broadcast
         right = (action[..., 1:] > action[..., :1]).to(noise.dtype)
-        return right.mul_(2 * self.force_mag).sub_(self.force_mag) + noise.unsqueeze(-1)
+        return self.add_noise(right.mul_(2 * self.force_mag).sub_(self.force_mag), noise)
 
     def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
         self.check_state(state)

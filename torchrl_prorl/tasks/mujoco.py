@@ -323,20 +323,29 @@ class MujocoTask(Task):
     - ``model_parameters``: the :class:`ModelParameter` of each physics parameter of Φ;
     - ``data_fields``: ``(name, field, index)`` of the MjData values, read after the step, that
       its observation, reward or termination need beyond qpos and qvel;
+    - ``velocity_fields``: ``(name, qpos index)`` of the values ``(qpos_after[i] -
+      qpos_before[i]) / dt`` over the step (gymnasium's forward velocity, which its reward
+      reads and which is not a function of the state reached alone);
+    - ``invariant_qpos``: the qpos coordinates the physics are invariant to (a free root's x
+      position over an infinite floor), left out of the state;
     - :meth:`default_uncertainty`, :meth:`observe_clean`, :meth:`reward`,
       :meth:`terminated_clean`, :meth:`initial_state`, the LHS box and the threshold.
 
-    **The state** is ``(qpos, qvel, *data_fields)``: what gymnasium's observation, reward and
-    termination read after ``mj_step`` (MuJoCo's derived fields there, such as ``site_xpos``
-    or ``qfrc_constraint``, describe the state before the last substep, so they are kept, not
-    recomputed). The next state depends on qpos and qvel only: each step starts with time,
+    **The state** is ``(qpos, qvel, *data_fields, *velocity_fields)``, qpos without its
+    ``invariant_qpos``: what gymnasium's observation, reward and termination read after
+    ``mj_step`` (MuJoCo's derived fields there, such as ``site_xpos`` or ``qfrc_constraint``,
+    describe the state before the last substep, so they are kept, not recomputed; a velocity
+    field is the displacement of the step just taken). Each step starts the invariant
+    coordinates at 0, so a velocity field of one of them is its qpos after the step over
+    ``dt``. The next state depends on qpos and qvel only: each step starts with time,
     applied forces and the solver's warm start at zero (as after ``mj_resetData``); for models
     without active constraints the warm start changes nothing, and where it would (contacts) the
     parity test pins the difference. The model has no activations (``na == 0``).
 
     **The control** is the actuators' ``ctrl`` ``[*batch, nu]`` (:attr:`control_dim`): the
-    action plus the control noise (one draw, added to every actuator), clipped to each
-    actuator's ``ctrlrange`` as MuJoCo does.
+    action plus the control noise (an independent draw for each actuator), clipped to each
+    actuator's ``ctrlrange`` by MuJoCo (the reward's control cost, as gymnasium's, reads it
+    before the clip).
 
     A row whose step fails (a MuJoCo warning or a non-finite value, :class:`BatchPhysics`) has a
     NaN next state from :meth:`step`; :meth:`terminated` is True for it, and :meth:`transition`
@@ -364,6 +373,8 @@ class MujocoTask(Task):
     frame_skip: int
     model_parameters: tuple[ModelParameter, ...]
     data_fields: tuple[tuple[str, str, tuple[int, ...]], ...] = ()
+    velocity_fields: tuple[tuple[str, int], ...] = ()
+    invariant_qpos: tuple[int, ...] = ()
     discrete = False
     can_diverge = True
 
@@ -377,6 +388,7 @@ class MujocoTask(Task):
             max_rows=max_rows,
         )
         self.control_dim = self.model.nu
+        self._qpos = np.setdiff1d(np.arange(self.model.nq), self.invariant_qpos)
         self.control_low = tuple(float(x) for x in self.model.actuator_ctrlrange[:, 0])
         self.control_high = tuple(float(x) for x in self.model.actuator_ctrlrange[:, 1])
 
@@ -394,20 +406,27 @@ class MujocoTask(Task):
         return model
 
     @property
+    def dt(self) -> float:
+        """The duration of one step (``frame_skip`` substeps), gymnasium's ``env.dt``."""
+        return self.model.opt.timestep * self.frame_skip
+
+    @property
     def physics_parameters(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.model_parameters)
 
     @property
     def nq(self) -> int:
-        return self.model.nq
+        """The qpos coordinates the state holds (the model's, less :attr:`invariant_qpos`)."""
+        return len(self._qpos)
 
     def joint_state_names(self) -> tuple[str, ...]:
-        """``qpos`` and ``qvel`` coordinate names, from the model's joint names (1-dof joints)."""
+        """The names of the state's ``qpos`` and ``qvel`` coordinates, from the model's joint
+        names (1-dof joints)."""
         joints = [mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)
                   for j in range(self.model.njnt)]
         if self.model.nq != self.model.nv or len(joints) != self.model.nq:
             raise NotImplementedError("only models of 1-dof joints name their state coordinates")
-        return (*joints, *(f"{j}_vel" for j in joints))
+        return (*(joints[i] for i in self._qpos), *(f"{j}_vel" for j in joints))
 
     def nominal_value(self, name: str) -> float:
         """The model's own value of the parameter ``name`` (the first target's)."""
@@ -428,7 +447,7 @@ class MujocoTask(Task):
 
     def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         self.check_action(action)
-        return action.to(noise.dtype) + noise.unsqueeze(-1)
+        return self.add_noise(action.to(noise.dtype), noise)
 
     def check_params(self, params: Params, what: str = "params") -> None:
         super().check_params(params, what)
@@ -467,17 +486,22 @@ class MujocoTask(Task):
         check_finite(state, f"state of {self.name}")
         batch = torch.broadcast_shapes(state.shape[:-1], control.shape[:-1],
                                        *(params[n].shape for n in self.physics_parameters))
-        nq, nv = self.model.nq, self.model.nv
+        nq, nv = self.nq, self.model.nv
         flat = state.expand(*batch, -1).reshape(-1, self.state_dim).detach().cpu().double().numpy()
         u = control.expand(*batch, -1).reshape(-1, self.control_dim).detach().cpu().double()
         values = {n: params[n].expand(batch).reshape(-1).detach().cpu().double().numpy()
                   for n in self.physics_parameters}
         self.check_params({n: torch.from_numpy(v) for n, v in values.items()})
-        qpos, qvel, extra, _ = self.physics.step(
-            np.ascontiguousarray(flat[:, :nq]), np.ascontiguousarray(flat[:, nq : nq + nv]),
-            u.numpy(), values,
+        qpos = np.zeros((flat.shape[0], self.model.nq))  # the invariant coordinates at 0
+        qpos[:, self._qpos] = flat[:, :nq]
+        next_qpos, qvel, extra, _ = self.physics.step(
+            qpos, np.ascontiguousarray(flat[:, nq : nq + nv]), u.numpy(), values
         )
-        out = torch.from_numpy(np.concatenate([qpos, qvel, extra], 1))
+        # gymnasium's (x_after - x_before) / dt, in its arithmetic
+        velocity = [(next_qpos[:, i] - qpos[:, i])[:, None] / self.dt
+                    for _, i in self.velocity_fields]
+        out = np.concatenate([next_qpos[:, self._qpos], qvel, extra, *velocity], 1)
+        out = torch.from_numpy(out)
         return out.to(device=state.device, dtype=state.dtype).reshape(*batch, self.state_dim)
 
     def terminated(self, state: torch.Tensor) -> torch.Tensor:
@@ -522,18 +546,33 @@ class MujocoTask(Task):
                 m.actuator_gear[ids, 0] = value
         mujoco.mj_setConst(m, env.data)
 
-    def gym_state(self, env: Any) -> np.ndarray:
-        """The task state of gymnasium's unwrapped MuJoCo ``env`` after a step or reset."""
+    def gym_state(self, env: Any, info: Mapping[str, Any] | None = None) -> np.ndarray:
+        """The task state of gymnasium's unwrapped MuJoCo ``env`` after a step (whose ``info``
+        gives the :attr:`velocity_fields`, under their names, as gymnasium's locomotion envs
+        report ``"x_velocity"``) or after a reset (``info`` ``None``: no step taken, velocity
+        0, as in :meth:`initial_state`)."""
         d = env.data
         extra = [np.asarray(getattr(d, field))[index] for _, field, index in self.data_fields]
-        return np.concatenate([d.qpos, d.qvel, np.asarray(extra, dtype=np.float64)])
+        if info is None:
+            velocity = [0.0] * len(self.velocity_fields)
+        else:
+            missing = [n for n, _ in self.velocity_fields if n not in info]
+            if missing:
+                raise KeyError(f"the step info of {self.gym_id} lacks {missing}, which the "
+                               f"state of {self.name} keeps; it holds {sorted(info)}")
+            velocity = [info[n] for n, _ in self.velocity_fields]
+        return np.concatenate([d.qpos[self._qpos], d.qvel, np.asarray(extra, dtype=np.float64),
+                               np.asarray(velocity, dtype=np.float64)])
 
     def set_gym_state(self, env: Any, state: np.ndarray) -> None:
-        """Sets gymnasium's unwrapped ``env`` to ``state`` (qpos and qvel; ``mj_resetData``
-        first, so the warm start and applied forces are zero as in :class:`BatchPhysics`)."""
-        nq, nv = self.model.nq, self.model.nv
+        """Sets gymnasium's unwrapped ``env`` to ``state`` (qpos, its invariant coordinates at
+        0 as in :meth:`step`, and qvel; ``mj_resetData`` first, so the warm start and applied
+        forces are zero as in :class:`BatchPhysics`)."""
+        nq, nv = self.nq, self.model.nv
+        qpos = np.zeros(self.model.nq)
+        qpos[self._qpos] = state[:nq]
         mujoco.mj_resetData(env.model, env.data)
-        env.set_state(np.asarray(state[:nq]), np.asarray(state[nq : nq + nv]))
+        env.set_state(qpos, np.asarray(state[nq : nq + nv]))
 
     def gym_action(self, env: Any, control: Any) -> np.ndarray:
         return np.asarray(control, dtype=np.float64).reshape(self.control_dim)

@@ -50,7 +50,7 @@ class Pendulum(Task):
         >>> task = Pendulum()
         >>> phi = task.default_uncertainty().nominal((1,))
         >>> s = torch.tensor([[0.0, 0.0]])
-        >>> task.step(s, task.control(torch.tensor([[2.0]]), torch.zeros(1)), phi)
+        >>> task.step(s, task.control(torch.tensor([[2.0]]), torch.zeros(1, 1)), phi)
         tensor([[0.0150, 0.3000]])
     """
 
@@ -109,7 +109,7 @@ class Pendulum(Task):
 
     def control(self, action: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
         self.check_action(action)
-        return action.to(noise.dtype).clamp(-self.max_torque, self.max_torque) + noise.unsqueeze(-1)
+        return self.add_noise(action.to(noise.dtype).clamp(-self.max_torque, self.max_torque), noise)
 
     def step(self, state: torch.Tensor, control: torch.Tensor, params: Params) -> torch.Tensor:
         self.check_state(state)
