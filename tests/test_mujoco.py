@@ -1,11 +1,14 @@
 """The MuJoCo task family: parity with gymnasium v5, bad inputs, divergence, the gym ids.
 
-Parity: from N random (state, action, φ) points per task (qpos and qvel in the task's LHS box,
-actions a tenth beyond the control range so MuJoCo's clamp is exercised, φ and the control
-noise drawn from the task's Φ) one step of gymnasium's own env, with φ written into its model
+Parity: from N random (state, action, φ) points per task (the pendulums' states in the task's
+LHS box; the locomotion tasks' those that random-action episodes of gymnasium's own env reach
+under random φ, perturbed, since most of their box is no physical state; actions a tenth beyond
+the control range so MuJoCo's clamp is exercised, φ and the control noise drawn from the task's
+Φ) one step of gymnasium's own env, with φ written into its model
 (:func:`~torchrl_prorl.envs.gym_bridge.apply_physics`) and its state set by the task
 (``mj_resetData`` then ``set_state``), is compared with one batched ``task.step`` in float64:
-the observation, reward and termination of the state reached.
+the state (its kept forward velocity from gymnasium's step info), observation, reward and
+termination of the state reached.
 """
 import subprocess
 import sys
@@ -22,12 +25,14 @@ from torchrl_prorl.envs import ProbabilisticEnv  # noqa: E402
 from torchrl_prorl.envs.gym_bridge import apply_physics  # noqa: E402
 from torchrl_prorl.tasks import make_task  # noqa: E402
 from torchrl_prorl.tasks.mujoco import ModelParameter  # noqa: E402
+from torchrl_prorl.tasks.mujoco_locomotion import Locomotion  # noqa: E402
 from torchrl_prorl.tasks.mujoco_pendulums import InvertedPendulum  # noqa: E402
 from torchrl_prorl.uncertainty import Uniform  # noqa: E402
 
 N = 1000
 TOL = 1e-9  # the same MuJoCo on the same inputs: a wrong field or order is off by far more
-NAMES = ["inverted_pendulum", "inverted_double_pendulum"]
+NAMES = ["inverted_pendulum", "inverted_double_pendulum", "hopper", "half_cheetah", "walker2d"]
+NEVER_TERMINATES = {"half_cheetah"}
 
 
 @pytest.fixture(scope="module", params=NAMES)
@@ -35,14 +40,42 @@ def task(request):
     return make_task(request.param, nthread=1)
 
 
+def _visited_states(task, g):
+    """States of random-action episodes (60 steps at most) of gymnasium's env, each episode
+    under its own φ, perturbed: N(0, 0.01²) on qpos, N(0, 0.1²) on qvel."""
+    env = gym.make(task.gym_id).unwrapped
+    phi = task.default_uncertainty().sample((N,), generator=g, dtype=torch.float64)
+    states, episode = [], 0
+    while len(states) < N:
+        apply_physics(env, task, {n: phi[n][episode].item() for n in task.physics_parameters})
+        env.reset(seed=episode)
+        episode += 1
+        for _ in range(60):
+            action = torch.rand(task.control_dim, generator=g, dtype=torch.float64) * 2 - 1
+            *_, terminated, _, info = env.step(action.numpy())
+            states.append(task.gym_state(env, info))
+            if terminated:
+                break
+    state = torch.as_tensor(np.stack(states[:N]))
+    nq, nv = task.nq, task.model.nv
+    state[:, :nq] += 0.01 * torch.randn(N, nq, generator=g, dtype=torch.float64)
+    state[:, nq : nq + nv] += 0.1 * torch.randn(N, nv, generator=g, dtype=torch.float64)
+    return state
+
+
 def _points(task, seed):
     g = torch.Generator().manual_seed(seed)
-    low, high = task.state_box(torch.float64)
-    state = low + torch.rand(N, task.state_dim, generator=g, dtype=torch.float64) * (high - low)
+    if isinstance(task, Locomotion):
+        state = _visited_states(task, g)
+    else:
+        low, high = task.state_box(torch.float64)
+        state = low + torch.rand(N, task.state_dim, generator=g, dtype=torch.float64) * (high - low)
     phi = task.default_uncertainty().sample((N,), generator=g, dtype=torch.float64)
     lo, hi = (torch.tensor(b, dtype=torch.float64) for b in (task.control_low, task.control_high))
     u = torch.rand(N, task.control_dim, generator=g, dtype=torch.float64) * 1.2 - 0.1
-    control = task.control(lo + u * (hi - lo), phi[task.control_noise])
+    noise = task.default_uncertainty()[task.control_noise].distribution.sample(
+        (N, task.control_dim), g, torch.float64, "cpu")  # one draw per actuator
+    control = task.control(lo + u * (hi - lo), noise)
     return state, phi, control
 
 
@@ -50,16 +83,18 @@ def test_parity_with_gymnasium(task):
     state, phi, control = _points(task, seed=0)
     env = gym.make(task.gym_id).unwrapped
     env.reset(seed=0)
-    observations, rewards, terminated = [], [], []
+    states, observations, rewards, terminated = [], [], [], []
     for i in range(N):
         apply_physics(env, task, {n: phi[n][i].item() for n in task.physics_parameters})
         task.set_gym_state(env, state[i].numpy())
-        obs, reward, term, _, _ = env.step(task.gym_action(env, control[i].numpy()))
+        obs, reward, term, _, info = env.step(task.gym_action(env, control[i].numpy()))
+        states.append(task.gym_state(env, info))
         observations.append(obs)
         rewards.append(reward)
         terminated.append(term)
     next_state = task.step(state, control, phi)
     assert next_state.isfinite().all()
+    torch.testing.assert_close(next_state, torch.as_tensor(np.stack(states)), rtol=0, atol=TOL)
     torch.testing.assert_close(
         task.observe_clean(next_state), torch.as_tensor(np.stack(observations)), rtol=0, atol=TOL
     )
@@ -69,7 +104,7 @@ def test_parity_with_gymnasium(task):
     )
     assert task.terminated(next_state)[:, 0].tolist() == terminated
     # the points reach both outcomes, so the termination rule is tested on each side
-    assert 0 < sum(terminated) < N
+    assert 0 < sum(terminated) < N or task.name in NEVER_TERMINATES
 
 
 def test_initial_state_is_gymnasiums_reset_observation(task):
@@ -181,8 +216,12 @@ def test_registered_gym_id_takes_params(name):
     _, info = env.reset(seed=0, options={"params": params})
     assert info["params"] == params
     model = env.unwrapped.model
-    first = task.model_parameters[0]
-    assert model.body(first.targets[0]).mass[0] == params[first.name]
+    for p in task.model_parameters:  # every target of every parameter holds its value
+        read = {"body_mass": lambda t: model.body(t).mass[0],
+                "geom_friction": lambda t: model.geom(t).friction[0],
+                "dof_damping": lambda t: model.joint(t).damping[0]}.get(p.field)
+        values = [read(t) for t in p.targets] if read else [np.linalg.norm(model.opt.gravity)]
+        np.testing.assert_allclose(values, params[p.name], rtol=1e-15)
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert obs.shape == (task.observation_dim,) and np.isfinite(obs).all()
     assert env.spec.max_episode_steps == 1000
@@ -202,6 +241,25 @@ def test_score_policy_on_the_registered_id_counts_gymnasium_success():
     assert idle["success_rate"] == 0.0  # the pole falls long before 100 steps
     held = score_policy(_pd, "torchrl_prorl/InvertedPendulum-v5", episodes=4, horizon=100)
     assert held["return_mean"] > idle["return_mean"]
+
+
+@pytest.mark.parametrize("name", ["hopper", "half_cheetah"])
+def test_score_policy_on_a_locomotion_id_scores_as_the_exact_simulator(name):
+    # the paper's reward of the state gymnasium reaches, its forward velocity from the step
+    # info: the same returns as the exact simulator's from the same φ and initial states
+    from tensordict.nn import TensorDictModule
+
+    from torchrl_prorl.evaluation import run_episodes, score_policy
+
+    task = make_task(name, nthread=1)
+    push = np.linspace(-0.5, 0.5, task.control_dim)
+    scores = score_policy(lambda obs: push, f"torchrl_prorl/{task.gym_id}", episodes=3,
+                          horizon=30)
+    policy = TensorDictModule(lambda o: torch.as_tensor(push).expand(*o.shape[:-1], -1),
+                              ["observation"], ["action"])
+    exact = run_episodes(policy, task, episodes=3, horizon=30, seed=0, dtype=torch.float64)
+    assert scores["return_mean"] == pytest.approx(exact.returns.mean().item(), rel=1e-4)
+    assert scores["success_rate"] == 0.0  # a constant push goes nowhere at the success speed
 
 
 def test_load_policy_drives_torchrls_gymenv_with_no_adapter(tmp_path):

@@ -15,9 +15,12 @@ __all__ = ["EXTRA_TASKS", "TASK_PATHS", "ExtraTask"]
 TASK_PATHS: dict[str, str] = {
     "acrobot": "torchrl_prorl.tasks.acrobot:Acrobot",
     "cartpole": "torchrl_prorl.tasks.cartpole:CartPole",
+    "half_cheetah": "torchrl_prorl.tasks.mujoco_locomotion:HalfCheetah",
+    "hopper": "torchrl_prorl.tasks.mujoco_locomotion:Hopper",
     "inverted_double_pendulum": "torchrl_prorl.tasks.mujoco_pendulums:InvertedDoublePendulum",
     "inverted_pendulum": "torchrl_prorl.tasks.mujoco_pendulums:InvertedPendulum",
     "pendulum": "torchrl_prorl.tasks.pendulum:Pendulum",
+    "walker2d": "torchrl_prorl.tasks.mujoco_locomotion:Walker2d",
 }
 
 
@@ -42,6 +45,9 @@ class ExtraTask(NamedTuple):
 
 #: The tasks of :data:`TASK_PATHS` whose module needs an optional extra (the MuJoCo ones).
 EXTRA_TASKS: dict[str, ExtraTask] = {
+    "half_cheetah": ExtraTask("mujoco", "HalfCheetah-v5", 1000),
+    "hopper": ExtraTask("mujoco", "Hopper-v5", 1000),
     "inverted_double_pendulum": ExtraTask("mujoco", "InvertedDoublePendulum-v5", 1000),
     "inverted_pendulum": ExtraTask("mujoco", "InvertedPendulum-v5", 1000),
+    "walker2d": ExtraTask("mujoco", "Walker2d-v5", 1000),
 }
