@@ -77,7 +77,9 @@ def check_outputs(run_dir: Path, metrics: dict, task: str) -> None:
 
 
 def _slow_if_locomotion(*cases):
-    return [pytest.param(*c, marks=pytest.mark.slow) if c[0] in LOCOMOTION else c for c in cases]
+    """The parameters ``cases`` (tuples, their task first), those of a locomotion task slow."""
+    marks = {True: [pytest.mark.slow], False: []}
+    return [pytest.param(*c, marks=marks[c[0] in LOCOMOTION]) for c in cases]
 
 
 @pytest.mark.parametrize("task", _slow_if_locomotion(*((t,) for t in GYM_IDS)))
@@ -101,6 +103,7 @@ def test_baseline_recipe_runs_on_the_mujoco_task(tmp_path, task, method):
 @pytest.mark.parametrize("task", LOCOMOTION)
 @pytest.mark.parametrize("recipe, overrides", [
     ("prorl", ()), ("baseline", ("method=dr",)), ("baseline", ("method=nominal",)), ("baseline", ("method=epopt",)),
+    ("sac", ()),
 ])
 def test_a_locomotion_tasks_recipe_settings_compose_into_a_valid_run(task, recipe, overrides):
     from hydra import compose, initialize_config_dir
@@ -116,7 +119,7 @@ def test_a_locomotion_tasks_recipe_settings_compose_into_a_valid_run(task, recip
     assert cfg.env.max_steps == cls.horizon == 1000
     # RRLS's grid of 10 values a parameter, at one episode a point (30 would be 30 M steps)
     assert cfg.evaluation.grid_points == 10**3 and cfg.evaluation.grid_episodes == 1
-    if recipe == "prorl":
+    if recipe in ("prorl", "sac"):
         assert cfg.reliability.threshold == cls.threshold
     if "method=epopt" in overrides:  # whole 1,000-step episodes in each batch
         assert cfg.collector.frames_per_batch == cfg.env.num_envs * 1000

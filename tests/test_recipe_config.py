@@ -97,6 +97,8 @@ def test_a_task_yaml_holds_only_what_differs_from_the_schema():
         "baseline": OmegaConf.structured(config.BaselineConfig),
         "reference": OmegaConf.structured(config.ReferenceConfig),
         "reliability": OmegaConf.structured(config.ReliabilityConfig),
+        "evaluation": OmegaConf.structured(config.EvaluationConfig),
+        "sac": OmegaConf.structured(config.SACConfig),
     }
     checked = 0
     for path in sorted((CONF / "tasks").glob("*/*.yaml")):

@@ -9,6 +9,7 @@ defaults:
   - policy: null                          # policy/: mlp | history | recurrent | osi (null: the task's)
   - method: dr                            # method/: nominal | dr | epopt
   - optional tasks/method@_global_: ${method}_${task}  # a method's own settings on the task
+  - optional tasks/evaluation@evaluation: ${task}  # the task's validation sizes, shared by every recipe
   - shared/run_dir                                # the run directory checked and locked before Hydra writes
   - _self_
 

@@ -8,6 +8,7 @@ defaults:
   - optional tasks/reliability@reliability: ${task}  # the task's reliability reward, shared with SAC
   - optional tasks/prorl@_global_: ${task}         # PRO-RL's own settings on the task
   - policy: null                                   # policy/: mlp | history | recurrent | osi (null: the task's)
+  - optional tasks/evaluation@evaluation: ${task}  # the task's validation sizes, shared by every recipe
   - shared/run_dir                                # the run directory checked and locked before Hydra writes
   - _self_
 

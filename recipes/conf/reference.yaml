@@ -4,6 +4,7 @@ defaults:
   - reference_schema
   - task: cartpole
   - optional tasks/reference@_global_: ${task}  # the task's controller
+  - optional tasks/evaluation@evaluation: ${task}  # the task's validation sizes, shared by every recipe
   - shared/run_dir                                # the run directory checked and locked before Hydra writes
   - _self_
 

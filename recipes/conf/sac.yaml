@@ -5,6 +5,8 @@ defaults:
   - sac_schema
   - task: pendulum
   - optional tasks/reliability@reliability: ${task}  # the task's reliability reward, shared with PRO-RL
+  - optional tasks/sac@_global_: ${task}          # SAC's own settings on the task
+  - optional tasks/evaluation@evaluation: ${task}  # the task's validation sizes, shared by every recipe
   - shared/run_dir                                # the run directory checked and locked before Hydra writes
   - _self_
 

@@ -53,7 +53,8 @@ def _column_table(td: TensorDictBase, task) -> list[str]:
                         f"{col.max():>11.4f}")
 
     add("state", task.state_names, td["state"])
-    add("control", ["u"], td["control"])
+    add("control", ["u"] if task.control_dim == 1 else [f"u_{i}" for i in range(task.control_dim)],
+        td["control"])
     add("params", task.physics_parameters,
         torch.stack([td["params", k] for k in task.physics_parameters], -1))
     add("next", task.state_names, td["next", "state"])

@@ -339,8 +339,10 @@ class MujocoTask(Task):
     coordinates at 0, so a velocity field of one of them is its qpos after the step over
     ``dt``. The next state depends on qpos and qvel only: each step starts with time,
     applied forces and the solver's warm start at zero (as after ``mj_resetData``); for models
-    without active constraints the warm start changes nothing, and where it would (contacts) the
-    parity test pins the difference. The model has no activations (``na == 0``).
+    without active constraints the warm start changes nothing, and with contacts the step
+    differs from gymnasium's warm-started one at float precision (measured on the locomotion
+    tasks: :mod:`torchrl_prorl.tasks.mujoco_locomotion`). The model has no activations
+    (``na == 0``).
 
     **The control** is the actuators' ``ctrl`` ``[*batch, nu]`` (:attr:`control_dim`): the
     action plus the control noise (an independent draw for each actuator), clipped to each

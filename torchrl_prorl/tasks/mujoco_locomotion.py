@@ -111,6 +111,18 @@ class Locomotion(MujocoTask):
         normal_reset_velocity: whether p0's qvel is ``s · N(0, 1)`` (HalfCheetah) rather than
             ``U(−s, s)``.
         success_velocity: ``v*``, the mean forward velocity (m/s) of a successful episode.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_prorl.tasks.mujoco_locomotion import Hopper, Locomotion
+        >>> task = Hopper(nthread=1)
+        >>> isinstance(task, Locomotion), task.state_names[-1], task.success_velocity
+        (True, 'x_velocity', 1.0)
+        >>> steady = torch.zeros(2, 1000, task.state_dim)
+        >>> steady[..., 0] = 1.25  # upright
+        >>> steady[..., -1] = torch.tensor([[1.2], [0.3]])  # forward at 1.2 and at 0.3 m/s
+        >>> task.success(steady, torch.zeros(2, 1000)).tolist()
+        [True, False]
     """
 
     invariant_qpos = (0,)

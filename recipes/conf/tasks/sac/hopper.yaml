@@ -1,0 +1,4 @@
+# @package _global_
+# SAC's own settings on Hopper-v5.
+env:
+  max_steps: 1000            # gymnasium's limit, and the task's horizon
