@@ -1,0 +1,7 @@
+# @package _global_
+# PRO-RL's own settings on InvertedDoublePendulum-v5 (docs/results.rst, "MuJoCo:
+# InvertedDoublePendulum", has the configurations tried, 3 seeds or stopped early).
+data:
+  n: 50000                   # issue 42's ceiling; 20,000 with a 32 x 32 surrogate held on 1 seed of 3
+surrogate:
+  hidden: [64, 64]
