@@ -242,3 +242,25 @@ def test_a_diverging_hopper_row_is_flagged_and_counted_never_passed_on():
     assert torch.equal(out["state"][1], start[1])  # its input state, not MuJoCo's reset
     assert out["reward"][1, 0] < task.threshold
     assert env.diverged_count == 1 + 2
+
+
+def test_a_fast_fall_misses_the_threshold_while_its_return_stays_gymnasiums():
+    # gymnasium's reward keeps an unhealthy step's forward velocity: a fall at 5 m/s earns
+    # about 5 >= 2, yet the step fails, so it must count as a miss for the reliability
+    from torchrl.envs import TransformedEnv
+
+    from torchrl_prorl.transforms import ReliabilityTransform
+
+    task = Hopper(nthread=1)
+    base = ProbabilisticEnv(task, batch_size=(2,), num_realizations=8, dtype=F64, seed=0)
+    env = TransformedEnv(base, ReliabilityTransform(task.threshold, next_state="env"))
+    td = env.reset()
+    start = _contact_state(task).expand(2, -1).clone()
+    start[0, 0], start[0, 5], start[0, 6] = 0.705, 5.0, -10.0  # rootz, its x and z velocity
+    td["state"], td["action"] = start, torch.zeros(2, 3, dtype=F64)
+    out = env.step(td)["next"]
+    assert out["terminated"][:, 0].tolist() == [True, False]
+    assert out[keys.TASK_REWARD][0, 0] >= task.threshold  # gymnasium's reward of the fall
+    assert out["reward"][0, 0] == 0  # the reliability: every realization falls
+    rz = base.step(td)["next", keys.REALIZATIONS]
+    assert rz["terminated"][0].all() and (rz["reward"][0] < task.threshold).all()

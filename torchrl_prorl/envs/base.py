@@ -71,8 +71,10 @@ class TaskEnv(EnvBase):
 
     With ``num_realizations=K`` every step also draws K fresh parameter sets and control noises
     from Φ and writes the K next states, observations, rewards and terminations from the same
-    state and action under ``("next", "realizations", ...)``, of shape ``[*batch, K, ...]``.
-    At reset those entries hold K copies of the initial state (zero reward, not terminated).
+    state and action under ``("next", "realizations", ...)``, of shape ``[*batch, K, ...]``
+    (the rewards as the reliability counts them, :meth:`Task.reliability_reward
+    <torchrl_prorl.tasks.base.Task.reliability_reward>`). At reset those entries hold K copies
+    of the initial state (zero reward, not terminated).
 
     Args:
         task: the task.
@@ -308,7 +310,7 @@ class TaskEnv(EnvBase):
         realizations = TensorDict(
             state=states,
             observation=self.task.observe(states, noise_k),
-            reward=reward,
+            reward=self.task.reliability_reward(reward, terminated),
             terminated=terminated,
             batch_size=shape,
         )

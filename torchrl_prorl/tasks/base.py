@@ -104,6 +104,10 @@ class Task(ABC):
         control_dim: the size of the applied control (1 but for multi-actuator MuJoCo models).
         can_diverge: whether :meth:`step` can fail on a row (a MuJoCo simulation that
             diverges); the exact env then flags the rows :meth:`transition` reports.
+        termination_misses: whether a step that terminates misses the threshold whatever its
+            reward (see :meth:`reliability_reward`): for a task whose termination is a failure
+            yet whose reward can meet the threshold on it (Hopper's fast fall); not for one
+            whose termination is its goal (Acrobot).
         reward_maps: the pairs of physics parameters whose reward maps the paper draws
             (:func:`~torchrl_prorl.evaluation.default_maps`); ``()`` for none.
         units: the unit of each parameter, for plot labels (:meth:`label`).
@@ -157,6 +161,7 @@ class Task(ABC):
     discrete: bool
     control_dim: int = 1
     can_diverge: bool = False
+    termination_misses: bool = False
     reward_maps: tuple[tuple[str, str], ...] = ()
     units: Mapping[str, str] = {}
     target: str | None = None
@@ -224,6 +229,15 @@ class Task(ABC):
         reached; a task whose two share their work computes it once here (CartPole's reward
         is its survival)."""
         return self.reward(state, control), self.terminated(state)
+
+    def reliability_reward(self, reward: torch.Tensor, terminated: torch.Tensor) -> torch.Tensor:
+        """The reward the reliability counts (the envs' realization ``"reward"``): the task
+        reward, capped at ``threshold - 1`` on a terminating step where
+        :attr:`termination_misses` (the cap the envs give a failed row). The env's own reward,
+        the one returns are made of, stays the task reward."""
+        if not self.termination_misses:
+            return reward
+        return torch.where(terminated, reward.clamp_max(self.threshold - 1), reward)
 
     @abstractmethod
     def observe_clean(self, state: torch.Tensor) -> torch.Tensor:

@@ -58,13 +58,14 @@ an episode whose every step meets the threshold succeeds. ``v*`` is 1 m/s for Ho
 Walker2d, 2 m/s for HalfCheetah: above what standing still (Hopper's and Walker2d's healthy
 reward alone: a return of 1,000 at speed 0) or random actions (mean speeds −0.1, −1.0 and
 −0.1 m/s) make, below rl-baselines3-zoo's 1M-step PPO (Hopper-v3 2,410, Walker2d-v3 3,479,
-HalfCheetah-v3 5,819: about 1.4, 2.5 and 5.8 m/s). Two caveats: a step that terminates can
-still meet the threshold by falling forward fast (Hopper: 23 of 2,048 random-action falls,
-Walker2d none), since gymnasium's reward keeps the forward velocity of an unhealthy step; and
-random actions meet it at only 7% (Hopper), 0.3% (Walker2d) and 1% (HalfCheetah) of their
-steps, so the recipes add the task reward (``reliability.shaping``) as they do for Pendulum.
-Returns are reported as the field reports them: the grid protocol's mean return per point,
-worst and average (:func:`~torchrl_prorl.evaluation.grid_protocol`).
+HalfCheetah-v3 5,819: about 1.4, 2.5 and 5.8 m/s). A step that terminates misses the threshold
+(:attr:`~torchrl_prorl.tasks.base.Task.termination_misses`): gymnasium's reward keeps the
+forward velocity of an unhealthy step, so a fast fall would meet it (Hopper: 23 of 2,048
+random-action falls, Walker2d none); the reported returns stay gymnasium's. Random actions
+meet it at only 7% (Hopper), 0.3% (Walker2d) and 1% (HalfCheetah) of their steps, so the
+recipes add the task reward (``reliability.shaping``) as they do for Pendulum. Returns are
+reported as the field reports them: the grid protocol's mean return per point, worst and average
+(:func:`~torchrl_prorl.evaluation.grid_protocol`).
 
 **The LHS box** of each task: the healthy ranges of the root's height and angle where gymnasium
 has them, each joint's range, and the envelope (0.1% and 99.9% quantiles, rounded outward;
@@ -139,6 +140,7 @@ class Locomotion(MujocoTask):
     reset_noise_scale: float
     normal_reset_velocity: bool = False
     success_velocity: float
+    termination_misses = True
     reward_maps = (("worldfriction", "torsomass"),)
     #: RRLS's 3-D set: each parameter's name and its uniform interval
     rrls_set: tuple[tuple[str, tuple[float, float]], ...]
