@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
+import math
 import os
 import runpy
 import signal
@@ -172,6 +174,16 @@ def test_recipe_stages_stopped_stops_the_recipe_run_it_started(tmp_path):
             ["--episodes", "0", "--references"],
             "argument --episodes: must be an int >= 1, got '0'",
         ),
+        (
+            "surrogate_on_policy.py",
+            ["--task", "pendulum", "--policy", "p.pt", "--cap", "0"],
+            "argument --cap: must be an int >= 1, got '0'",
+        ),
+        (
+            "surrogate_on_policy.py",
+            ["--task", "pendulum", "--policy", "/no/such/policy.pt"],
+            "--policy must be a policy.pt file, got '/no/such/policy.pt'",
+        ),
     ],
 )
 def test_a_bad_benchmark_argument_is_refused_before_anything_is_timed(capsys, monkeypatch, script, argv, needle):
@@ -202,3 +214,34 @@ def test_a_benchmark_writes_null_for_what_it_could_not_measure(tmp_path):
     assert json_text({"steps_per_s": 0.0, "ratio": float("inf"), "x": [float("nan")]}) == (
         '{"steps_per_s": 0.0, "ratio": null, "x": [null]}'
     )
+
+
+def test_surrogate_on_policy_reports_each_sources_errors_and_rollout_steps(tmp_path):
+    pytest.importorskip("mujoco", reason="the benchmark runs on a MuJoCo task here")
+    from torchrl_prorl.policy import save_policy
+    from torchrl_prorl.tasks import make_task
+
+    task = make_task("inverted_pendulum", nthread=1)
+    policy = save_policy(tmp_path / "policy.pt", make_actor_critic(task)[0], task)
+    out, cap = tmp_path / "r.json", 5
+    runpy.run_path(str(BENCHMARKS / "surrogate_on_policy.py"))["main"]([
+        "--task", "inverted_pendulum", "--policy", str(policy), "--n", "300", "--epochs", "2",
+        "--hidden", "8", "--explore-steps", "32", "--episodes", "4", "--box-points", "64",
+        "--cap", str(cap), "--out", str(out),
+    ])
+    report = json.loads(out.read_text())
+    assert report["task"] == "inverted_pendulum" and report["surrogate"] == {"hidden": [8], "epochs": 2}
+    assert report["test_set"]["episodes"] == 4 and report["test_set"]["transitions"] >= 4
+    assert set(report["sources"]) == {"lhs", "visited_policy", "visited_random"}
+    for source in report["sources"].values():
+        assert source["real_transitions"] == 300
+        for part in ("on_policy", "box"):
+            errors = source[part]
+            assert set(errors["nrmse"]) == set(task.state_names)
+            values = [v for v in errors["nrmse"].values() if v is not None] + [errors["median_nrmse"]]
+            assert values and all(math.isfinite(v) and v >= 0 for v in values)
+        assert set(source["rollout"]) == {"tol_0.1", "tol_0.5"}
+        for steps in source["rollout"].values():
+            assert 0 <= steps["median_steps"] <= cap and 0 <= steps["reached_end"] <= 1
+        loose, strict = source["rollout"]["tol_0.5"], source["rollout"]["tol_0.1"]
+        assert loose["mean_steps"] >= strict["mean_steps"]  # a looser tolerance holds as long
