@@ -245,3 +245,27 @@ def test_surrogate_on_policy_reports_each_sources_errors_and_rollout_steps(tmp_p
             assert 0 <= steps["median_steps"] <= cap and 0 <= steps["reached_end"] <= 1
         loose, strict = source["rollout"]["tol_0.5"], source["rollout"]["tol_0.1"]
         assert loose["mean_steps"] >= strict["mean_steps"]  # a looser tolerance holds as long
+
+
+def test_surrogate_on_policy_rollouts_of_the_exact_physics_stay_within_any_tolerance():
+    pytest.importorskip("mujoco", reason="the benchmark runs on a MuJoCo task here")
+    from torchrl_prorl.tasks import make_task
+
+    bench = runpy.run_path(str(BENCHMARKS / "surrogate_on_policy.py"))
+    task = make_task("inverted_double_pendulum", nthread=1)
+    torch.manual_seed(0)
+    policy = make_actor_critic(task)[0]
+    run = bench["policy_episodes"](policy, task, 8, seed=1)
+    scale = run["steps"][torch.arange(run["steps"].shape[0])[:, None] < run["length"]]["state"].std(0)
+
+    def exact(state, control, params):
+        return task.step(state, control, params)
+
+    def biased(state, control, params):
+        return exact(state, control, params) + 0.5 * scale
+
+    # the same φ and the same noise as the real episode: only the model differs
+    same = bench["rollout_steps"](exact, policy, task, run, 20, [1e-9], scale.double(), 0)["tol_1e-09"]
+    assert same["reached_end"] == 1 and same["ended_by"] == {}
+    off = bench["rollout_steps"](biased, policy, task, run, 20, [0.1], scale.double(), 0)["tol_0.1"]
+    assert off["median_steps"] == 0 and off["reached_end"] == 0
