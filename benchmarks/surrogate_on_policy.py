@@ -66,9 +66,11 @@ RECIPES = Path(__file__).resolve().parents[1] / "recipes"
 F64 = torch.float64
 
 
-def source_overrides(policy: Path, explore_std: float, explore_steps: int | None) -> dict[str, list[str]]:
+def source_overrides(policy: Path, explore_std: float, explore_steps: int | None,
+                     keep_explore: bool) -> dict[str, list[str]]:
     """The recipe's ``data.*`` settings of each data source compared."""
-    visited = ["data.source=visited"] + [f"data.explore_steps={explore_steps}"] * (explore_steps is not None)
+    visited = ["data.source=visited", f"data.keep_explore={keep_explore}"]
+    visited += [f"data.explore_steps={explore_steps}"] * (explore_steps is not None)
     return {
         "lhs": ["data.source=lhs"],
         "visited_policy": [*visited, f"data.explore_policy={policy}", f"data.explore_std={explore_std}"],
@@ -218,6 +220,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="visited_policy: N(0, std²) added to the policy's action")
     parser.add_argument("--explore-steps", type=count_arg(),
                         help="visited: the rollouts' steps (default: the recipe's)")
+    parser.add_argument("--keep-explore", action=argparse.BooleanOptionalAction, default=True,
+                        help="visited: the data hold the rollouts' steps (else n LHS points at their states, "
+                             "which cost n + the rollouts' steps)")
     parser.add_argument("--episodes", type=count_arg(), default=64, help="episodes of the test set")
     parser.add_argument("--box-points", type=count_arg(), default=5000)
     parser.add_argument("--cap", type=count_arg(), default=200, help="the rollouts' most steps")
@@ -244,7 +249,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.hidden is not None:
         fit.append(f"surrogate.hidden=[{','.join(map(str, args.hidden))}]")
     configs = {s: recipe_config(args.task, fit + o)
-               for s, o in source_overrides(args.policy.resolve(), args.explore_std, args.explore_steps).items()}
+               for s, o in source_overrides(args.policy.resolve(), args.explore_std, args.explore_steps,
+                                       args.keep_explore).items()}
     names = task.state_names
     unknown = sorted(set(args.coordinates or ()) - set(names))
     if unknown:
@@ -260,7 +266,8 @@ def main(argv: list[str] | None = None) -> None:
     report = {
         "benchmark": "surrogate_on_policy", "task": task.name, "policy": str(args.policy), "n": args.n,
         "surrogate": {"hidden": list(cfg.surrogate.hidden), "epochs": cfg.surrogate.epochs},
-        "explore_std": args.explore_std, "explore_steps": configs["visited_random"].data.explore_steps, "cap": args.cap,
+        "explore_std": args.explore_std, "explore_steps": configs["visited_random"].data.explore_steps,
+        "keep_explore": args.keep_explore, "cap": args.cap,
         "test_set": {"episodes": args.episodes, "transitions": test.shape[0],
                      "median_length": float(run["length"].double().median()),
                      "state_std": dict(zip(names, scale.tolist())),
