@@ -125,6 +125,9 @@ class SurrogateConfig:
     weight_decay: float = setting(0.0, _at_least(0))
     schedule: str = setting("cosine", _one_of(SCHEDULES))
     holdout: float = setting(0.1, ((lambda v: 0 < v < 1), "in (0, 1)"))
+    # networks in the ensemble (1: the paper's one); with E > 1 each env row and realization
+    # keeps one member, so Pr(r >= threshold) counts where the members disagree (DynamicsModel)
+    members: int = setting(1, _at_least(1))
 
 
 @dataclass

@@ -61,7 +61,12 @@ def make_surrogate(cfg: DictConfig, task, buffer, run_dir: Path, device) -> tupl
     if cfg.resume and path.exists():
         model = DynamicsModel.load(path, task)
         return model.to(device), read_json(run_dir / "surrogate.json", "surrogate report")
-    model = DynamicsModel(task, hidden=tuple(cfg.surrogate.hidden), activation=cfg.surrogate.activation)
+    model = DynamicsModel(
+        task,
+        hidden=tuple(cfg.surrogate.hidden),
+        activation=cfg.surrogate.activation,
+        members=cfg.surrogate.members,
+    )
     report = model.fit(
         buffer,
         epochs=cfg.surrogate.epochs,

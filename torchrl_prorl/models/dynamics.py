@@ -16,7 +16,7 @@ from torchrl_prorl.models import fit as _fit
 from torchrl_prorl.models.fit import SCHEDULES, FitReport  # noqa: F401 (SCHEDULES: see below)
 from torchrl_prorl.tasks import Task, angle_normalize, make_task
 
-__all__ = ["DynamicsModel"]
+__all__ = ["DynamicsModel", "EnsembleMLP"]
 
 #: The hidden-layer activations of the dynamics network, by name.
 ACTIVATIONS = {"elu": nn.ELU, "tanh": nn.Tanh, "relu": nn.ReLU, "silu": nn.SiLU}
@@ -43,6 +43,38 @@ def _state_features(task: Task, state: torch.Tensor) -> list[torch.Tensor]:
     others = [i for i in range(task.state_dim) if i not in set(angles)]
     theta = state[..., angles]
     return [state[..., others], torch.cos(theta), torch.sin(theta)]
+
+
+class EnsembleMLP(nn.Module):
+    """``members`` fully connected networks of one architecture, evaluated in one batched call.
+
+    Each layer holds a weight ``[members, in, out]`` and a bias ``[members, 1, out]``, drawn as
+    :class:`torch.nn.Linear` draws its own, independently for every member; :meth:`forward`
+    maps ``[members, rows, in]`` to ``[members, rows, out]`` with one ``baddbmm`` a layer.
+
+    Examples:
+        >>> import torch
+        >>> net = EnsembleMLP(3, 2, hidden=(8,), activation="elu", members=4)
+        >>> net(torch.zeros(4, 5, 3)).shape
+        torch.Size([4, 5, 2])
+    """
+
+    def __init__(self, n_in: int, n_out: int, *, hidden: Sequence[int], activation: str, members: int) -> None:
+        super().__init__()
+        widths = [n_in, *hidden, n_out]
+        self.weights, self.biases = nn.ParameterList(), nn.ParameterList()
+        for fan_in, fan_out in zip(widths[:-1], widths[1:]):
+            bound = 1 / math.sqrt(fan_in)  # nn.Linear's default bound, weights and biases alike
+            self.weights.append(nn.Parameter(torch.empty(members, fan_in, fan_out).uniform_(-bound, bound)))
+            self.biases.append(nn.Parameter(torch.empty(members, 1, fan_out).uniform_(-bound, bound)))
+        self.activation = ACTIVATIONS[activation]()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        last = len(self.weights) - 1
+        for i, (weight, bias) in enumerate(zip(self.weights, self.biases)):
+            x = torch.baddbmm(bias, x, weight)
+            x = self.activation(x) if i < last else x
+        return x
 
 
 def _control_feature(control: torch.Tensor, batch: torch.Size, dim: int) -> torch.Tensor:
@@ -73,6 +105,14 @@ class DynamicsModel(nn.Module):
     the training data, in training and prediction, which reproduces a saturation of the
     physics (Pendulum's ±8 rad/s) exactly and keeps predictions inside the data's support.
 
+    With ``members=E > 1`` the model is an ensemble of E such networks (:class:`EnsembleMLP`),
+    each drawn and trained on its own (own initial weights, own order of the data), sharing the
+    normalisation. A call evaluates row ``i`` of its flattened batch with member ``i mod E``:
+    in :class:`~torchrl_prorl.envs.SurrogateEnv` every env row and each of its K realizations
+    keeps one member, so the K realizations of a step span the members, and where they
+    disagree the estimated ``Pr(r ≥ r_threshold)`` falls: the policy is paid to stay where the
+    data pins the dynamics down, rather than to exploit one network's errors.
+
     Args:
         task: the task whose physics the model learns.
 
@@ -81,6 +121,7 @@ class DynamicsModel(nn.Module):
         activation: ``"elu"``, ``"tanh"``, ``"relu"`` or ``"silu"``.
         log_params: feed ``log(φ)`` instead of φ (every physics parameter must be > 0).
         clamp: clamp predicted next states to the training data's range.
+        members: networks in the ensemble (1: one network, the paper's).
 
     Examples:
         >>> import torch
@@ -103,6 +144,7 @@ class DynamicsModel(nn.Module):
         activation: str = "elu",
         log_params: bool = True,
         clamp: bool = True,
+        members: int = 1,
     ) -> None:
         super().__init__()
         if not isinstance(task, Task):
@@ -114,18 +156,25 @@ class DynamicsModel(nn.Module):
         hidden = tuple(hidden)
         if not all(isinstance(h, int) and h >= 1 for h in hidden):
             raise ValueError(f"hidden must be a sequence of layer widths >= 1, got {hidden}")
+        if isinstance(members, bool) or not isinstance(members, int) or members < 1:
+            raise ValueError(f"members must be an int >= 1, got {members!r}")
         self.task = task
         self.hidden = hidden
         self.activation = activation
         self.clamp = bool(clamp)
         self.log_params = bool(log_params)
+        self.members = members
         n_in, n_out = len(self.input_names), len(self.output_names)
-        self.net = MLP(
-            in_features=n_in,
-            out_features=n_out,
-            num_cells=list(hidden),
-            depth=len(hidden),
-            activation_class=ACTIVATIONS[activation],
+        self.net = (
+            MLP(
+                in_features=n_in,
+                out_features=n_out,
+                num_cells=list(hidden),
+                depth=len(hidden),
+                activation_class=ACTIVATIONS[activation],
+            )
+            if members == 1
+            else EnsembleMLP(n_in, n_out, hidden=hidden, activation=activation, members=members)
         )
         self.register_buffer("in_loc", torch.zeros(n_in))
         self.register_buffer("in_scale", torch.ones(n_in))
@@ -141,6 +190,7 @@ class DynamicsModel(nn.Module):
             "activation": self.activation,
             "clamp": self.clamp,
             "log_params": self.log_params,
+            "members": self.members,
         }
 
     @property
@@ -221,14 +271,25 @@ class DynamicsModel(nn.Module):
             y = torch.minimum(torch.maximum(offset + y, self.out_low), self.out_high) - offset
         return y
 
+    def _rows_forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Normalised outputs of normalised features ``[rows, inputs]``, row ``i`` by member
+        ``i mod members``."""
+        E, rows = self.members, x.shape[0]
+        if E == 1:
+            return self.net(x)
+        x = torch.cat([x, x.new_zeros(-rows % E, x.shape[1])])  # rows padded to a multiple of E
+        z = self.net(x.reshape(-1, E, x.shape[1]).transpose(0, 1))
+        return z.transpose(0, 1).reshape(-1, z.shape[-1])[:rows]
+
     def _regress(self, x: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
         """Raw targets of raw features ``[*batch, inputs]``, evaluated in chunks of rows."""
         batch, n_out = x.shape[:-1], self.out_loc.shape[0]
         x = x.reshape(-1, x.shape[-1]).to(self.in_loc.dtype)
         offset = offset.expand(*batch, n_out).reshape(-1, n_out).to(x.dtype)
+        chunk = _CHUNK - _CHUNK % self.members  # a row's member is the same in its chunk
         chunks = [
-            self._output(self.net((c - self.in_loc) / self.in_scale), o)
-            for c, o in zip(x.split(_CHUNK), offset.split(_CHUNK))
+            self._output(self._rows_forward((c - self.in_loc) / self.in_scale), o)
+            for c, o in zip(x.split(chunk), offset.split(chunk))
         ]
         y = chunks[0] if len(chunks) == 1 else torch.cat(chunks)
         return y.reshape(*batch, n_out)
@@ -315,4 +376,5 @@ class DynamicsModel(nn.Module):
         return model
 
     def extra_repr(self) -> str:
-        return f"task={self.task.name}, inputs={self.input_names}, outputs={self.output_names}"
+        members = f", members={self.members}" if self.members > 1 else ""
+        return f"task={self.task.name}, inputs={self.input_names}, outputs={self.output_names}{members}"

@@ -130,7 +130,7 @@ def _epoch(
         optimizer.step()
         if scheduler is not None:
             scheduler.step()
-        total += value.detach() * len(batch[0])
+        total += value.detach() * batch[0].shape[1]
     return total.item() / num_train
 
 
@@ -154,9 +154,10 @@ def fit(
 
     The buffer's content is split once, at random, into a training part and a held-out part
     of fraction ``holdout``. The normalisation statistics (and the clamp range) are set from
-    the training part; then every epoch visits the training transitions once, in shuffled
-    batches (sampled as index batches into the buffer's storage, which avoids per-sample
-    buffer overhead), with Adam. Meant for a fresh model: it (re)sets the normalisation the
+    the training part; then in every epoch each member of the model (one, unless
+    ``members > 1``) visits the training transitions once, in its own shuffled batches
+    (sampled as index batches into the buffer's storage, which avoids per-sample buffer
+    overhead), with Adam; the members train side by side in one batched call. Meant for a fresh model: it (re)sets the normalisation the
     weights are trained in. The defaults are the paper's.
 
     Args:
@@ -213,13 +214,15 @@ def fit(
             else None
         )
         curve, held_curve = [], []
-        held_rows = rows(data.held)
+        held_rows = rows(data.held.expand(model.members, -1))  # every member's held-out loss
         desc = f"fit {type(model).__name__}({model.task.name})"
         bar = progress_bar(range(epochs), desc=desc, progress=progress)
         for _ in bar:
-            # one gather an epoch; the minibatches are slices of it
-            order = rows(data.train[torch.randperm(num_train, generator=generator)])
-            batches = zip(*(t.split(batch_size) for t in order))
+            # one gather an epoch, [members, num_train, ...], each member in its own order;
+            # the minibatches are slices of it
+            shuffled = [torch.randperm(num_train, generator=generator) for _ in range(model.members)]
+            order = rows(data.train[torch.stack(shuffled)])
+            batches = zip(*(t.split(batch_size, dim=1) for t in order))
             curve.append(_epoch(batches, batch_loss, optimizer, scheduler, data.x, num_train))
             with torch.no_grad():
                 held_curve.append(batch_loss(*held_rows).item())
