@@ -226,3 +226,65 @@ def test_a_tiny_dataset_holds_out_two_rows_and_reports_a_finite_error():
     report = DynamicsModel(Pendulum(), hidden=(8,)).fit(buffer, epochs=1, progress=False)
     assert report.num_holdout == 2
     assert all(math.isfinite(v) for v in report.nrmse.values()), report.nrmse
+
+
+@pytest.fixture(scope="module")
+def ensemble():
+    """A 3-member ensemble fitted on 2,000 Pendulum LHS points, and fresh test transitions."""
+    torch.manual_seed(0)
+    model = DynamicsModel(Pendulum(), members=3)
+    report = _fit(model, LatinHypercubeSource(Pendulum(), seed=0).make_buffer(2000))
+    return model, report, LatinHypercubeSource(Pendulum(), seed=1).sample(600)
+
+
+def _member(model: DynamicsModel, e: int, test) -> torch.Tensor:
+    """The next states that member ``e`` alone predicts for ``test``."""
+    x = model._features(test["state"], test["control"], test["params"])
+    z = model.net(((x - model.in_loc) / model.in_scale).expand(model.members, -1, -1))[e]
+    return model.task.wrap(test["state"] + model._output(z, test["state"]))
+
+
+def test_an_ensemble_row_is_predicted_by_the_member_of_its_index(ensemble):
+    model, _, test = ensemble
+    with torch.no_grad():
+        predicted = model(test["state"], test["control"], test["params"])
+        members = [_member(model, e, test) for e in range(3)]
+    for e in range(3):
+        torch.testing.assert_close(predicted[e::3], members[e][e::3])
+    # the members were drawn and trained apart: they disagree, yet each has learned the physics
+    assert (members[0] - members[1]).abs().max() > 1e-3
+    still = model.delta(test["next", "state"], test["state"]).pow(2).mean(0).sqrt()
+    for prediction in members:
+        error = model.delta(test["next", "state"], prediction).pow(2).mean(0).sqrt()
+        assert (error < 0.5 * still).all(), (error, still)
+
+
+def test_an_ensemble_keeps_a_row_s_member_across_shapes_and_chunks(ensemble, monkeypatch):
+    model, _, test = ensemble
+    args = (test["state"], test["control"], test["params"])
+    with torch.no_grad():
+        flat = model(*args)
+        # [200, 3] rows flatten to the same order: the same member for every row
+        folded = model(*(a.reshape(200, 3, *a.shape[1:]) for a in args[:2]),
+                       test["params"].reshape(200, 3))
+        monkeypatch.setattr("torchrl_prorl.models.dynamics._CHUNK", 100)  # chunks of 99 rows
+        chunked = model(*args)
+    assert torch.equal(folded.reshape(600, -1), flat)
+    torch.testing.assert_close(chunked, flat)  # members differ by far more than rounding
+
+
+def test_an_ensemble_round_trips_and_reports_its_members(ensemble, tmp_path):
+    model, report, test = ensemble
+    assert all(0 <= v < 0.5 for v in report.nrmse.values()), report.nrmse
+    model.save(tmp_path / "ensemble.pt")
+    loaded = DynamicsModel.load(tmp_path / "ensemble.pt")
+    assert loaded.members == 3 and "members=3" in repr(loaded)
+    with torch.no_grad():
+        args = (test["state"], test["control"], test["params"])
+        assert torch.equal(loaded(*args), model(*args))
+
+
+@pytest.mark.parametrize("members", [0, -1, 1.5, True])
+def test_members_must_be_a_positive_int(members):
+    with pytest.raises(ValueError, match="members must be an int >= 1"):
+        DynamicsModel(Pendulum(), members=members)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import re
@@ -19,7 +20,7 @@ from prorl_recipes.config import (
 from torchrl.envs import GymEnv
 from torchrl.envs.utils import step_mdp
 
-from torchrl_prorl import load_policy, make_task
+from torchrl_prorl import DynamicsModel, load_policy, make_task
 from torchrl_prorl.data import DatasetError, read_metadata
 
 RECIPES = Path(__file__).resolve().parents[1] / "recipes"
@@ -104,6 +105,16 @@ def test_the_exact_simulator_run_trains_without_data_or_surrogate_and_counts_its
     proc = run_recipe("pendulum", tmp_path / "bad", "env.simulator=gym")
     assert proc.returncode != 0
     assert "config 'env.simulator' must be one of ['surrogate', 'exact'], got 'gym'" in proc.stderr
+
+
+def test_an_ensemble_surrogate_trains_the_policy_with_one_member_a_realization(tmp_path, run_recipe):
+    run_dir = tmp_path / "run"
+    proc = run_recipe("pendulum", run_dir, "surrogate.members=2", "policy=mlp")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert DynamicsModel.load(run_dir / "surrogate.pt").members == 2
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert all(math.isfinite(metrics[f"surrogate/nrmse_{n}"]) for n in ("theta", "theta_dot"))
+    assert 0.0 <= metrics["static_16/success_rate"] <= 1.0
 
 
 def test_unknown_key_and_wrong_type_fail_before_any_work(tmp_path, run_recipe):
@@ -378,6 +389,7 @@ def _config(name: str, *overrides: str):
     "override, match",
     [
         ("env.num_realizations=0", "'env.num_realizations' must be >= 1, got 0"),
+        ("surrogate.members=0", "'surrogate.members' must be >= 1, got 0"),
         ("collector.total_frames=-3200", "'collector.total_frames' must be >= 1, got -3200"),
         ("evaluation.final_episodes=8", r"'evaluation.final_episodes' must differ .*\(8\).* got 8"),
     ],

@@ -59,14 +59,16 @@ class EnsembleMLP(nn.Module):
         torch.Size([4, 5, 2])
     """
 
-    def __init__(self, n_in: int, n_out: int, *, hidden: Sequence[int], activation: str, members: int) -> None:
+    def __init__(
+        self, n_in: int, n_out: int, *, hidden: Sequence[int], activation: str, members: int
+    ) -> None:
         super().__init__()
         widths = [n_in, *hidden, n_out]
         self.weights, self.biases = nn.ParameterList(), nn.ParameterList()
         for fan_in, fan_out in zip(widths[:-1], widths[1:]):
             bound = 1 / math.sqrt(fan_in)  # nn.Linear's default bound, weights and biases alike
-            self.weights.append(nn.Parameter(torch.empty(members, fan_in, fan_out).uniform_(-bound, bound)))
-            self.biases.append(nn.Parameter(torch.empty(members, 1, fan_out).uniform_(-bound, bound)))
+            for params, shape in ((self.weights, (fan_in, fan_out)), (self.biases, (1, fan_out))):
+                params.append(nn.Parameter(torch.empty(members, *shape).uniform_(-bound, bound)))
         self.activation = ACTIVATIONS[activation]()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -377,4 +379,5 @@ class DynamicsModel(nn.Module):
 
     def extra_repr(self) -> str:
         members = f", members={self.members}" if self.members > 1 else ""
-        return f"task={self.task.name}, inputs={self.input_names}, outputs={self.output_names}{members}"
+        names = f"inputs={self.input_names}, outputs={self.output_names}"
+        return f"task={self.task.name}, {names}{members}"

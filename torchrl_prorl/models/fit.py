@@ -157,8 +157,9 @@ def fit(
     the training part; then in every epoch each member of the model (one, unless
     ``members > 1``) visits the training transitions once, in its own shuffled batches
     (sampled as index batches into the buffer's storage, which avoids per-sample buffer
-    overhead), with Adam; the members train side by side in one batched call. Meant for a fresh model: it (re)sets the normalisation the
-    weights are trained in. The defaults are the paper's.
+    overhead), with Adam; the members train side by side in one batched call. Meant for a
+    fresh model: it (re)sets the normalisation the weights are trained in. The defaults are the
+    paper's.
 
     Args:
         model: the dynamics model.
