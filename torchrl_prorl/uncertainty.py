@@ -359,6 +359,38 @@ class Uncertainty:
             for n, p in self.parameters.items()
         )
 
+    def uniform_support(self) -> Uncertainty:
+        """A copy in which every physical and environmental parameter drawn from a truncated
+        normal is uniform over its truncation interval instead, the others kept: what data
+        that cover Φ's support evenly, its tails as densely as its centre, are drawn from.
+
+        Raises:
+            ValueError: for such a parameter whose interval is unbounded, naming it.
+
+        Examples:
+            >>> from torchrl_prorl.uncertainty import Parameter, TruncatedNormal, Uncertainty, noise
+            >>> phi = Uncertainty([
+            ...     Parameter("m", TruncatedNormal(1.0, 0.333, 0.1, 1.9), "physical"),
+            ...     Parameter("sensor", noise(0.01), "observation"),
+            ... ])
+            >>> phi.uniform_support()
+            Uncertainty(
+              m       physical     Uniform(low=0.1, high=1.9),
+              sensor  observation  TruncatedNormal(mean=0, std=0.01),
+            )
+        """
+        dynamics, spread = (Kind.PHYSICAL, Kind.ENVIRONMENTAL), {}
+        for name, p in self.parameters.items():
+            d = p.distribution
+            if p.kind not in dynamics or not isinstance(d, TruncatedNormal) or d.std == 0:
+                continue
+            if not (math.isfinite(d.low) and math.isfinite(d.high)):
+                raise ValueError(
+                    f"{name!r} is {d!r}, unbounded: it has no support to draw uniformly from"
+                )
+            spread[name] = Uniform(d.low, d.high)
+        return self.replace(**spread)
+
     def fixed_at_nominal(self) -> Uncertainty:
         """Φ collapsed to its nominal values: the 'no uncertainty' model of a nominal baseline."""
         return Uncertainty(

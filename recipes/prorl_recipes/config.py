@@ -110,6 +110,9 @@ class DataConfig:
     explore_std: float = setting(0.0, _FINITE_AT_LEAST_0)  # visited: N(0, std²) on the policy's action
     explore_steps: int = setting(2000, _at_least(1))  # visited: the rollouts' real steps (whole batches of 16 envs)
     keep_explore: bool = setting(True)  # visited: the data hold the rollouts' steps, then n - explore_steps LHS points
+    # the data's φ: from Φ (the paper), or uniform over Φ's truncation interval, its tails as
+    # densely covered as its centre (Uncertainty.uniform_support); training still draws from Φ
+    phi: str = setting("phi", _one_of(("phi", "uniform")))
 
 
 @dataclass

@@ -26,13 +26,16 @@ log = logging.getLogger("recipes")
 
 
 def make_source(cfg: DictConfig, task) -> TransitionSource:
-    """Stage 1's transition source: ``data.source``, with the exploring rollouts' settings
-    where it is ``visited``."""
+    """Stage 1's transition source: ``data.source``, its φ drawn as ``data.phi`` says, with
+    the exploring rollouts' settings where it is ``visited``."""
+    phi = task.default_uncertainty()
+    phi = phi.uniform_support() if cfg.data.phi == "uniform" else phi
     if cfg.data.source != "visited":
-        return SOURCES[cfg.data.source](task, seed=cfg.seed)
+        return SOURCES[cfg.data.source](task, phi, seed=cfg.seed)
     policy = cfg.data.explore_policy
     return SOURCES["visited"](
         task,
+        phi,
         seed=cfg.seed,
         explore_policy=None if policy == "random" else policy,
         explore_std=cfg.data.explore_std,
