@@ -390,6 +390,7 @@ def _config(name: str, *overrides: str):
     [
         ("env.num_realizations=0", "'env.num_realizations' must be >= 1, got 0"),
         ("surrogate.members=0", "'surrogate.members' must be >= 1, got 0"),
+        ("data.phi=box", r"'data.phi' must be one of \['phi', 'uniform'\], got 'box'"),
         ("collector.total_frames=-3200", "'collector.total_frames' must be >= 1, got -3200"),
         ("evaluation.final_episodes=8", r"'evaluation.final_episodes' must differ .*\(8\).* got 8"),
     ],
@@ -585,3 +586,18 @@ def test_a_tiny_run_trained_under_changing_phi_reports_its_drift_curve(tmp_path,
     for prefix in ("drift_std_0.05", "drift_std_0.4", f"abrupt_at_{horizon // 4}", f"abrupt_at_{3 * horizon // 4}"):
         assert metrics[f"{prefix}/episodes"] == 4 and 0 <= metrics[f"{prefix}/success_rate"] <= 1
     assert OmegaConf.load(tmp_path / "config.yaml").env.variation == "mixed"
+
+
+@pytest.mark.parametrize("phi", ["phi", "uniform"])
+def test_data_phi_sets_the_distribution_the_data_draw_phi_from(phi):
+    from prorl_recipes.prorl import make_source
+
+    cfg, _ = _config("prorl", "task=pendulum", f"data.phi={phi}", "data.source=visited",
+                     "data.explore_policy=random")
+    task = make_task("pendulum")
+    expected = task.default_uncertainty()
+    expected = expected.uniform_support() if phi == "uniform" else expected
+    source = make_source(cfg, task)
+    assert source.uncertainty == expected
+    # the recorded settings tell the two apart, so a resume on the other data is refused
+    assert ("Uniform" in repr(source.uncertainty)) == (phi == "uniform")

@@ -137,6 +137,26 @@ def test_fixed_at_nominal_samples_only_the_nominal_values():
         torch.testing.assert_close(td[name], nominal[name], rtol=0, atol=0)
 
 
+def test_uniform_support_spreads_only_the_bounded_dynamics_parameters():
+    phi = make_phi().replace(half=TruncatedNormal(0.0, 1.0, 0.0, 2.0))
+    spread = phi.uniform_support()
+    assert spread.names == phi.names
+    assert spread["mass"].distribution == Uniform(0.1, 1.9)
+    assert spread["skewed"].distribution == Uniform(-0.5, 3.0)
+    assert spread["half"].distribution == Uniform(0.0, 2.0)
+    for kept in ("noise", "push", "fixed"):  # noise, a control parameter, a fixed one
+        assert spread[kept] == phi[kept]
+    td = spread.sample((N,), generator=torch.Generator().manual_seed(0))
+    # uniform: a tenth of the draws in the interval's top tenth, where Φ puts 1.2%
+    top = (td["mass"] > 1.72).double().mean().item()
+    assert abs(top - 0.1) < 0.005, top
+
+
+def test_uniform_support_refuses_an_unbounded_interval_naming_it():
+    with pytest.raises(ValueError, match="'half' is TruncatedNormal.*unbounded"):
+        make_phi().uniform_support()
+
+
 # -- icdf -----------------------------------------------------------------------------------
 
 LEVELS = torch.tensor(
