@@ -203,7 +203,7 @@ def collect(run: Run, root: Path) -> dict | None:
 COLUMNS = [  # (header, metric key, decimals)
     ("real-sim transitions (training)", "transitions/training", 0),
     ("wall time, s", "time/total_s", 0),
-    ("success, 1,000 static", "static_{n}/success_rate", 3),
+    ("success, static", "static_{n}/success_rate", 3),
     ("return mean", "static_{n}/return_mean", 1),
     ("return p5", "static_{n}/return_p5", 1),
     ("map cells passing", "map/fraction_passing", 3),
@@ -221,7 +221,7 @@ COLUMNS = [  # (header, metric key, decimals)
 # the drift curve (evaluation.drift_curve, evaluation.curve_episodes a point: 200 by default):
 # success and return p5 against the drift rate, and at abrupt changes early and late
 DRIFT_COLUMNS = [
-    ("success, 1,000 static", "static_{n}/success_rate", 3),
+    ("success, static", "static_{n}/success_rate", 3),
     *[(f"success, drift {s:g}σ", f"drift_std_{s:g}/success_rate", 3) for s in config.DRIFT_STDS],
     ("success, abrupt early", "abrupt_at_{early}/success_rate", 3),
     ("success, abrupt late", "abrupt_at_{late}/success_rate", 3),
@@ -276,12 +276,14 @@ def summarize_rows(rows: list[Row], columns=COLUMNS) -> list[dict]:
     return out
 
 
-NOTE = ("Mean ± standard deviation over seeds; success and returns over 1,000 realizations of Φ on "
-        "the exact simulator. Real-simulator transitions count training only (validation spends "
-        "the same ~640,000 for every method). The grid columns are RRLS's and M2TD3's protocol: each "
+NOTE = ("Mean ± standard deviation over seeds; success and returns over evaluation.final_episodes "
+        "static realizations of Φ on the exact simulator (1,000; 100 on the MuJoCo locomotion tasks). "
+        "Real-simulator transitions count training only (validation spends "
+        "the same for every method of a task). The grid columns are RRLS's and M2TD3's protocol: each "
         "point of a grid spanning Φ's physics parameters (10 values a parameter, fewer where 10^d "
         "exceeds evaluation.grid_points, 100 by default; a Gaussian's axis spans ±2σ) scored by its "
-        "mean over evaluation.grid_episodes (30) episodes; the worst point and the average over points.")
+        "mean over evaluation.grid_episodes episodes (30; 1 on the locomotion tasks); the worst "
+        "point and the average over points.")
 
 
 def _table(rows: list[Row], columns=COLUMNS) -> dict[str, list[list[str]]]:
@@ -350,7 +352,7 @@ def plot_methods(rows: list[Row], root: Path, seeds=(0, 1, 2)) -> list[Path]:
             ax_bar.bar([j + 0.27 * (i - 1) for j in range(len(names))], means, 0.27, yerr=spread,
                        label=label, color=color, capsize=2)
         ax_bar.set_xticks(range(len(names)), names, rotation=25, ha="right", fontsize=8)
-        ax_bar.set_ylabel("success rate (1,000 realizations)")
+        ax_bar.set_ylabel("success rate (static realizations)")
         ax_bar.set_ylim(0, 1.05)
         ax_bar.legend(fontsize=8)
         ax_bar.set_title(f"{task}: success under Φ")
@@ -412,7 +414,7 @@ def plot_ablations(rows: list[Row], root: Path) -> list[Path]:
         ax.set_ylim(0, 1.05)
         ax.set_title(f"{group} ({task})", fontsize=9)
     for ax in axes[:, 0]:
-        ax.set_ylabel("success, 1,000 static")
+        ax.set_ylabel("success, static")
     fig.tight_layout()
     path = root / "ablations.png"
     fig.savefig(path, dpi=110)

@@ -125,7 +125,7 @@ def test_results_tables_pick_a_task_columns_and_rows_in_the_order_named():
     found = results_tables.tables(study, "cartpole", columns, ["PPO DR", "PRO-RL"])
     assert list(found) == ["cartpole"]
     assert found["cartpole"] == [
-        ["method", "seeds", "success, 1,000 static", "real-sim transitions (training)"],
+        ["method", "seeds", "success, static", "real-sim transitions (training)"],
         ["PPO DR", "9", "1.000 ± 0.001", "160,000 ± 0"],
         ["PRO-RL", "9", "1.000 ± 0.000", "5,000 ± 0"],
     ]
