@@ -62,11 +62,14 @@ def test_the_results_tables_carry_the_figures_of_the_docs_results():
 
     keys = {header: key for key, (header, _) in results_tables.HEADERS.items()}
     tables = _readme_tables()
-    assert set(tables) == {"pendulum", "cartpole", "acrobot", "inverted_pendulum"}
+    assert set(tables) == {"pendulum", "cartpole", "acrobot", "inverted_pendulum",
+                           "inverted_double_pendulum", "hopper"}
     studies = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
     for task, lines in tables.items():
         header, rows = lines[0], [cells[0] for cells in lines[1:]]
-        (study,) = [s for s in studies if not any(e.get("group") for e in s["rows"])
-                    and any(e["task"] == task for e in s["rows"])]
-        expected = results_tables.tables(study, task, [keys[h] for h in header[2:]], rows)[task]
-        assert lines == expected, f"the README's {task} table differs from the docs' figures"
+        candidates = [s for s in studies if not any(e.get("group") for e in s["rows"])
+                      and {e["row"] for e in s["rows"] if e["task"] == task} >= set(rows)]
+        assert candidates, f"no study in docs/results holds the rows {rows} of the README's {task} table"
+        expected = [results_tables.tables(s, task, [keys[h] for h in header[2:]], rows)[task]
+                    for s in candidates]
+        assert lines in expected, f"the README's {task} table differs from the docs' figures"
