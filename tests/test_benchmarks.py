@@ -184,6 +184,7 @@ def test_recipe_stages_stopped_stops_the_recipe_run_it_started(tmp_path):
             ["--task", "pendulum", "--policy", "/no/such/policy.pt"],
             "--policy must be a policy.pt file, got '/no/such/policy.pt'",
         ),
+        ("ensemble_cost.py", ["--members", "1", "0"], "argument --members: must be an int >= 1, got '0'"),
     ],
 )
 def test_a_bad_benchmark_argument_is_refused_before_anything_is_timed(capsys, monkeypatch, script, argv, needle):
@@ -269,3 +270,28 @@ def test_surrogate_on_policy_rollouts_of_the_exact_physics_stay_within_any_toler
     assert same["reached_end"] == 1 and same["ended_by"] == {}
     off = bench["rollout_steps"](biased, policy, task, run, 20, [0.1], scale.double(), 0)["tol_0.1"]
     assert off["median_steps"] == 0 and off["reached_end"] == 0
+
+
+def test_ensemble_cost_times_the_recipe_s_surrogate_and_training_env_per_member_count(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # it composes the recipe's settings as surrogate_on_policy does
+    out = tmp_path / "r.json"
+    runpy.run_path(str(BENCHMARKS / "ensemble_cost.py"))["main"]([
+        "--task", "pendulum", "--n", "300", "--epochs", "1", "--steps", "3", "--rounds", "2",
+        "--members", "1", "3", "--override", "env.num_envs=4", "--override", "env.num_realizations=6",
+        "--out", str(out),
+    ])
+    report = json.loads(out.read_text())
+    assert (report["envs"], report["realizations"]) == (4, 6)  # the overrides reached the training env
+    assert [row["members"] for row in report["rows"]] == [1, 3]
+    first, ensemble = report["rows"]
+    assert first["fit_ratio"] == first["step_ratio"] == 1.0
+    for row in report["rows"]:
+        assert row["fit_s"] > 0 and row["step_s"] > 0 and math.isfinite(row["median_nrmse"])
+    assert ensemble["step_ratio"] == ensemble["step_s"] / first["step_s"]
+
+
+def test_ensemble_cost_refuses_a_bad_recipe_setting_before_any_data(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    main = runpy.run_path(str(BENCHMARKS / "ensemble_cost.py"))["main"]
+    with pytest.raises(ValueError, match="'env.num_realizations' must be >= 1, got 0"):
+        main(["--task", "pendulum", "--override", "env.num_realizations=0"])
