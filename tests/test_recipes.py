@@ -589,6 +589,36 @@ def test_a_tiny_run_trained_under_changing_phi_reports_its_drift_curve(tmp_path,
 
 
 @pytest.mark.parametrize("phi", ["phi", "uniform"])
+def test_env_phi_sets_the_distribution_training_draws_phi_from(phi):
+    """PRO-RL's surrogate env and DR's exact env draw φ, and the surrogate's K realizations,
+    from Φ or uniformly over its support; the data keep their own data.phi."""
+    from prorl_recipes.baselines import make_exact_env
+    from prorl_recipes.prorl import make_source, make_train_env
+
+    task = make_task("pendulum")
+    expected = task.default_uncertainty()
+    expected = expected.uniform_support() if phi == "uniform" else expected
+    prorl, _ = _config("prorl", "task=pendulum", f"env.phi={phi}", "env.num_envs=512")
+    dr, _ = _config("baseline", "task=pendulum", f"env.phi={phi}", "method=dr", "env.num_envs=512")
+    check_settings(prorl), check_settings(dr)
+    assert make_source(prorl, task).uncertainty == task.default_uncertainty()
+    for env in (make_train_env(prorl, task, DynamicsModel(task), "cpu"), make_exact_env(dr, task, "cpu")):
+        assert env.base_env.uncertainty == expected
+        td = env.reset()
+        mass = td["params", "m"]
+        # the physical parameters' draws: a Gaussian's concentrate at the centre, a uniform's not
+        low, high = expected["m"].distribution.low, expected["m"].distribution.high
+        tails = ((mass - low) < 0.1 * (high - low)).double().mean().item()
+        assert (tails > 0.05) == (phi == "uniform"), tails
+
+
+def test_env_phi_uniform_with_the_nominal_method_is_refused():
+    cfg, _ = _config("baseline", "task=pendulum", "env.phi=uniform", "method=nominal")
+    with pytest.raises(ValueError, match="'env.phi' is 'uniform' but method nominal"):
+        check_settings(cfg)
+
+
+@pytest.mark.parametrize("phi", ["phi", "uniform"])
 def test_data_phi_sets_the_distribution_the_data_draw_phi_from(phi):
     from prorl_recipes.prorl import make_source
 

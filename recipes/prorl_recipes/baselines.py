@@ -21,13 +21,14 @@ from torchrl_prorl.tasks import Task
 from torchrl_prorl.training import worst_episodes
 
 from .ppo import Selection
-from .prorl import variation_settings
+from .prorl import task_uncertainty, variation_settings
 
 
 def make_exact_env(cfg: DictConfig, task: Task, device) -> TransformedEnv:
-    """The training env: the exact simulator under Φ (or at its mean), φ varied in time as
+    """The training env: the exact simulator under Φ (uniform over its support where
+    ``env.phi`` says, or at its mean for the nominal method), φ varied in time as
     ``env.variation`` says (as PRO-RL's surrogate episodes), the scaled task reward."""
-    uncertainty = task.default_uncertainty()
+    uncertainty = task_uncertainty(task, cfg.env.phi)
     if cfg.method == "nominal":
         uncertainty = uncertainty.fixed_at_nominal()
     env = ProbabilisticEnv(

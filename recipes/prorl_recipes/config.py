@@ -111,7 +111,7 @@ class DataConfig:
     explore_steps: int = setting(2000, _at_least(1))  # visited: the rollouts' real steps (whole batches of 16 envs)
     keep_explore: bool = setting(True)  # visited: the data hold the rollouts' steps, then n - explore_steps LHS points
     # the data's φ: from Φ (the paper), or uniform over Φ's truncation interval, its tails as
-    # densely covered as its centre (Uncertainty.uniform_support); training still draws from Φ
+    # densely covered as its centre (Uncertainty.uniform_support); training draws as env.phi says
     phi: str = setting("phi", _one_of(("phi", "uniform")))
 
 
@@ -142,6 +142,10 @@ class EnvConfig:
     variation: str = setting("static", _one_of(VARIATIONS))
     drift_std: float = setting(0.05, ((lambda v: math.isfinite(v) and v >= 0), "finite and >= 0"))
     change_step: int = setting(100, _at_least(1))  # the step of the abrupt change, < max_steps
+    # the training episodes' φ: from Φ (the paper), or uniform over Φ's truncation interval
+    # (Uncertainty.uniform_support), its tails trained on as often as its centre; the
+    # validation always scores under Φ
+    phi: str = setting("phi", _one_of(("phi", "uniform")))
 
 
 @dataclass
@@ -550,6 +554,16 @@ def variation_needs_uncertain_physics(cfg: DictConfig) -> str | None:
             f"config 'env.variation' is {cfg.env.variation!r} but method nominal fixes every "
             "physics parameter at its nominal value: there is no φ to vary; use "
             "env.variation=static, or method dr / epopt"
+        )
+    return None
+
+
+@cross_rule
+def uniform_needs_uncertain_physics(cfg: DictConfig) -> str | None:
+    if _get(cfg, "method") == "nominal" and _get(cfg, "env.phi") == "uniform":
+        return (
+            "config 'env.phi' is 'uniform' but method nominal fixes every physics parameter at "
+            "its nominal value: there is no φ to spread; use env.phi=phi, or method dr / epopt"
         )
     return None
 

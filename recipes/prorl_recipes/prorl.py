@@ -25,11 +25,18 @@ log = logging.getLogger("recipes")
 # -- the pipeline's parts -------------------------------------------------------------------
 
 
+def task_uncertainty(task, draw: str):
+    """The task's Φ where ``draw`` (``data.phi``, ``env.phi``) is ``phi``; where it is
+    ``uniform``, Φ with its physical and environmental parameters uniform over their
+    truncation intervals (:meth:`~torchrl_prorl.uncertainty.Uncertainty.uniform_support`)."""
+    phi = task.default_uncertainty()
+    return phi.uniform_support() if draw == "uniform" else phi
+
+
 def make_source(cfg: DictConfig, task) -> TransitionSource:
     """Stage 1's transition source: ``data.source``, its φ drawn as ``data.phi`` says, with
     the exploring rollouts' settings where it is ``visited``."""
-    phi = task.default_uncertainty()
-    phi = phi.uniform_support() if cfg.data.phi == "uniform" else phi
+    phi = task_uncertainty(task, cfg.data.phi)
     if cfg.data.source != "visited":
         return SOURCES[cfg.data.source](task, phi, seed=cfg.seed)
     policy = cfg.data.explore_policy
@@ -108,9 +115,10 @@ def variation_settings(cfg: DictConfig) -> dict:
 
 def make_train_env(cfg: DictConfig, task, model: DynamicsModel | None, device) -> TransformedEnv:
     """Stage 3's env: the surrogate (the exact physics where ``model`` is ``None``) with φ
-    varied in time as ``env.variation`` says, the reliability reward, a step limit and episode
-    sums."""
+    drawn as ``env.phi`` says and varied in time as ``env.variation`` says, the reliability
+    reward, a step limit and episode sums."""
     settings = dict(
+        uncertainty=task_uncertainty(task, cfg.env.phi),
         batch_size=(cfg.env.num_envs,),
         num_realizations=cfg.env.num_realizations,
         hold_realizations=cfg.env.hold_realizations,
