@@ -20,7 +20,7 @@ import torch
 from tensordict import TensorDict
 
 from torchrl_prorl.controllers import swing_up_policy
-from torchrl_prorl.policy import make_actor_critic
+from torchrl_prorl.policy import load_policy, make_actor_critic
 from torchrl_prorl.tasks import Pendulum
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
@@ -185,6 +185,8 @@ def test_recipe_stages_stopped_stops_the_recipe_run_it_started(tmp_path):
             "--policy must be a policy.pt file, got '/no/such/policy.pt'",
         ),
         ("ensemble_cost.py", ["--members", "1", "0"], "argument --members: must be an int >= 1, got '0'"),
+        ("surrogate_grid.py", ["/no/such/run"],
+         "'/no/such/run' is not a finished PRO-RL run directory: it has no config.yaml, policy.pt, surrogate.pt"),
     ],
 )
 def test_a_bad_benchmark_argument_is_refused_before_anything_is_timed(capsys, monkeypatch, script, argv, needle):
@@ -295,3 +297,31 @@ def test_ensemble_cost_refuses_a_bad_recipe_setting_before_any_data(monkeypatch)
     main = runpy.run_path(str(BENCHMARKS / "ensemble_cost.py"))["main"]
     with pytest.raises(ValueError, match="'env.num_realizations' must be >= 1, got 0"):
         main(["--task", "pendulum", "--override", "env.num_realizations=0"])
+
+
+def test_surrogate_grid_scores_the_run_s_policy_on_its_surrogate_and_the_exact_simulator(tmp_path):
+    from omegaconf import OmegaConf
+
+    from torchrl_prorl import DynamicsModel
+    from torchrl_prorl.evaluation import grid_protocol
+    from torchrl_prorl.policy import save_policy
+    from torchrl_prorl.tasks import make_task
+
+    task = make_task("pendulum")
+    torch.manual_seed(0)
+    actor, model = make_actor_critic(task)[0], DynamicsModel(task)  # untrained: far from the physics
+    save_policy(tmp_path / "policy.pt", actor, task)
+    model.save(tmp_path / "surrogate.pt")
+    OmegaConf.save({"task": "pendulum", "seed": 3, "evaluation": {"grid_points": 4, "grid_episodes": 2}},
+                   tmp_path / "config.yaml")
+    out = tmp_path / "r.json"
+    runpy.run_path(str(BENCHMARKS / "surrogate_grid.py"))["main"]([str(tmp_path), "--out", str(out)])
+    report = json.loads(out.read_text())
+    assert (report["values"], report["episodes"]) == (2, 2) and len(report["points"]) == 2**3  # m, l, g
+    policy = load_policy(tmp_path / "policy.pt")
+    for name, on in (("exact", None), ("surrogate", DynamicsModel.load(tmp_path / "surrogate.pt", task))):
+        # the run's validation draws (seed + 2), on the exact simulator or the surrogate
+        expected = grid_protocol(policy, task, values=2, episodes=2, seed=5, model=on).summary()
+        assert report["summary"][name]["average_return"] == pytest.approx(expected["average_return"])
+    returns = {(p["return_exact"], p["return_surrogate"]) for p in report["points"]}
+    assert all(a != b for a, b in returns)  # the untrained surrogate is not the simulator

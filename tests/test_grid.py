@@ -48,3 +48,30 @@ def test_each_points_mean_is_that_of_its_own_episodes():
     s = scores.summary()
     assert s["worst_return"] <= s["average_return"] and s["points"] == 81
     assert scores.returns.flatten()[torch.tensor(0)] >= 0
+
+
+def test_episodes_and_the_grid_on_a_surrogate_step_the_surrogate_not_the_simulator():
+    from torchrl.envs.utils import step_mdp
+
+    from torchrl_prorl.envs import SurrogateEnv
+    from torchrl_prorl.models import DynamicsModel
+
+    task = CartPole()
+    torch.manual_seed(0)
+    model = DynamicsModel(task)  # untrained: its physics are far from CartPole's
+    on_model = run_episodes(_push_right(), task, episodes=4, horizon=20, seed=3, model=model)
+    exact = run_episodes(_push_right(), task, episodes=4, horizon=20, seed=3)
+    env = SurrogateEnv(model, batch_size=(4,), seed=3)
+    td = env.reset()
+    with torch.no_grad():
+        for t in range(3):  # the same draws, the same surrogate steps
+            td = env.step(_push_right()(td))
+            assert torch.equal(on_model.states[:, t], td["next", "state"])
+            td = step_mdp(td)
+    assert torch.equal(on_model.initial_state, exact.initial_state)  # p0 from the same seed
+    assert not torch.allclose(on_model.states[:, 0], exact.states[:, 0])
+    grid = grid_protocol(_push_right(), task, values=2, episodes=2, horizon=20, model=model)
+    assert not torch.equal(grid.returns, grid_protocol(_push_right(), task, values=2, episodes=2,
+                                                       horizon=20).returns)
+    with pytest.raises(ValueError, match="model must be a DynamicsModel of task 'cartpole', got 'pendulum'"):
+        run_episodes(_push_right(), task, episodes=2, horizon=5, model=DynamicsModel(Pendulum()))

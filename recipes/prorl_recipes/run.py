@@ -164,12 +164,18 @@ class Stopwatch:
 # -- validation -----------------------------------------------------------------------------
 
 
+def validation_seed(cfg: DictConfig) -> int:
+    """The seed of the final validation's draws: apart from training's (``seed``) and the
+    training-time evaluations'."""
+    return cfg.seed + 2
+
+
 def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool = True) -> dict[str, float]:
     """Static, drift and abrupt checks, the drift curve (``evaluation.curve_episodes`` a point),
     gymnasium (unless ``gym=False``), maps, plots, and the grid protocol (:func:`grid_metrics`)."""
     n = cfg.evaluation.final_episodes
     checks = [("static", cfg.evaluation.episodes)] + [(v, n) for v in ("static", "drift", "abrupt")]
-    seed = cfg.seed + 2
+    seed = validation_seed(cfg)
     gym_episodes = cfg.evaluation.gym_episodes if gym else 0
     results = run_checks(actor, task, checks=checks, gym_episodes=gym_episodes, seed=seed)
     metrics = summarize_checks(results, task)

@@ -1,4 +1,5 @@
-"""Episodes of a policy on the exact simulator: many episodes under φ drawn from Φ, as a batch.
+"""Episodes of a policy on the exact simulator (or on a surrogate): many episodes under φ drawn
+from Φ, as a batch.
 
 An episode runs for ``horizon`` steps; step ``t`` (counted from 0) applies the policy's action to
 the state reached after ``t`` steps and its reward is that of the state it reaches, the paper's
@@ -20,7 +21,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from torchrl_prorl import keys
 from torchrl_prorl._checks import check_count
-from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv
+from torchrl_prorl.envs import VARIATIONS, ProbabilisticEnv, SurrogateEnv
+from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.policy import policy_transforms
 from torchrl_prorl.sampling import PhiSampler
 from torchrl_prorl.tasks import Task
@@ -200,15 +202,20 @@ def run_episodes(
     params: TensorDictBase | None = None,
     initial_state: torch.Tensor | None = None,
     record: Sequence[str] = (keys.STATE,),
+    model: DynamicsModel | None = None,
     **env_kwargs: Any,
 ) -> Episodes:
     """Runs ``episodes`` episodes of ``policy`` as one batch on the exact simulator.
 
     The env is :class:`~torchrl_prorl.envs.ProbabilisticEnv` with ``batch_size=(episodes,)``:
     each episode has its own φ (drawn from Φ unless ``params`` is given), and observation and
-    control noise are drawn every step. The batch keeps stepping after an episode has ended; its
-    later steps are masked out (see :class:`Episodes`). The policy runs under ``torch.no_grad()``
-    and :class:`~torchrl.envs.utils.ExplorationType.DETERMINISTIC`.
+    control noise are drawn every step. With ``model`` the env is
+    :class:`~torchrl_prorl.envs.SurrogateEnv` on that model instead, with the same draws: the
+    episodes the policy would have on the surrogate it was trained on, to set beside the exact
+    simulator's where a policy fails (where the two disagree, the surrogate misled PPO). The
+    batch keeps stepping after an episode has ended; its later steps are masked out (see
+    :class:`Episodes`). The policy runs under ``torch.no_grad()`` and
+    :class:`~torchrl.envs.utils.ExplorationType.DETERMINISTIC`.
 
     Args:
         policy: reads ``"observation"`` and writes ``"action"`` in the format of
@@ -227,6 +234,7 @@ def run_episodes(
         initial_state: the initial states ``[E, state_dim]``; drawn from p0 if ``None``.
         record: keys recorded after every step: ``"state"`` (required), ``"observation"``,
             ``"params"`` (φ of the step, which moves under drift), ``"action"``.
+        model: a trained surrogate of ``task`` to step in place of the exact simulator.
         env_kwargs: other keyword arguments of the env (``drift_std``, ``change_step``,
             ``dtype``, ``device``).
 
@@ -243,9 +251,16 @@ def run_episodes(
     record = _check_record(record)
     if variation not in VARIATIONS:
         raise ValueError(f"variation must be one of {VARIATIONS}, got {variation!r}")
-    env = ProbabilisticEnv(
-        task, uncertainty, batch_size=(episodes,), variation=variation, seed=seed, **env_kwargs
-    )
+    settings = dict(batch_size=(episodes,), variation=variation, seed=seed, **env_kwargs)
+    if model is None:
+        env = ProbabilisticEnv(task, uncertainty, **settings)
+    elif not isinstance(model, DynamicsModel) or model.task.name != task.name:
+        raise ValueError(
+            f"model must be a DynamicsModel of task {task.name!r}, got "
+            f"{getattr(getattr(model, 'task', None), 'name', type(model).__name__)!r}"
+        )
+    else:
+        env = SurrogateEnv(model, uncertainty, **settings)
     _check_change(env.phi_sampler, horizon)
     needs = policy_transforms(policy) if isinstance(policy, nn.Module) else None
     if needs is not None:  # a policy with memory: InitTracker and its state's primer

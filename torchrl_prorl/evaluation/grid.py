@@ -10,6 +10,7 @@ import torch
 from tensordict import TensorDict
 
 from torchrl_prorl.evaluation.episodes import Policy, run_episodes
+from torchrl_prorl.models import DynamicsModel
 from torchrl_prorl.tasks import Task
 from torchrl_prorl.uncertainty import Fixed, TruncatedNormal, Uncertainty, Uniform
 
@@ -159,9 +160,11 @@ def grid_protocol(
     horizon: int | None = None,
     seed: int = 0,
     batch: int = 4096,
+    model: DynamicsModel | None = None,
     **env_kwargs: Any,
 ) -> GridScores:
-    """Scores ``policy`` on the exact simulator at every point of the grid over Φ.
+    """Scores ``policy`` on the exact simulator (or the surrogate ``model``) at every point of
+    the grid over Φ.
 
     Each of the ``values ** d`` points (:func:`grid_axes`) runs ``episodes`` episodes (30, as
     M2TD3) with φ fixed at the point; the noises and p0 are drawn as in :func:`run_episodes`,
@@ -176,7 +179,9 @@ def grid_protocol(
     Keyword Args:
         values: values per axis; episodes: episodes a point; span: a Gaussian axis's half-width
             in stds; horizon: steps per episode (the task's by default); seed: seed of the
-            first batch's draws (batch ``i`` uses ``seed + i``); batch: episodes per run.
+            first batch's draws (batch ``i`` uses ``seed + i``); batch: episodes per run;
+            model: a trained surrogate stepped in place of the exact simulator, with the same
+            draws (:func:`~torchrl_prorl.evaluation.run_episodes`).
         env_kwargs: other keyword arguments of the env (``dtype``, ``device``).
 
     Examples:
@@ -213,7 +218,7 @@ def grid_protocol(
             batch_size=[n],
         )
         result = run_episodes(policy, task, phi, episodes=n, horizon=horizon, seed=seed + i,
-                              params=params, **env_kwargs)
+                              params=params, model=model, **env_kwargs)
         returns.append(result.returns.double())
         succeeded.append(task.success(result.states, result.rewards).double())
     shape = mesh[0].shape
