@@ -63,7 +63,7 @@ def test_the_results_tables_carry_the_figures_of_the_docs_results():
     keys = {header: key for key, (header, _) in results_tables.HEADERS.items()}
     tables = _readme_tables()
     assert set(tables) == {"pendulum", "cartpole", "acrobot", "inverted_pendulum",
-                           "inverted_double_pendulum", "hopper"}
+                           "inverted_double_pendulum", "hopper", "half_cheetah"}
     studies = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
     for task, lines in tables.items():
         header, rows = lines[0], [cells[0] for cells in lines[1:]]
