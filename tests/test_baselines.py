@@ -96,7 +96,8 @@ def test_nominal_env_holds_the_mean_physics_and_dr_draws_them():
     from prorl_recipes.baselines import make_exact_env
 
     task = make_task("pendulum")
-    env = {"num_envs": 64, "max_steps": 10, "variation": "static", "drift_std": 0.05, "change_step": 100}
+    env = {"num_envs": 64, "max_steps": 10, "variation": "static", "drift_std": 0.05, "change_step": 100,
+           "phi": "phi"}
     cfg = OmegaConf.create({"method": "nominal", "env": env, "seed": 0})
     nominal = make_exact_env(cfg, task, "cpu").reset()
     cfg.method = "dr"
