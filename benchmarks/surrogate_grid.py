@@ -4,14 +4,13 @@ Where the policy fails on the exact simulator, this tells whether the surrogate 
 on saw the failure coming (both fail: the policy is not robust there, even in its own model) or
 hid it (the surrogate succeeds: it misled PPO), and, where the surrogate's return is far above
 the exact one at every point, that PPO exploited the surrogate. It reads the run directory's
-``config.yaml``, ``policy.pt`` and ``surrogate.pt`` and runs
-:func:`~torchrl_prorl.evaluation.grid_protocol` twice with the same draws (φ at each point, p0
-and Φ's noise), once with ``model=`` the surrogate; with the run's own grid size the exact
-simulator's figures are those of the run's validation (its seed and settings). It prints each point's success and mean
-return on both, then the summaries.
+``config.yaml``, ``policy.pt`` and ``surrogate.pt`` and runs the run's own validation grid
+(``prorl_recipes.run.validation_grid``: its size, episodes and draws) twice, on the exact
+simulator, whose figures are then the run's own, and on the surrogate. It prints each point's
+success and mean return on both, then the summaries.
 
-Run: ``python benchmarks/surrogate_grid.py <run dir> [--values 3] [--episodes 30] [--threads 1]
-[--out result.json]``
+Run: ``python benchmarks/surrogate_grid.py <run dir> [--grid-points 100] [--grid-episodes 30]
+[--threads 1] [--out result.json]``
 """
 from __future__ import annotations
 
@@ -21,12 +20,11 @@ from pathlib import Path
 
 import torch
 from omegaconf import OmegaConf
-from prorl_recipes.run import validation_seed
+from prorl_recipes.run import validation_grid
 
 from torchrl_prorl import DynamicsModel, load_policy, make_task
 from torchrl_prorl._checks import count_arg, out_path_arg
 from torchrl_prorl._io import json_line, machine_record
-from torchrl_prorl.evaluation import grid_protocol, grid_values
 
 
 def run_dir_arg(text: str) -> Path:
@@ -43,9 +41,9 @@ def run_dir_arg(text: str) -> Path:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=run_dir_arg, help="the PRO-RL run directory")
-    parser.add_argument("--values", type=count_arg(2), default=None,
-                        help="grid values a dimension (default: the run's evaluation.grid_points rule)")
-    parser.add_argument("--episodes", type=count_arg(1), default=None,
+    parser.add_argument("--grid-points", type=count_arg(1), default=None,
+                        help="the grid's most points (default: the run's evaluation.grid_points)")
+    parser.add_argument("--grid-episodes", type=count_arg(1), default=None,
                         help="episodes a point (default: the run's evaluation.grid_episodes)")
     parser.add_argument("--threads", type=count_arg(1), default=1)
     parser.add_argument("--out", type=out_path_arg, default=None)
@@ -54,14 +52,14 @@ def main(argv: list[str] | None = None) -> None:
     task = make_task(cfg.task)
     policy = load_policy(args.run / "policy.pt", task=task.name)
     model = DynamicsModel.load(args.run / "surrogate.pt", task)
-    values = args.values or grid_values(task, max_points=cfg.evaluation.grid_points)
-    episodes = args.episodes or cfg.evaluation.grid_episodes
+    for key in ("grid_points", "grid_episodes"):
+        if getattr(args, key) is not None:
+            cfg.evaluation[key] = getattr(args, key)
     torch.set_num_threads(args.threads)
     scores, seconds = {}, {}
     for name, on in (("exact", None), ("surrogate", model)):
         start = time.perf_counter()
-        scores[name] = grid_protocol(policy, task, values=values, episodes=episodes,
-                                     seed=validation_seed(cfg), model=on)
+        scores[name] = validation_grid(policy, task, cfg, model=on)
         seconds[name] = time.perf_counter() - start
     exact, surrogate = scores["exact"], scores["surrogate"]
     points = []
@@ -83,7 +81,8 @@ def main(argv: list[str] | None = None) -> None:
     for name, summary in summaries.items():
         print(name, ", ".join(f"{k} {v:.4g}" for k, v in summary.items() if isinstance(v, float)))
     result = {"benchmark": "surrogate_grid", "run": str(args.run), "task": task.name,
-              "values": values, "episodes": episodes, "threads": args.threads,
+              "values": exact.returns.shape[0], "episodes": exact.episodes,
+              "threads": args.threads,
               "summary": summaries, "seconds": seconds, "points": points}
     print(json_line({**result, "machine": machine_record(torch)}, args.out))
 

@@ -192,10 +192,16 @@ def final_validation(actor, task, cfg: DictConfig, run_dir: Path, *, gym: bool =
         )
         metrics[f"map_{x}_{y}/fraction_passing"] = grid.fraction_passing
         plot_reward_map(grid, run_dir / f"map_{x}_{y}.png")
-    values = grid_values(task, max_points=cfg.evaluation.grid_points)
-    scores = grid_protocol(actor, task, values=values, episodes=cfg.evaluation.grid_episodes, seed=seed)
-    metrics.update(grid_metrics(scores))
+    metrics.update(grid_metrics(validation_grid(actor, task, cfg)))
     return metrics
+
+
+def validation_grid(actor, task, cfg: DictConfig, *, model=None) -> GridScores:
+    """The final validation's grid protocol (``evaluation.grid_points``, ``evaluation.grid_episodes``,
+    the validation's draws), on the exact simulator or, with ``model``, on that surrogate."""
+    values = grid_values(task, max_points=cfg.evaluation.grid_points)
+    return grid_protocol(actor, task, values=values, episodes=cfg.evaluation.grid_episodes,
+                         seed=validation_seed(cfg), model=model)
 
 
 def grid_metrics(scores: GridScores) -> dict[str, float]:

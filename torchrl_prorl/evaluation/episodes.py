@@ -254,12 +254,10 @@ def run_episodes(
     settings = dict(batch_size=(episodes,), variation=variation, seed=seed, **env_kwargs)
     if model is None:
         env = ProbabilisticEnv(task, uncertainty, **settings)
-    elif not isinstance(model, DynamicsModel) or model.task.name != task.name:
-        raise ValueError(
-            f"model must be a DynamicsModel of task {task.name!r}, got "
-            f"{getattr(getattr(model, 'task', None), 'name', type(model).__name__)!r}"
-        )
     else:
+        got = model.task.name if isinstance(model, DynamicsModel) else type(model).__name__
+        if got != task.name:
+            raise ValueError(f"model must be a DynamicsModel of task {task.name!r}, got {got!r}")
         env = SurrogateEnv(model, uncertainty, **settings)
     _check_change(env.phi_sampler, horizon)
     needs = policy_transforms(policy) if isinstance(policy, nn.Module) else None
